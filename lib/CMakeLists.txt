@@ -1,0 +1,10 @@
+# One small target per domain module; each links only what it needs.
+add_subdirectory(common)
+add_subdirectory(field)
+add_subdirectory(io)
+add_subdirectory(cli)
+add_subdirectory(sensing)
+add_subdirectory(estimation)
+add_subdirectory(recon)
+add_subdirectory(planning)
+add_subdirectory(episode)

@@ -1,0 +1,62 @@
+#include "cli/tool.hpp"
+
+#include <spdlog/sinks/stdout_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include "common/errors.hpp"
+
+namespace adfield::cli {
+
+void init_app(CLI::App& app, const std::string& tool) {
+  app.name(tool);
+  app.set_version_flag("--version", tool + " " + adfield::version());
+  app.footer(
+      "Exit status: 0 success, 1 internal failure, 2 bad command line, 3 bad input file, 4 invalid parameter, "
+      "5 output not writable, 6 regression threshold exceeded (recon-eval), 130 interrupted.");
+}
+
+void setup_logging(const std::string& tool, bool quiet) {
+  auto logger = spdlog::stderr_logger_st(tool);
+  logger->set_pattern("%n: %v");
+  logger->set_level(quiet ? spdlog::level::warn : spdlog::level::info);
+  spdlog::set_default_logger(logger);
+}
+
+int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) {
+  const std::string tool = app.get_name();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::string what = e.what();
+    std::cerr << tool << ": " << what << " (see " << tool << " --help)\n";
+    return static_cast<int>(ExitCode::usage);
+  }
+  try {
+    return body();
+  } catch (const Error& e) {
+    std::cerr << tool << ": " << e.what() << "\n";
+    return static_cast<int>(e.code());
+  } catch (const std::exception& e) {
+    std::cerr << tool << ": internal error: " << e.what() << "\n";
+    return static_cast<int>(ExitCode::failure);
+  }
+}
+
+void parse_pair(const std::string& option, const std::string& text, double& a, double& b) {
+  std::istringstream s(text);
+  char comma = 0;
+  if (!(s >> a) || !(s >> comma) || comma != ',' || !(s >> b) || !(s >> std::ws).eof())
+    throw UsageError(option + ": expected two numbers A,B (got '" + text + "')");
+}
+
+}  // namespace adfield::cli

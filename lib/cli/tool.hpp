@@ -1,0 +1,23 @@
+#pragma once
+// What every tool's main shares: one error-to-exit-status mapping, stderr logging, --version.
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+
+namespace adfield::cli {
+
+/// Sets up an app with the shared --version flag and footer text on exit statuses.
+void init_app(CLI::App& app, const std::string& tool);
+
+/// Parses argv and runs body(); maps CLI11 errors to status 2 (or 0 for --help/--version),
+/// adfield::Error to its ExitCode, anything else to 1. Every message is one line
+/// "tool: message" on stderr.
+int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
+
+/// Routes spdlog to stderr with the pattern "tool: message"; quiet raises the level to warn.
+void setup_logging(const std::string& tool, bool quiet);
+
+/// Parses "A,B" into two numbers; throws UsageError naming the option.
+void parse_pair(const std::string& option, const std::string& text, double& a, double& b);
+
+}  // namespace adfield::cli

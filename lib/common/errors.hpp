@@ -1,0 +1,59 @@
+#pragma once
+// Typed errors shared by the library and the tools. Library code throws; each tool catches at
+// the top, prints "tool-name: message" on stderr and returns the exit status of the error.
+#include <stdexcept>
+#include <string>
+
+namespace adfield {
+
+/// Exit statuses shared by every tool (documented in docs/cli.md).
+enum class ExitCode : int {
+  ok = 0,
+  failure = 1,        ///< internal or unexpected failure
+  usage = 2,          ///< bad command line: unknown option, missing argument
+  input = 3,          ///< an input file is missing, unreadable, corrupt or of the wrong schema
+  parameter = 4,      ///< a parameter value is invalid (NaN, negative, out of the domain, ...)
+  output = 5,         ///< an output could not be written
+  regression = 6,     ///< recon-eval: a regression threshold was exceeded
+  interrupted = 130,  ///< stopped by SIGINT/SIGTERM
+};
+
+class Error : public std::runtime_error {
+ public:
+  Error(ExitCode code, const std::string& message) : std::runtime_error(message), code_(code) {}
+  ExitCode code() const { return code_; }
+
+ private:
+  ExitCode code_;
+};
+
+/// An input file or dataset is missing, unreadable or not what it should be.
+struct InputError : Error {
+  explicit InputError(const std::string& m) : Error(ExitCode::input, m) {}
+};
+/// A parameter has a value the model cannot use.
+struct ParameterError : Error {
+  explicit ParameterError(const std::string& m) : Error(ExitCode::parameter, m) {}
+};
+/// An output file could not be created or written.
+struct OutputError : Error {
+  explicit OutputError(const std::string& m) : Error(ExitCode::output, m) {}
+};
+/// The command line is malformed in a way the option parser cannot see.
+struct UsageError : Error {
+  explicit UsageError(const std::string& m) : Error(ExitCode::usage, m) {}
+};
+
+/// Throws ParameterError "<where>: <name> must be finite and >= 0 (got <value>)" unless ok.
+void require_finite_nonnegative(const char* where, const char* name, double value);
+/// Throws ParameterError unless value is finite and > 0.
+void require_finite_positive(const char* where, const char* name, double value);
+/// Throws ParameterError unless value is finite.
+void require_finite(const char* where, const char* name, double value);
+
+/// Formats a double the way every message does (shortest round-trip-ish, %g with 10 digits).
+std::string fmt_num(double value);
+
+inline const char* version() { return ADFIELD_VERSION; }
+
+}  // namespace adfield

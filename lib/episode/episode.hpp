@@ -1,0 +1,69 @@
+#pragma once
+// One episode of the low-fidelity loop: measure, filter, identify, reconstruct, plan, move.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "estimation/identifier.hpp"
+#include "estimation/kalman.hpp"
+#include "field/series.hpp"
+#include "planning/planner.hpp"
+#include "recon/reconstruction.hpp"
+
+namespace adfield {
+
+/// Which estimate of theta drives the filter's prediction and the reconstruction.
+enum class ThetaSource { joint, source };
+
+struct EpisodeParams {
+  FormationParams formation;
+  FilterParams filter;
+  IdentifierParams identifier;
+  double sigma = 0.1;                         ///< measurement noise std
+  ViewScopeMode view_scope = ViewScopeMode::estimate;
+  ThetaSource theta_from = ThetaSource::joint;
+  /// Use the field file's true theta and v for prediction and reconstruction (an upper bound on
+  /// what identification can give); the estimates are still computed and recorded.
+  bool known_params = false;
+  int identify_after = 60;                    ///< joint-RLS samples (steps at rest) before v_hat counts as identified
+  int refine_every = 25;                      ///< steps between identification refreshes
+  int steps = -1;                             ///< T_max; -1: the field file's steps
+  int save_every = 10;                        ///< keep every N-th reconstructed frame (0: none)
+
+  void validate(const char* where) const;
+};
+
+/// Everything an episode produced, one entry per step k = 0..K-1.
+struct EpisodeRecord {
+  std::string planner;
+  Cell start;
+  std::uint64_t seed = 0;
+  std::vector<Cell> centre;
+  std::vector<int> action;                     ///< action taken at k (-1 at the last step)
+  std::vector<std::array<double, 4>> measurements;
+  std::vector<CooperativeKF::Vec> filter_state;   ///< [z_c, dz/dx, dz/dy, Hxx, Hxy, Hyy]
+  std::vector<CooperativeKF::Vec> filter_var;     ///< diagonal of P
+  std::vector<double> theta_source, theta_joint, theta_used;
+  std::vector<Vec2> v_joint, v_used;
+  std::vector<double> e_map, field_mass;       ///< e_M(k) and sum |z(k)|
+  std::vector<int> saved_k;
+  std::vector<Frame> saved_frames;
+  int identified_at = -1;                      ///< step at which v_hat was identified (-1: never)
+  std::string end_reason;                      ///< "t_max" or "left_domain"
+  double seconds_solver = 0, seconds_filter = 0, seconds_error = 0, seconds_planner = 0;
+
+  int steps() const { return static_cast<int>(centre.size()); }
+};
+
+/// Runs one episode from start; throws ParameterError when the formation does not fit there.
+EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& params, Planner& planner, Cell start,
+                          std::uint64_t seed);
+
+/// n reproducible random starts where the whole formation is on the grid.
+std::vector<Cell> random_starts(const Grid& grid, const FormationParams& f, int n, std::uint64_t seed);
+
+/// A per-episode seed derived from a run seed and an index (splitmix64).
+std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t index);
+
+}  // namespace adfield

@@ -1,0 +1,132 @@
+#include "episode/episode_file.hpp"
+
+#include <cmath>
+
+#include "common/errors.hpp"
+#include "io/h5.hpp"
+
+namespace adfield {
+
+namespace {
+const char* view_scope_name(ViewScopeMode m) { return m == ViewScopeMode::oracle ? "oracle" : "estimate"; }
+const char* theta_from_name(ThetaSource s) { return s == ThetaSource::source ? "source" : "joint"; }
+}  // namespace
+
+void write_episode_file(const std::string& path, const EpisodeRecord& rec, const EpisodeParams& params,
+                        const EpisodeMeta& meta) {
+  io::OutFile out(path, kEpisodeSchema, kEpisodeSchemaVersion, meta.tool);
+  H5::Group& root = out.root();
+  const hsize_t K = static_cast<hsize_t>(rec.steps());
+  io::set_attr(root, "planner", rec.planner);
+  io::set_attr(root, "field_path", meta.field_path);
+  io::set_attr(root, "field_name", meta.field_name);
+  io::set_attr(root, "field_id", meta.field_id);
+  io::set_attr(root, "field_theta", meta.field_params.theta);
+  io::set_attr(root, "field_v", std::vector<double>{meta.field_params.v.x(), meta.field_params.v.y()});
+  io::set_attr(root, "rows", meta.grid.rows);
+  io::set_attr(root, "cols", meta.grid.cols);
+  io::set_attr(root, "dx", meta.grid.dx);
+  io::set_attr(root, "ts", meta.ts);
+  io::set_attr(root, "start", std::vector<double>{double(rec.start.row), double(rec.start.col)});
+  io::set_attr(root, "seed", static_cast<long long>(rec.seed));
+  io::set_attr(root, "sigma", params.sigma);
+  io::set_attr(root, "h_cells", params.formation.h_cells);
+  io::set_attr(root, "view_scope", view_scope_name(params.view_scope));
+  io::set_attr(root, "theta_from", theta_from_name(params.theta_from));
+  io::set_attr(root, "identify_after", params.identify_after);
+  io::set_attr(root, "known_params", params.known_params ? 1 : 0);
+  io::set_attr(root, "identified_at", rec.identified_at);
+  io::set_attr(root, "steps", static_cast<long long>(K));
+  io::set_attr(root, "end_reason", rec.end_reason);
+  io::set_attr(root, "options", meta.options);
+
+  std::vector<long long> k(K), centre(2 * K), robots(8 * K), action(K);
+  std::vector<double> meas(4 * K), state(6 * K), var(6 * K), v_joint(2 * K), v_used(2 * K), e_norm(K);
+  for (hsize_t i = 0; i < K; ++i) {
+    k[i] = static_cast<long long>(i);
+    centre[2 * i] = rec.centre[i].row;
+    centre[2 * i + 1] = rec.centre[i].col;
+    const auto cells = robot_cells(params.formation, rec.centre[i]);
+    for (int r = 0; r < 4; ++r) {
+      robots[8 * i + 2 * r] = cells[static_cast<size_t>(r)].row;
+      robots[8 * i + 2 * r + 1] = cells[static_cast<size_t>(r)].col;
+      meas[4 * i + r] = rec.measurements[i][static_cast<size_t>(r)];
+    }
+    for (int j = 0; j < 6; ++j) {
+      state[6 * i + j] = rec.filter_state[i](j);
+      var[6 * i + j] = rec.filter_var[i](j);
+    }
+    action[i] = rec.action[i];
+    v_joint[2 * i] = rec.v_joint[i].x();
+    v_joint[2 * i + 1] = rec.v_joint[i].y();
+    v_used[2 * i] = rec.v_used[i].x();
+    v_used[2 * i + 1] = rec.v_used[i].y();
+    e_norm[i] = rec.field_mass[i] > 0 ? rec.e_map[i] / rec.field_mass[i] : 0.0;
+  }
+  io::write_ints(root, "k", k.data(), {K}, "step");
+  io::write_ints(root, "centre_cells", centre.data(), {K, 2}, "cells (row, col)");
+  io::write_ints(root, "robot_cells", robots.data(), {K, 4, 2}, "cells (row, col)");
+  H5::DataSet a = io::write_ints(root, "action", action.data(), {K}, "action index");
+  io::set_attr(a, "names", "0 stay, 1 up, 2 down, 3 left, 4 right, 5 up_left, 6 up_right, 7 down_left, 8 down_right; -1 none");
+  io::write_doubles(root, "measurements", meas.data(), {K, 4}, "concentration");
+  H5::DataSet s = io::write_doubles(root, "filter_state", state.data(), {K, 6},
+                                    "concentration, concentration/length (x2), concentration/length^2 (x3)");
+  io::set_attr(s, "columns", "z_c,dz_dx,dz_dy,d2z_dx2,d2z_dxdy,d2z_dy2");
+  io::write_doubles(root, "filter_var", var.data(), {K, 6}, "square of filter_state units");
+  io::write_doubles(root, "theta_source", rec.theta_source.data(), {K}, "length^2/time");
+  io::write_doubles(root, "theta_joint", rec.theta_joint.data(), {K}, "length^2/time");
+  io::write_doubles(root, "theta_used", rec.theta_used.data(), {K}, "length^2/time");
+  io::write_doubles(root, "v_joint", v_joint.data(), {K, 2}, "length/time");
+  io::write_doubles(root, "v_used", v_used.data(), {K, 2}, "length/time");
+  io::write_doubles(root, "e_map", rec.e_map.data(), {K}, "concentration (sum over cells)");
+  io::write_doubles(root, "e_map_norm", e_norm.data(), {K}, "1");
+  io::write_doubles(root, "field_mass", rec.field_mass.data(), {K}, "concentration (sum over cells)");
+  const hsize_t n = rec.saved_k.size();
+  std::vector<long long> rk(rec.saved_k.begin(), rec.saved_k.end());
+  io::write_ints(root, "recon_k", rk.data(), {n}, "step");
+  H5::DataSet rf = io::create_frames(root, "recon", n, static_cast<hsize_t>(meta.grid.rows),
+                                     static_cast<hsize_t>(meta.grid.cols), "concentration");
+  for (hsize_t i = 0; i < n; ++i)
+    io::write_frame(rf, i, rec.saved_frames[i].data(), static_cast<hsize_t>(meta.grid.rows),
+                    static_cast<hsize_t>(meta.grid.cols));
+  out.commit();
+}
+
+EpisodeSummary read_episode_summary(const std::string& path) {
+  io::InFile in(path, kEpisodeSchema, kEpisodeSchemaVersion);
+  EpisodeSummary s;
+  s.path = path;
+  s.planner = in.attr_string("planner");
+  s.field_name = in.attr_string("field_name");
+  s.field_id = in.attr_string("field_id");
+  s.end_reason = in.attr_string("end_reason");
+  s.true_theta = in.attr_double("field_theta");
+  const auto v = in.attr_doubles("field_v");
+  const auto st = in.attr_doubles("start");
+  if (v.size() != 2 || st.size() != 2) throw InputError(path + ": attributes 'field_v' and 'start' must hold 2 values");
+  s.true_v = Vec2(v[0], v[1]);
+  s.start = Cell{static_cast<int>(st[0]), static_cast<int>(st[1])};
+  s.identified_at = static_cast<int>(in.attr_int("identified_at"));
+  std::vector<hsize_t> dims;
+  s.e_map = in.read_doubles("e_map", dims, 1);
+  s.e_map_norm = in.read_doubles("e_map_norm", dims, 1);
+  s.steps = static_cast<int>(s.e_map.size());
+  if (s.steps == 0) throw InputError(path + ": episode has no steps");
+  if (s.e_map_norm.size() != s.e_map.size()) throw InputError(path + ": 'e_map' and 'e_map_norm' differ in length");
+  const auto last = [&](const char* name) {
+    const std::vector<double> x = in.read_doubles(name, dims);
+    if (x.empty()) throw InputError(path + ": dataset '" + std::string(name) + "' is empty");
+    return x;
+  };
+  s.theta_source = last("theta_source").back();
+  s.theta_joint = last("theta_joint").back();
+  s.theta_used = last("theta_used").back();
+  const auto vj = last("v_joint"), vu = last("v_used");
+  s.v_joint = Vec2(vj[vj.size() - 2], vj.back());
+  s.v_used = Vec2(vu[vu.size() - 2], vu.back());
+  for (double e : s.e_map)
+    if (!std::isfinite(e)) throw InputError(path + ": 'e_map' holds NaN or Inf");
+  return s;
+}
+
+}  // namespace adfield

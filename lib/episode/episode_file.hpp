@@ -1,0 +1,45 @@
+#pragma once
+// Episode files (schema "adfield.episode", layout in docs/hdf5.md).
+#include <string>
+#include <vector>
+
+#include "episode/episode.hpp"
+#include "io/field_file.hpp"
+
+namespace adfield {
+
+inline constexpr const char* kEpisodeSchema = "adfield.episode";
+inline constexpr int kEpisodeSchemaVersion = 1;
+
+/// What produced an episode, stored as root attributes.
+struct EpisodeMeta {
+  std::string tool = "episode-run";
+  std::string field_path;
+  std::string field_name;
+  std::string field_id;  ///< identifies the true field (io::field_id)
+  FieldParams field_params;
+  Grid grid;
+  double ts = 0.1;
+  std::string options;   ///< the command line / options that produced it, as text
+};
+
+void write_episode_file(const std::string& path, const EpisodeRecord& rec, const EpisodeParams& params,
+                        const EpisodeMeta& meta);
+
+/// What recon-eval needs from an episode file.
+struct EpisodeSummary {
+  std::string path, planner, field_name, field_id, end_reason;
+  Cell start;
+  int steps = 0;
+  double true_theta = 0;
+  Vec2 true_v = Vec2::Zero();
+  std::vector<double> e_map, e_map_norm;
+  double theta_source = 0, theta_joint = 0, theta_used = 0;
+  Vec2 v_joint = Vec2::Zero(), v_used = Vec2::Zero();
+  int identified_at = -1;
+};
+
+/// Reads and checks an episode file; InputError names the file and the problem.
+EpisodeSummary read_episode_summary(const std::string& path);
+
+}  // namespace adfield

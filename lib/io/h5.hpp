@@ -1,0 +1,93 @@
+#pragma once
+// The HDF5 layer every tool uses (layout in docs/hdf5.md).
+//  * OutFile writes to a temporary file beside the target and renames it on commit(): a failed or
+//    interrupted run never leaves a half-written file under the requested name.
+//  * InFile opens a file and checks its root `schema` attribute, naming the file in every error.
+//  * Object modification times are not recorded, so the same content gives the same bytes.
+#include <H5Cpp.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace adfield::io {
+
+/// Removes registered temporary outputs on SIGINT/SIGTERM and exits 130/143. Call once in main.
+void install_interrupt_cleanup();
+
+class OutFile {
+ public:
+  /// Creates a temporary file next to `path` with root attributes schema, schema_version, tool
+  /// and tool_version. Throws OutputError when the directory is missing or not writable.
+  OutFile(const std::string& path, const std::string& schema, int schema_version, const std::string& tool);
+  ~OutFile();
+  OutFile(const OutFile&) = delete;
+  OutFile& operator=(const OutFile&) = delete;
+
+  H5::Group& root() { return *root_; }
+  const std::string& path() const { return path_; }
+  /// Flushes, closes and renames the temporary file to path(). Throws OutputError on failure.
+  void commit();
+
+ private:
+  std::string path_;
+  std::string tmp_;
+  std::unique_ptr<H5::H5File> file_;
+  std::unique_ptr<H5::Group> root_;
+  bool committed_ = false;
+  int slot_guard_ = -1;
+};
+
+class InFile {
+ public:
+  /// Opens an existing file. When `schema` is non-empty the root attribute must name it and its
+  /// schema_version must be <= max_version; otherwise InputError names the file and the mismatch.
+  InFile(const std::string& path, const std::string& schema = "", int max_version = 1);
+
+  H5::Group& root() { return *root_; }
+  const std::string& path() const { return path_; }
+  bool has_attr(const std::string& name) const;
+  bool has_dataset(const std::string& name) const;
+  std::string attr_string(const std::string& name) const;
+  double attr_double(const std::string& name) const;
+  long long attr_int(const std::string& name) const;
+  std::vector<double> attr_doubles(const std::string& name) const;
+
+  /// Reads a whole numeric dataset as doubles; dims receives its shape. Throws InputError when
+  /// it is missing, not numeric, or its rank differs from `rank` (when rank > 0).
+  std::vector<double> read_doubles(const std::string& name, std::vector<hsize_t>& dims, int rank = 0) const;
+  std::vector<long long> read_ints(const std::string& name, std::vector<hsize_t>& dims, int rank = 0) const;
+  /// Reads frame k of a [K][rows][cols] dataset into out (rows*cols doubles).
+  void read_frame(const std::string& name, hsize_t k, std::vector<double>& out) const;
+
+ private:
+  std::string path_;
+  std::unique_ptr<H5::H5File> file_;
+  std::unique_ptr<H5::Group> root_;
+};
+
+// Attribute helpers (scalar string, double, integer, and a 1-D double array).
+void set_attr(H5::H5Object& obj, const std::string& name, const std::string& value);
+void set_attr(H5::H5Object& obj, const std::string& name, const char* value);
+void set_attr(H5::H5Object& obj, const std::string& name, double value);
+void set_attr(H5::H5Object& obj, const std::string& name, long long value);
+void set_attr(H5::H5Object& obj, const std::string& name, int value);
+void set_attr(H5::H5Object& obj, const std::string& name, const std::vector<double>& value);
+
+/// Writes a dataset of doubles with the given shape and a `units` attribute. Datasets of rank 3
+/// are chunked one frame per chunk; everything larger than a few KiB is gzip-compressed.
+H5::DataSet write_doubles(H5::Group& g, const std::string& name, const double* data, const std::vector<hsize_t>& dims,
+                          const std::string& units);
+H5::DataSet write_ints(H5::Group& g, const std::string& name, const long long* data, const std::vector<hsize_t>& dims,
+                       const std::string& units);
+
+/// Creates a [frames][rows][cols] double dataset to be filled frame by frame with write_frame().
+H5::DataSet create_frames(H5::Group& g, const std::string& name, hsize_t frames, hsize_t rows, hsize_t cols,
+                          const std::string& units);
+void write_frame(H5::DataSet& ds, hsize_t k, const double* data, hsize_t rows, hsize_t cols);
+
+/// Parses "FILE:DATASET" (the last ':' separates them) and reads a 2-D numeric dataset.
+/// Throws InputError when the file, the dataset or its rank is wrong, or it holds NaN/Inf.
+std::vector<double> read_2d_dataset(const std::string& spec, hsize_t& rows, hsize_t& cols);
+
+}  // namespace adfield::io

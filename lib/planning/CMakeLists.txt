@@ -1,0 +1,3 @@
+add_library(adfield_planning STATIC planner.cpp)
+add_library(adfield::planning ALIAS adfield_planning)
+target_link_libraries(adfield_planning PUBLIC adfield::estimation)

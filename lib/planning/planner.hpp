@@ -1,0 +1,77 @@
+#pragma once
+// Planners choose one of the nine actions per step from what the formation knows: the filter's
+// estimate at the centre and where the centre is. The baselines need no network.
+#include <cstdint>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "estimation/kalman.hpp"
+#include "sensing/formation.hpp"
+
+namespace adfield {
+
+struct PlannerInput {
+  int k;
+  Cell centre;
+  const CooperativeKF& filter;
+  const Grid& grid;
+  const FormationParams& formation;
+};
+
+class Planner {
+ public:
+  virtual ~Planner() = default;
+  /// The action for step k (0..8, see Action).
+  virtual int act(const PlannerInput& in) = 0;
+  virtual std::string name() const = 0;
+};
+
+/// Actions that keep every robot on the grid.
+std::vector<int> valid_actions(const Grid& g, const FormationParams& f, Cell centre);
+/// Moves one cell per axis towards goal (8-connected).
+int step_towards(Cell from, Cell goal);
+
+/// Boustrophedon sweep: lanes along the columns, lane spacing = view-scope width (2h+1), turning
+/// at the formation's reachable edges and reversing at the last lane.
+class LawnmowerPlanner : public Planner {
+ public:
+  int act(const PlannerInput& in) override;
+  std::string name() const override { return "lawnmower"; }
+
+ private:
+  bool started_ = false;
+  bool crossing_ = false;
+  int lane_ = 0, side_ = 0, row_dir_ = 1;
+};
+
+/// Greedy ascent: the valid action whose direction best matches the filter's gradient; stays
+/// when the gradient is below min_gradient.
+class GradientPlanner : public Planner {
+ public:
+  explicit GradientPlanner(double min_gradient = 1e-3) : min_gradient_(min_gradient) {}
+  int act(const PlannerInput& in) override;
+  std::string name() const override { return "gradient"; }
+
+ private:
+  double min_gradient_;
+};
+
+/// Seeded random walk over the valid actions.
+class RandomPlanner : public Planner {
+ public:
+  explicit RandomPlanner(std::uint64_t seed) : rng_(seed) {}
+  int act(const PlannerInput& in) override;
+  std::string name() const override { return "random"; }
+
+ private:
+  std::mt19937_64 rng_;
+};
+
+/// Names accepted by make_planner.
+const std::vector<std::string>& baseline_planner_names();
+/// Builds a baseline planner by name; throws UsageError listing the known names.
+std::unique_ptr<Planner> make_baseline_planner(const std::string& name, std::uint64_t seed);
+
+}  // namespace adfield

@@ -1,0 +1,60 @@
+#include "sensing/formation.hpp"
+
+#include <string>
+
+#include "common/errors.hpp"
+
+namespace adfield {
+
+namespace {
+constexpr Cell kDelta[kNumActions] = {{0, 0}, {-1, 0}, {1, 0}, {0, -1}, {0, 1}, {-1, -1}, {-1, 1}, {1, -1}, {1, 1}};
+constexpr const char* kNames[kNumActions] = {"stay",    "up",       "down",      "left",      "right",
+                                             "up_left", "up_right", "down_left", "down_right"};
+}  // namespace
+
+Cell action_delta(int action) {
+  if (action < 0 || action >= kNumActions) throw ParameterError("action_delta: no action " + std::to_string(action));
+  return kDelta[action];
+}
+
+const char* action_name(int action) {
+  if (action < 0 || action >= kNumActions) return "none";
+  return kNames[action];
+}
+
+void FormationParams::validate(const char* where) const {
+  if (h_cells < 1) throw ParameterError(std::string(where) + ": formation h must be >= 1 cell (got " + std::to_string(h_cells) + ")");
+}
+
+std::array<Cell, 4> robot_cells(const FormationParams& f, Cell c) {
+  const int h = f.h_cells;
+  return {Cell{c.row - h, c.col - h}, Cell{c.row - h, c.col + h}, Cell{c.row + h, c.col - h}, Cell{c.row + h, c.col + h}};
+}
+
+std::array<Vec2, 4> robot_offsets(const FormationParams& f, double dx) {
+  const double a = f.h_cells * dx;
+  return {Vec2(-a, -a), Vec2(-a, a), Vec2(a, -a), Vec2(a, a)};
+}
+
+bool formation_inside(const Grid& g, const FormationParams& f, Cell c) {
+  const int h = f.h_cells;
+  return c.row - h >= 0 && c.row + h < g.rows && c.col - h >= 0 && c.col + h < g.cols;
+}
+
+Sensor::Sensor(double sigma, std::uint64_t seed) : sigma_(sigma), rng_(seed), normal_(0.0, 1.0) {
+  require_finite_nonnegative("Sensor", "sigma", sigma);
+}
+
+std::array<double, 4> Sensor::measure(const Eigen::Ref<const Frame>& z, const std::array<Cell, 4>& robots) {
+  std::array<double, 4> p{};
+  for (int i = 0; i < 4; ++i) {
+    const Cell& r = robots[static_cast<size_t>(i)];
+    if (r.row < 0 || r.row >= z.rows() || r.col < 0 || r.col >= z.cols())
+      throw ParameterError("Sensor::measure: robot " + std::to_string(i) + " at cell (" + std::to_string(r.row) + ", " +
+                           std::to_string(r.col) + ") is outside the grid");
+    p[static_cast<size_t>(i)] = z(r.row, r.col) + sigma_ * normal_(rng_);
+  }
+  return p;
+}
+
+}  // namespace adfield

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Installs from Debian everything adfield's build, tests and figures need.
+# Idempotent: returns in well under a second when all packages are present.
+# Reports which BLAS implementation libtorch will load through libblas.so.3.
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake pkg-config
+  libeigen3-dev libcli11-dev libtomlplusplus-dev libhdf5-dev hdf5-tools libspdlog-dev catch2
+  libtorch-dev libopenblas0-pthread libopenblas-pthread-dev
+  python3 python3-h5py python3-matplotlib python3-numpy
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup-deps: installing ${missing[*]}" >&2
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >&2
+fi
+
+# libtorch links the generic libblas.so.3; the alternatives system decides which
+# implementation that is. The reference BLAS is several times slower, so prefer OpenBLAS.
+arch_dir="/usr/lib/$(dpkg-architecture -qDEB_HOST_MULTIARCH 2>/dev/null || echo x86_64-linux-gnu)"
+blas_link="$arch_dir/libblas.so.3"
+openblas_blas=$(ls "$arch_dir"/openblas-pthread/libblas.so.3 2>/dev/null || true)
+if [ -n "$openblas_blas" ]; then
+  current=$(readlink -f "$blas_link" 2>/dev/null || true)
+  if [ "$current" != "$(readlink -f "$openblas_blas")" ]; then
+    SUDO=""
+    [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+    $SUDO update-alternatives --set "libblas.so.3-$(basename "$arch_dir")" "$openblas_blas" >&2 || true
+  fi
+fi
+echo "setup-deps: libblas.so.3 -> $(readlink -f "$blas_link" 2>/dev/null || echo 'not found')" >&2

@@ -1,0 +1,21 @@
+include(Catch)
+
+# One executable per module, mirroring lib/; tags per module, [slow] on anything over a second.
+function(adfield_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} main.cpp ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE Catch2::Catch2 ${T_LIBS})
+  target_compile_definitions(${name} PRIVATE ADFIELD_BIN_DIR="$<TARGET_FILE_DIR:adfield-gen>"
+                                               ADFIELD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  catch_discover_tests(${name} TEST_SPEC "~[slow]" PROPERTIES LABELS ${name})
+endfunction()
+
+adfield_test(test_field SOURCES field/test_solver.cpp field/test_initial.cpp field/test_config.cpp
+             LIBS adfield::field)
+adfield_test(test_sensing SOURCES sensing/test_formation.cpp LIBS adfield::sensing)
+adfield_test(test_estimation SOURCES estimation/test_kalman.cpp estimation/test_rls.cpp LIBS adfield::estimation)
+adfield_test(test_recon SOURCES recon/test_reconstruction.cpp LIBS adfield::recon)
+adfield_test(test_episode SOURCES episode/test_identification.cpp episode/test_episode.cpp LIBS adfield::episode)
+adfield_test(test_io SOURCES io/test_h5.cpp LIBS adfield::io)
+adfield_test(test_tools SOURCES tools/test_adfield_gen.cpp tools/run.cpp LIBS adfield::io)
+add_dependencies(test_tools adfield-gen)

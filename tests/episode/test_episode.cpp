@@ -1,0 +1,79 @@
+#include <catch2/catch.hpp>
+
+#include "common/errors.hpp"
+#include "episode/episode.hpp"
+#include "fixtures.hpp"
+
+using namespace adfield;
+
+TEST_CASE("baseline planners keep the formation inside and are reproducible", "[episode]") {
+  const FieldSeries& f = field1();
+  EpisodeParams p;
+  p.steps = 120;
+  for (const std::string& name : baseline_planner_names()) {
+    auto a = make_baseline_planner(name, 9), b = make_baseline_planner(name, 9);
+    const EpisodeRecord ra = run_episode(f, p, *a, Cell{50, 50}, 9);
+    const EpisodeRecord rb = run_episode(f, p, *b, Cell{50, 50}, 9);
+    INFO(name);
+    CHECK(ra.end_reason == "t_max");
+    CHECK(ra.steps() == 121);
+    CHECK(ra.e_map == rb.e_map);
+    for (size_t k = 0; k < ra.centre.size(); ++k) {
+      REQUIRE(formation_inside(f.grid, p.formation, ra.centre[k]));
+      if (k > 0) {
+        REQUIRE(std::abs(ra.centre[k].row - ra.centre[k - 1].row) <= 1);
+        REQUIRE(std::abs(ra.centre[k].col - ra.centre[k - 1].col) <= 1);
+      }
+    }
+  }
+  CHECK_THROWS_AS(make_baseline_planner("dijkstra", 1), UsageError);
+}
+
+TEST_CASE("the lawnmower sweeps lanes one view-scope width apart", "[episode]") {
+  const FieldSeries& f = field1();
+  EpisodeParams p;
+  LawnmowerPlanner lm;
+  const EpisodeRecord r = run_episode(f, p, lm, Cell{5, 5}, 1);
+  // From a corner it runs the first lane to the far edge, steps 11 rows, and comes back.
+  CHECK(r.centre[89] == Cell{5, 94});
+  CHECK(r.centre[100] == Cell{16, 94});
+  CHECK(r.centre[189] == Cell{16, 5});
+  CHECK(r.centre[200] == Cell{27, 5});
+}
+
+TEST_CASE("the oracle view scope with true parameters beats the estimate, which beats nothing", "[episode]") {
+  const FieldSeries& f = field1();
+  EpisodeParams est, oracle;
+  est.known_params = oracle.known_params = true;
+  oracle.view_scope = ViewScopeMode::oracle;
+  auto a = make_baseline_planner("lawnmower", 1), b = make_baseline_planner("lawnmower", 1);
+  const EpisodeRecord re = run_episode(f, est, *a, Cell{20, 20}, 3);
+  const EpisodeRecord ro = run_episode(f, oracle, *b, Cell{20, 20}, 3);
+  CHECK(ro.e_map.back() < re.e_map.back());
+  CHECK(re.e_map.back() < re.field_mass.back());  // better than z_hat = 0
+}
+
+TEST_CASE("a start where the formation does not fit is rejected", "[episode]") {
+  const FieldSeries& f = field1();
+  EpisodeParams p;
+  RandomPlanner pl(1);
+  CHECK_THROWS_WITH(run_episode(f, p, pl, Cell{3, 50}, 1), Catch::Contains("closer than h = 5"));
+  CHECK_THROWS_AS(run_episode(f, p, pl, Cell{-20, 50}, 1), ParameterError);
+  p.steps = 400;
+  CHECK_THROWS_WITH(run_episode(f, p, pl, Cell{50, 50}, 1), Catch::Contains("exceeds"));
+}
+
+TEST_CASE("random starts are reproducible and fit the formation", "[episode]") {
+  const Grid g{100, 100, 0.8};
+  const auto a = random_starts(g, FormationParams{5}, 30, 4), b = random_starts(g, FormationParams{5}, 30, 4);
+  const auto c = random_starts(g, FormationParams{5}, 30, 5);
+  CHECK(a.size() == 30);
+  bool same = true, differ = false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    same = same && a[i] == b[i];
+    differ = differ || a[i] != c[i];
+    CHECK(formation_inside(g, FormationParams{5}, a[i]));
+  }
+  CHECK(same);
+  CHECK(differ);
+}

@@ -1,0 +1,112 @@
+#include <catch2/catch.hpp>
+#include <fstream>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "common/errors.hpp"
+#include "field/initial.hpp"
+#include "io/field_file.hpp"
+#include "io/h5.hpp"
+
+using namespace adfield;
+
+namespace {
+bool exists(const std::string& p) {
+  struct stat st {};
+  return stat(p.c_str(), &st) == 0;
+}
+std::string slurp(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+FieldConfig small_config() {
+  FieldConfig c;
+  c.name = "small";
+  c.grid = {30, 40, 0.8};
+  c.steps = 12;
+  c.params = {1.0, Vec2(0.5, -0.5)};
+  c.blobs = {{15, 20, 10.0, 4, 5}};
+  return c;
+}
+}  // namespace
+
+TEST_CASE("a field file round-trips with its parameters and frames", "[io]") {
+  const std::string path = "/tmp/adfield_test_io_field.h5";
+  const FieldConfig c = small_config();
+  const Frame z0 = gaussian_blobs(c.grid, c.blobs);
+  int last = -1;
+  io::write_field_file(path, c, z0, "test", [&](int k) { last = k; });
+  CHECK(last == 12);
+  const io::FieldFile f = io::read_field_file(path);
+  CHECK(f.name == "small");
+  CHECK(f.grid.same_as(c.grid));
+  CHECK(f.steps == 12);
+  CHECK(f.params.v.y() == -0.5);
+  CHECK((f.frame(0) - z0).abs().maxCoeff() == 0.0);
+  CHECK(f.frame(12).maxCoeff() < f.frame(0).maxCoeff());
+  io::InFile in(path, io::kFieldSchema);
+  CHECK(in.attr_string("tool") == "test");
+  CHECK(in.attr_string("tool_version") == adfield::version());
+  CHECK(in.attr_string("config").find("[physics]") != std::string::npos);
+}
+
+TEST_CASE("the same content gives the same bytes", "[io]") {
+  const FieldConfig c = small_config();
+  const Frame z0 = gaussian_blobs(c.grid, c.blobs);
+  io::write_field_file("/tmp/adfield_test_det_a.h5", c, z0, "test");
+  io::write_field_file("/tmp/adfield_test_det_b.h5", c, z0, "test");
+  CHECK(slurp("/tmp/adfield_test_det_a.h5") == slurp("/tmp/adfield_test_det_b.h5"));
+}
+
+TEST_CASE("an output that fails is never left under its name", "[io]") {
+  const std::string path = "/tmp/adfield_test_atomic.h5";
+  std::remove(path.c_str());
+  {
+    io::OutFile out(path, "adfield.test", 1, "test");
+    io::set_attr(out.root(), "x", 1.0);
+    CHECK_FALSE(exists(path));  // only the temporary exists while writing
+  }                             // destroyed without commit(): as when a run fails half-way
+  CHECK_FALSE(exists(path));
+  CHECK_THROWS_AS(io::OutFile("/nonexistent-dir/x.h5", "adfield.test", 1, "test"), OutputError);
+  {
+    io::OutFile out(path, "adfield.test", 1, "test");
+    out.commit();
+  }
+  CHECK(exists(path));
+}
+
+TEST_CASE("reading checks the schema and names it", "[io]") {
+  const std::string path = "/tmp/adfield_test_schema.h5";
+  {
+    io::OutFile out(path, "adfield.other", 1, "test");
+    out.commit();
+  }
+  CHECK_THROWS_WITH(io::read_field_file(path),
+                    Catch::Contains("schema is 'adfield.other', expected 'adfield.field'"));
+  CHECK_THROWS_WITH(io::InFile(path, "adfield.other", 0), Catch::Contains("schema_version"));
+  std::ofstream("/tmp/adfield_test_garbage.h5") << "not hdf5 at all";
+  CHECK_THROWS_WITH(io::read_field_file("/tmp/adfield_test_garbage.h5"), Catch::Contains("not an HDF5 file"));
+  CHECK_THROWS_AS(io::read_field_file("/tmp/adfield_does_not_exist.h5"), InputError);
+}
+
+TEST_CASE("read_2d_dataset reads any 2-D dataset and rejects the rest", "[io]") {
+  const std::string path = "/tmp/adfield_test_2d.h5";
+  {
+    io::OutFile out(path, "anything", 1, "test");
+    const std::vector<double> a = {1, 2, 3, 4, 5, 6};
+    io::write_doubles(out.root(), "a", a.data(), {2, 3}, "1");
+    io::write_doubles(out.root(), "v", a.data(), {6}, "1");
+    const std::vector<double> bad = {1, NAN, 3, 4};
+    io::write_doubles(out.root(), "bad", bad.data(), {2, 2}, "1");
+    out.commit();
+  }
+  hsize_t r = 0, c = 0;
+  const auto v = io::read_2d_dataset(path + ":a", r, c);
+  CHECK(r == 2);
+  CHECK(c == 3);
+  CHECK(v[5] == 6);
+  CHECK_THROWS_WITH(io::read_2d_dataset(path + ":v", r, c), Catch::Contains("not 2-D"));
+  CHECK_THROWS_WITH(io::read_2d_dataset(path + ":missing", r, c), Catch::Contains("'missing' is missing"));
+  CHECK_THROWS_WITH(io::read_2d_dataset(path + ":bad", r, c), Catch::Contains("NaN"));
+  CHECK_THROWS_WITH(io::read_2d_dataset(path, r, c), Catch::Contains("FILE:DATASET"));
+}

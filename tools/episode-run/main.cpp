@@ -1,0 +1,150 @@
+// episode-run: run a planner over a field from one or many starts; write one episode file each.
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <chrono>
+#include <mutex>
+#include <thread>
+
+#include "cli/tool.hpp"
+#include "common/errors.hpp"
+#include "episode/episode.hpp"
+#include "episode/episode_file.hpp"
+#include "io/field_file.hpp"
+#include "io/h5.hpp"
+
+using namespace adfield;
+
+namespace {
+
+std::string numbered(const std::string& out, int i) {
+  const auto dot = out.rfind(".h5");
+  const std::string stem = dot != std::string::npos && dot + 3 == out.size() ? out.substr(0, dot) : out;
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "-%03d.h5", i);
+  return stem + buf;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Run the formation over a true field with a planner from one start (--start) or many random starts\n"
+      "(--starts N --seed S): measure, filter, identify theta and v, reconstruct, and write one episode file per\n"
+      "start (docs/hdf5.md). With --starts N, OUT.h5 becomes OUT-000.h5 ... OUT-<N-1>.h5."};
+  cli::init_app(app, "episode-run");
+  app.set_config("--config", "", "read options from a TOML/INI file (keys are the long option names)");
+  std::string field_path, out_path, start_text, planner = "lawnmower", view_scope = "estimate", theta_from = "joint";
+  int starts = 0, threads = 2;
+  std::uint64_t seed = 1;
+  bool quiet = false;
+  EpisodeParams p;
+  app.add_option("-f,--field", field_path, "true field file (adfield-gen output)")->required();
+  app.add_option("-o,--out", out_path, "output episode file (.h5)")->required();
+  app.add_option("--planner", planner, "lawnmower | gradient | random")->capture_default_str();
+  auto* o_start = app.add_option("--start", start_text, "start centre ROW,COL in cells");
+  auto* o_starts = app.add_option("--starts", starts, "number of random starts (reproducible with --seed)");
+  o_start->excludes(o_starts);
+  app.add_option("--seed", seed, "seed for starts, noise and the random planner")->capture_default_str();
+  app.add_option("--steps", p.steps, "T_max (default: the field file's steps)");
+  app.add_option("--sigma", p.sigma, "measurement noise std")->capture_default_str()->group("sensing");
+  app.add_option("--h", p.formation.h_cells, "formation half side, cells")->capture_default_str()->group("sensing");
+  app.add_option("--view-scope", view_scope, "estimate (from the measurements and the filter) | oracle (true values)")
+      ->capture_default_str()
+      ->group("sensing");
+  app.add_option("--theta-from", theta_from, "joint ([theta,vx,vy] RLS) | source (thesis eq. 8 RLS)")
+      ->capture_default_str()
+      ->group("estimation");
+  app.add_flag("--known-params", p.known_params, "use the field's true theta and v instead of the estimates")
+      ->group("estimation");
+  app.add_option("--identify-after", p.identify_after, "joint-RLS updates before v counts as identified")
+      ->capture_default_str()
+      ->group("estimation");
+  app.add_option("--save-every", p.save_every, "keep every N-th reconstructed frame (0: none)")
+      ->capture_default_str()
+      ->group("output");
+  app.add_option("--threads", threads, "episodes run in parallel")->capture_default_str();
+  app.add_flag("-q,--quiet", quiet, "no progress messages");
+
+  return cli::run(app, argc, argv, [&] {
+    cli::setup_logging("episode-run", quiet);
+    io::install_interrupt_cleanup();
+    if (view_scope == "oracle")
+      p.view_scope = ViewScopeMode::oracle;
+    else if (view_scope != "estimate")
+      throw UsageError("--view-scope: expected estimate or oracle (got '" + view_scope + "')");
+    if (theta_from == "source")
+      p.theta_from = ThetaSource::source;
+    else if (theta_from != "joint")
+      throw UsageError("--theta-from: expected joint or source (got '" + theta_from + "')");
+    if (threads < 1) throw UsageError("--threads: must be >= 1");
+    make_baseline_planner(planner, 0);  // rejects an unknown name before any work
+    p.validate("episode-run");
+    if (!o_start->count() && !o_starts->count()) throw UsageError("give --start ROW,COL or --starts N");
+    if (o_starts->count() && starts < 1) throw UsageError("--starts: must be >= 1");
+
+    const io::FieldFile field = io::read_field_file(field_path);
+    std::vector<Cell> cells;
+    if (o_start->count()) {
+      double r = 0, c = 0;
+      cli::parse_pair("--start", start_text, r, c);
+      if (r != std::floor(r) || c != std::floor(c)) throw UsageError("--start: ROW,COL must be whole cells");
+      cells.push_back(Cell{static_cast<int>(r), static_cast<int>(c)});
+      if (!formation_inside(field.grid, p.formation, cells[0]))
+        throw ParameterError("--start " + start_text + ": outside the domain or closer than h = " +
+                             std::to_string(p.formation.h_cells) + " cells to the edge (valid rows " +
+                             std::to_string(p.formation.h_cells) + ".." +
+                             std::to_string(field.grid.rows - 1 - p.formation.h_cells) + ", cols " +
+                             std::to_string(p.formation.h_cells) + ".." +
+                             std::to_string(field.grid.cols - 1 - p.formation.h_cells) + ")");
+    } else {
+      cells = random_starts(field.grid, p.formation, starts, seed);
+    }
+    if (p.steps > field.steps)
+      throw ParameterError("--steps " + std::to_string(p.steps) + " exceeds the field file's " + std::to_string(field.steps));
+    // Fail on an unwritable destination before running anything.
+    { io::OutFile probe(cells.size() == 1 ? out_path : numbered(out_path, 0), "adfield.probe", 1, "episode-run"); }
+
+    EpisodeMeta meta;
+    meta.field_path = field_path;
+    meta.field_name = field.name;
+    meta.field_id = io::field_id(field);
+    meta.field_params = field.params;
+    meta.grid = field.grid;
+    meta.ts = field.ts;
+    for (int i = 0; i < argc; ++i) meta.options += (i ? " " : "") + std::string(argv[i]);
+
+    const int n = static_cast<int>(cells.size());
+    std::atomic<int> next{0}, done{0};
+    std::mutex mu;
+    std::string first_error;
+    ExitCode first_code = ExitCode::ok;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto worker = [&] {
+      for (int i = next++; i < n; i = next++) {
+        try {
+          const std::uint64_t s = derive_seed(seed, static_cast<std::uint64_t>(i));
+          auto pl = make_baseline_planner(planner, s);
+          const EpisodeRecord rec = run_episode(field, p, *pl, cells[static_cast<size_t>(i)], s);
+          write_episode_file(n == 1 ? out_path : numbered(out_path, i), rec, p, meta);
+          const int d = ++done;
+          std::lock_guard<std::mutex> lock(mu);
+          if (n > 1 && (d % 10 == 0 || d == n))
+            spdlog::info("{}/{} episodes, {:.2f} s", d, n,
+                         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        } catch (const Error& e) {
+          std::lock_guard<std::mutex> lock(mu);
+          if (first_error.empty()) first_error = e.what(), first_code = e.code();
+          next = n;
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 0; t < std::min(threads, n); ++t) pool.emplace_back(worker);
+    for (auto& t : pool) t.join();
+    if (!first_error.empty()) throw Error(first_code, first_error);
+    if (n == 1) spdlog::info("wrote {}", out_path);
+    else spdlog::info("wrote {} ... {}", numbered(out_path, 0), numbered(out_path, n - 1));
+    return 0;
+  });
+}
