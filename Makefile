@@ -9,7 +9,7 @@ DATA    ?= data
 FIELDS  := field-1 field-2 field-3 test-field-1 test-field-2
 SEED    ?= 1
 
-.PHONY: all setup build test test-asan test-slow demo fields bench bench-field clean
+.PHONY: all setup build test test-asan test-slow demo fields episodes bench bench-field bench-episode clean
 
 all: build
 
@@ -35,9 +35,26 @@ test-asan: setup
 	cmake --build $(ASAN) -j $(JOBS)
 	cd $(ASAN) && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j $(JOBS)
 
-# The main job on built-in defaults: the five fields and their pictures under data/.
-demo: fields
+PLANNERS := lawnmower gradient random
+STARTS  ?= 30
+
+# The main job on built-in defaults: the five fields and their pictures, then the baseline
+# planners from 30 random starts of field-1, evaluated, with figures, all under data/.
+demo: fields episodes
 	@echo "demo: outputs in $(DATA)/"
+
+episodes: build fields
+	@mkdir -p $(DATA)/episodes
+	@for p in $(PLANNERS); do \
+	  $(BIN)/episode-run -q -f $(DATA)/fields/field-1.h5 --planner $$p --starts $(STARTS) --seed $(SEED) \
+	    --save-every 50 -o $(DATA)/episodes/$$p.h5 || exit 1; \
+	  $(BIN)/recon-eval -q $(DATA)/episodes/$$p-*.h5 --out-h5 $(DATA)/episodes/$$p-metrics.h5 \
+	    --out-csv $(DATA)/episodes/$$p-metrics.csv || exit 1; \
+	  $(PYTHON) scripts/plot-episode.py $(DATA)/episodes/$$p-000.h5 -o $(DATA)/episodes/$$p-000.png || exit 1; \
+	done
+	@$(PYTHON) scripts/plot-errors.py $(foreach p,$(PLANNERS),$(DATA)/episodes/$(p)-metrics.h5) --norm \
+	  -o $(DATA)/episodes/errors.png
+	@echo "episodes: $(DATA)/episodes/ (episode files, metrics, errors.png)"
 
 fields: build
 	@mkdir -p $(DATA)/fields
@@ -47,7 +64,12 @@ fields: build
 	  echo "fields: $(DATA)/fields/$$f.h5 $(DATA)/fields/$$f.png"; \
 	done
 
-bench: bench-field
+bench: bench-field bench-episode
+
+bench-episode: build
+	$(BUILD)/bench/bench-episode $(DATA)/fields/field-1.h5 || \
+	  (mkdir -p $(DATA)/fields && $(BIN)/adfield-gen -q -c configs/field-1.toml -o $(DATA)/fields/field-1.h5 && \
+	   $(BUILD)/bench/bench-episode $(DATA)/fields/field-1.h5)
 
 bench-field: build
 	$(PYTHON) bench/field/compare.py $(BUILD)/bench/bench-field
