@@ -17,5 +17,5 @@ adfield_test(test_estimation SOURCES estimation/test_kalman.cpp estimation/test_
 adfield_test(test_recon SOURCES recon/test_reconstruction.cpp LIBS adfield::recon)
 adfield_test(test_episode SOURCES episode/test_identification.cpp episode/test_episode.cpp LIBS adfield::episode)
 adfield_test(test_io SOURCES io/test_h5.cpp LIBS adfield::io)
-adfield_test(test_tools SOURCES tools/test_adfield_gen.cpp tools/run.cpp LIBS adfield::io)
-add_dependencies(test_tools adfield-gen)
+adfield_test(test_tools SOURCES tools/test_adfield_gen.cpp tools/test_episode_tools.cpp tools/run.cpp LIBS adfield::episode)
+add_dependencies(test_tools adfield-gen episode-run recon-eval)

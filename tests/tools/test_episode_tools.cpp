@@ -1,0 +1,115 @@
+#include <catch2/catch.hpp>
+#include <fstream>
+
+#include "episode/episode_file.hpp"
+#include "io/h5.hpp"
+#include "run.hpp"
+
+using namespace adfield;
+
+namespace {
+const std::string kConfigs = std::string(ADFIELD_SOURCE_DIR) + "/configs/";
+
+// A short field-1 and a short field-2 shared by the tests below.
+std::string field(const std::string& name) {
+  static const std::string d = fresh_dir("episode_fields");
+  const std::string path = d + "/" + name + ".h5";
+  if (!file_exists(path))
+    REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + name + ".toml --steps 60 -o " + path).status == 0);
+  return path;
+}
+}  // namespace
+
+TEST_CASE("episode-run writes one reproducible episode file per start", "[tools]") {
+  const std::string d = fresh_dir("episode_ok");
+  const std::string f1 = field("field-1");
+  for (const char* planner : {"lawnmower", "gradient", "random"}) {
+    INFO(planner);
+    const RunResult r = run_tool("episode-run", std::string("-q -f ") + f1 + " --planner " + planner +
+                                                   " --starts 3 --seed 7 --save-every 20 -o " + d + "/" + planner + ".h5");
+    REQUIRE(r.status == 0);
+    const EpisodeSummary s = read_episode_summary(d + "/" + planner + "-002.h5");
+    CHECK(s.planner == planner);
+    CHECK(s.field_name == "field-1");
+    CHECK(s.steps == 61);
+    CHECK(s.true_v.y() == -0.8);
+    io::InFile in(d + "/" + planner + "-002.h5", kEpisodeSchema);
+    std::vector<hsize_t> dims;
+    in.read_doubles("recon", dims, 3);
+    CHECK(dims[0] == 4);  // k = 0, 20, 40, 60
+  }
+  // Same command and seed, same bytes (the stored options include the output name, so the
+  // first run's file is moved aside).
+  const std::string cmd = "-q -f " + f1 + " --planner random --starts 2 --seed 3 -o " + d + "/a.h5";
+  REQUIRE(run_tool("episode-run", cmd).status == 0);
+  REQUIRE(std::rename((d + "/a-001.h5").c_str(), (d + "/first.h5").c_str()) == 0);
+  REQUIRE(run_tool("episode-run", cmd).status == 0);
+  CHECK(std::system(("cmp -s " + d + "/first.h5 " + d + "/a-001.h5").c_str()) == 0);
+}
+
+TEST_CASE("recon-eval prints a table, writes aggregates and checks thresholds", "[tools]") {
+  const std::string d = fresh_dir("eval_ok");
+  const std::string f1 = field("field-1");
+  REQUIRE(run_tool("episode-run", "-q -f " + f1 + " --planner lawnmower --starts 4 --seed 2 -o " + d + "/lm.h5").status == 0);
+  const RunResult r = run_tool("recon-eval", d + "/lm-*.h5 --out-h5 " + d + "/m.h5 --out-csv " + d + "/m.csv");
+  REQUIRE(r.status == 0);
+  CHECK(r.stdout_text.find("lawnmower") != std::string::npos);
+  CHECK(r.stdout_text.find("mean_final_e_M") != std::string::npos);
+  io::InFile m(d + "/m.h5", "adfield.metrics");
+  std::vector<hsize_t> dims;
+  const auto mean = m.read_doubles("e_map_mean", dims, 1);
+  const auto lo = m.read_doubles("e_map_min", dims, 1), hi = m.read_doubles("e_map_max", dims, 1);
+  REQUIRE(mean.size() == 61);
+  for (size_t k = 0; k < mean.size(); ++k) {
+    REQUIRE(lo[k] <= mean[k]);
+    REQUIRE(mean[k] <= hi[k]);
+  }
+  std::ifstream csv(d + "/m.csv");
+  std::string header;
+  std::getline(csv, header);
+  CHECK(header.rfind("k,count,e_map_mean", 0) == 0);
+  CHECK(run_tool("recon-eval", "-q " + d + "/lm-*.h5 --max-final-error 1").status == 6);
+  CHECK(run_tool("recon-eval", "-q " + d + "/lm-*.h5 --max-final-error 1e9").status == 0);
+}
+
+TEST_CASE("episode-run and recon-eval reject bad input with one line and no output", "[tools]") {
+  const std::string d = fresh_dir("episode_bad");
+  const std::string f1 = field("field-1"), f2 = field("field-2");
+  std::ofstream(d + "/junk.h5") << "junk";
+  struct Case {
+    std::string tool, args;
+    int status;
+    std::string says;
+  };
+  const Case cases[] = {
+      {"episode-run", "-f " + d + "/junk.h5 --start 50,50", 3, "not an HDF5 file"},
+      {"episode-run", "-f " + d + "/none.h5 --start 50,50", 3, "none.h5"},
+      {"episode-run", "-f " + f1 + " --start 3,50", 4, "closer than h = 5"},
+      {"episode-run", "-f " + f1 + " --start 500,50", 4, "outside the domain"},
+      {"episode-run", "-f " + f1 + " --start 50,50 --planner astar", 2, "unknown planner 'astar'"},
+      {"episode-run", "-f " + f1 + " --start 50,50 --sigma nan", 4, "sigma"},
+      {"episode-run", "-f " + f1 + " --start 50,50 --steps 100", 4, "exceeds the field file's 60"},
+      {"episode-run", "-f " + f1, 2, "--start ROW,COL or --starts N"},
+      {"episode-run", "-f " + f1 + " --start 50", 2, "--start"},
+  };
+  for (const Case& c : cases) {
+    const RunResult r = run_tool(c.tool, c.args + " -o " + d + "/out.h5");
+    INFO(c.args << " -> " << r.stderr_text);
+    CHECK(r.status == c.status);
+    CHECK(r.stderr_text.rfind(c.tool + ": ", 0) == 0);
+    CHECK(r.stderr_text.find(c.says) != std::string::npos);
+    CHECK(std::count(r.stderr_text.begin(), r.stderr_text.end(), '\n') == 1);
+    CHECK_FALSE(file_exists(d + "/out.h5"));
+  }
+  // A field file given where an episode is expected, and mixed fields.
+  REQUIRE(run_tool("episode-run", "-q -f " + f1 + " --start 50,50 -o " + d + "/e1.h5").status == 0);
+  REQUIRE(run_tool("episode-run", "-q -f " + f2 + " --start 50,50 -o " + d + "/e2.h5").status == 0);
+  const RunResult wrong = run_tool("recon-eval", f1 + " --out-csv " + d + "/m.csv");
+  CHECK(wrong.status == 3);
+  CHECK(wrong.stderr_text.find("schema is 'adfield.field', expected 'adfield.episode'") != std::string::npos);
+  const RunResult mixed = run_tool("recon-eval", d + "/e1.h5 " + d + "/e2.h5 --out-csv " + d + "/m.csv");
+  CHECK(mixed.status == 3);
+  CHECK(mixed.stderr_text.find("--allow-mixed") != std::string::npos);
+  CHECK_FALSE(file_exists(d + "/m.csv"));
+  CHECK(run_tool("recon-eval", "-q " + d + "/e1.h5 " + d + "/e2.h5 --allow-mixed").status == 0);
+}
