@@ -43,16 +43,20 @@ std::vector<Cell> random_starts(const Grid& grid, const FormationParams& f, int 
   return out;
 }
 
+void check_start(const Grid& g, const FormationParams& f, Cell start, const std::string& what) {
+  if (formation_inside(g, f, start)) return;
+  const int h = f.h_cells;
+  throw ParameterError(what + ": outside the domain or closer than h = " + std::to_string(h) +
+                       " cells to the edge (valid rows " + std::to_string(h) + ".." + std::to_string(g.rows - 1 - h) +
+                       ", cols " + std::to_string(h) + ".." + std::to_string(g.cols - 1 - h) + ")");
+}
+
 EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Planner& planner, Cell start,
                           std::uint64_t seed) {
   p.validate("run_episode");
   const Grid& g = field.grid;
-  if (!formation_inside(g, p.formation, start))
-    throw ParameterError("start (" + std::to_string(start.row) + ", " + std::to_string(start.col) +
-                         ") is outside the domain or closer than h = " + std::to_string(p.formation.h_cells) +
-                         " cells to the edge (valid rows " + std::to_string(p.formation.h_cells) + ".." +
-                         std::to_string(g.rows - 1 - p.formation.h_cells) + ", cols " +
-                         std::to_string(p.formation.h_cells) + ".." + std::to_string(g.cols - 1 - p.formation.h_cells) + ")");
+  check_start(g, p.formation, start,
+              "start (" + std::to_string(start.row) + ", " + std::to_string(start.col) + ")");
   const int T = p.steps < 0 ? field.steps : p.steps;
   if (T > field.steps)
     throw ParameterError("steps " + std::to_string(T) + " exceeds the field file's " + std::to_string(field.steps));

@@ -56,6 +56,10 @@ struct EpisodeRecord {
   int steps() const { return static_cast<int>(centre.size()); }
 };
 
+/// Throws ParameterError "<what>: outside the domain or closer than h ..." unless the formation
+/// fits at start.
+void check_start(const Grid& grid, const FormationParams& f, Cell start, const std::string& what);
+
 /// Runs one episode from start; throws ParameterError when the formation does not fit there.
 EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& params, Planner& planner, Cell start,
                           std::uint64_t seed);

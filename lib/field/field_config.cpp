@@ -57,13 +57,7 @@ void FieldConfig::validate() const {
   if (steps < 0) throw ParameterError("field config: steps must be >= 0 (got " + std::to_string(steps) + ")");
   if (blobs.empty() && initial.empty())
     throw ParameterError("field config: no initial condition: give at least one [[blob]] or --initial FILE:DATASET");
-  for (const Blob& b : blobs) {
-    require_finite("field config", "blob row", b.row);
-    require_finite("field config", "blob col", b.col);
-    require_finite("field config", "blob amplitude", b.amplitude);
-    require_finite_positive("field config", "blob sigma_row", b.sigma_row);
-    require_finite_positive("field config", "blob sigma_col", b.sigma_col);
-  }
+  for (const Blob& b : blobs) b.validate("field config");
 }
 
 FieldConfig load_field_config(const std::string& path) {

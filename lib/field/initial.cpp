@@ -8,15 +8,19 @@
 
 namespace adfield {
 
+void Blob::validate(const char* where) const {
+  require_finite(where, "blob row", row);
+  require_finite(where, "blob col", col);
+  require_finite(where, "blob amplitude", amplitude);
+  require_finite_positive(where, "blob sigma_row", sigma_row);
+  require_finite_positive(where, "blob sigma_col", sigma_col);
+}
+
 Frame gaussian_blobs(const Grid& grid, const std::vector<Blob>& blobs) {
   grid.validate("gaussian_blobs");
   Frame z = Frame::Zero(grid.rows, grid.cols);
   for (const Blob& b : blobs) {
-    require_finite("gaussian_blobs", "blob row", b.row);
-    require_finite("gaussian_blobs", "blob col", b.col);
-    require_finite("gaussian_blobs", "blob amplitude", b.amplitude);
-    require_finite_positive("gaussian_blobs", "blob sigma_row", b.sigma_row);
-    require_finite_positive("gaussian_blobs", "blob sigma_col", b.sigma_col);
+    b.validate("gaussian_blobs");
     for (int r = 0; r < grid.rows; ++r) {
       const double er = (r - b.row) * (r - b.row) / (2.0 * b.sigma_row * b.sigma_row);
       for (int c = 0; c < grid.cols; ++c) {

@@ -13,6 +13,9 @@ struct Blob {
   double amplitude = 0.0;
   double sigma_row = 10.0;
   double sigma_col = 14.0;
+
+  /// Throws ParameterError unless the centre and amplitude are finite and the widths > 0.
+  void validate(const char* where) const;
 };
 
 /// Sum of blobs on the grid; the boundary ring is left at zero (the Dirichlet condition).

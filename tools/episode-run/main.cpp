@@ -90,13 +90,7 @@ int main(int argc, char** argv) {
       cli::parse_pair("--start", start_text, r, c);
       if (r != std::floor(r) || c != std::floor(c)) throw UsageError("--start: ROW,COL must be whole cells");
       cells.push_back(Cell{static_cast<int>(r), static_cast<int>(c)});
-      if (!formation_inside(field.grid, p.formation, cells[0]))
-        throw ParameterError("--start " + start_text + ": outside the domain or closer than h = " +
-                             std::to_string(p.formation.h_cells) + " cells to the edge (valid rows " +
-                             std::to_string(p.formation.h_cells) + ".." +
-                             std::to_string(field.grid.rows - 1 - p.formation.h_cells) + ", cols " +
-                             std::to_string(p.formation.h_cells) + ".." +
-                             std::to_string(field.grid.cols - 1 - p.formation.h_cells) + ")");
+      check_start(field.grid, p.formation, cells[0], "--start " + start_text);
     } else {
       cells = random_starts(field.grid, p.formation, starts, seed);
     }
