@@ -67,7 +67,7 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
   rec.seed = seed;
   Sensor sensor(p.sigma, seed);
   FilterParams fp = p.filter;
-  fp.sigma = std::max(p.sigma, 1e-6);
+  fp.sigma = p.sigma;  // the filter floors R for sigma = 0
   CooperativeKF kf(fp, p.formation, g.dx);
   Reconstruction recon(g, field.ts, p.formation);
   MeasurementHistory history;

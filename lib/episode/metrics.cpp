@@ -1,12 +1,7 @@
 #include "episode/metrics.hpp"
 
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
 #include <cstdio>
-#include <cstring>
-#include <fstream>
 
 #include "common/errors.hpp"
 #include "io/h5.hpp"
@@ -72,23 +67,14 @@ void write_metrics_h5(const std::string& path, const Aggregate& a, const std::ve
 }
 
 void write_metrics_csv(const std::string& path, const Aggregate& a) {
-  const std::string tmp = path + ".tmp-" + std::to_string(getpid());
-  {
-    std::ofstream f(tmp);
-    if (!f) throw OutputError(path + ": cannot create (" + std::strerror(errno) + ")");
-    f << "k,count,e_map_mean,e_map_min,e_map_max,e_map_norm_mean,e_map_norm_min,e_map_norm_max\n";
-    char line[256];
-    for (size_t k = 0; k < a.count.size(); ++k) {
-      std::snprintf(line, sizeof line, "%zu,%d,%.6f,%.6f,%.6f,%.8f,%.8f,%.8f\n", k, a.count[k], a.e_mean[k], a.e_min[k],
-                    a.e_max[k], a.norm_mean[k], a.norm_min[k], a.norm_max[k]);
-      f << line;
-    }
-    if (!f.flush()) throw OutputError(path + ": write failed");
+  std::string text = "k,count,e_map_mean,e_map_min,e_map_max,e_map_norm_mean,e_map_norm_min,e_map_norm_max\n";
+  char line[256];
+  for (size_t k = 0; k < a.count.size(); ++k) {
+    std::snprintf(line, sizeof line, "%zu,%d,%.6f,%.6f,%.6f,%.8f,%.8f,%.8f\n", k, a.count[k], a.e_mean[k], a.e_min[k],
+                  a.e_max[k], a.norm_mean[k], a.norm_min[k], a.norm_max[k]);
+    text += line;
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw OutputError(path + ": cannot rename into place (" + std::strerror(errno) + ")");
-  }
+  io::write_text_atomic(path, text);
 }
 
 }  // namespace adfield

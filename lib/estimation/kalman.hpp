@@ -48,7 +48,6 @@ class CooperativeKF {
   Eigen::Matrix2d hessian() const;
   const Vec& state() const { return s_; }
   const Mat& covariance() const { return P_; }
-  double laplacian_variance() const { return P_(3, 3) + P_(5, 5) + 2 * P_(3, 5); }
 
  private:
   FilterParams params_;

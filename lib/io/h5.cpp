@@ -10,6 +10,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 
 #include "common/errors.hpp"
 
@@ -96,11 +97,7 @@ void install_interrupt_cleanup() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
-// ---------------------------------------------------------------------------------------------
-// OutFile
-
-OutFile::OutFile(const std::string& path, const std::string& schema, int schema_version, const std::string& tool)
-    : path_(path) {
+std::string check_output_path(const std::string& path) {
   const std::string dir = dirname_of(path);
   struct stat st {};
   if (stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
@@ -109,8 +106,31 @@ OutFile::OutFile(const std::string& path, const std::string& schema, int schema_
   const auto slash = path.find_last_of('/');
   const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
   if (base.empty()) throw OutputError(path + ": output path names a directory, not a file");
-  tmp_ = (dir == "." && slash == std::string::npos ? std::string() : dir + "/") + "." + base + ".tmp-" +
-         std::to_string(getpid());
+  return (slash == std::string::npos ? std::string() : dir + "/") + "." + base + ".tmp-" + std::to_string(getpid());
+}
+
+void write_text_atomic(const std::string& path, const std::string& text) {
+  const std::string tmp = check_output_path(path);
+  const int slot = register_temp(tmp);
+  bool ok = false;
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    ok = f && (f << text) && f.flush();
+  }
+  if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = std::strerror(errno);
+    std::remove(tmp.c_str());
+    unregister_temp(slot);
+    throw OutputError(path + ": cannot write (" + why + ")");
+  }
+  unregister_temp(slot);
+}
+
+// ---------------------------------------------------------------------------------------------
+// OutFile
+
+OutFile::OutFile(const std::string& path, const std::string& schema, int schema_version, const std::string& tool)
+    : path_(path), tmp_(check_output_path(path)) {
   try {
     H5::FileCreatPropList fcpl;
     H5Pset_obj_track_times(fcpl.getId(), 0);

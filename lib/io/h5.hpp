@@ -15,6 +15,14 @@ namespace adfield::io {
 /// Removes registered temporary outputs on SIGINT/SIGTERM and exits 130/143. Call once in main.
 void install_interrupt_cleanup();
 
+/// Checks that `path` can be created: its directory exists and is writable and it names a file.
+/// Returns the temporary name beside it that an atomic write uses. Throws OutputError.
+std::string check_output_path(const std::string& path);
+
+/// Writes text to `path` atomically (temporary file beside it, renamed on success; removed on
+/// failure or interrupt). Throws OutputError.
+void write_text_atomic(const std::string& path, const std::string& text);
+
 class OutFile {
  public:
   /// Creates a temporary file next to `path` with root attributes schema, schema_version, tool

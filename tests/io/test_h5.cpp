@@ -110,3 +110,14 @@ TEST_CASE("read_2d_dataset reads any 2-D dataset and rejects the rest", "[io]") 
   CHECK_THROWS_WITH(io::read_2d_dataset(path + ":bad", r, c), Catch::Contains("NaN"));
   CHECK_THROWS_WITH(io::read_2d_dataset(path, r, c), Catch::Contains("FILE:DATASET"));
 }
+
+TEST_CASE("text outputs are written atomically and checked like HDF5 ones", "[io]") {
+  const std::string path = "/tmp/adfield_test_text.csv";
+  std::remove(path.c_str());
+  io::write_text_atomic(path, "a,b\n1,2\n");
+  CHECK(slurp(path) == "a,b\n1,2\n");
+  CHECK_THROWS_WITH(io::write_text_atomic("/nonexistent-dir/x.csv", "x"), Catch::Contains("does not exist"));
+  CHECK_THROWS_WITH(io::check_output_path("/tmp/"), Catch::Contains("names a directory"));
+  CHECK(io::check_output_path("rel.h5") == ".rel.h5.tmp-" + std::to_string(getpid()));
+  CHECK(io::check_output_path("/tmp/x.h5") == "/tmp/.x.h5.tmp-" + std::to_string(getpid()));
+}

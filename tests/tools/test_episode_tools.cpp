@@ -112,4 +112,8 @@ TEST_CASE("episode-run and recon-eval reject bad input with one line and no outp
   CHECK(mixed.stderr_text.find("--allow-mixed") != std::string::npos);
   CHECK_FALSE(file_exists(d + "/m.csv"));
   CHECK(run_tool("recon-eval", "-q " + d + "/e1.h5 " + d + "/e2.h5 --allow-mixed").status == 0);
+  // One unwritable output means none is written.
+  const RunResult nodir = run_tool("recon-eval", "-q " + d + "/e1.h5 --out-h5 " + d + "/m.h5 --out-csv " + d + "/no/m.csv");
+  CHECK(nodir.status == 5);
+  CHECK_FALSE(file_exists(d + "/m.h5"));
 }

@@ -97,7 +97,7 @@ int main(int argc, char** argv) {
     if (p.steps > field.steps)
       throw ParameterError("--steps " + std::to_string(p.steps) + " exceeds the field file's " + std::to_string(field.steps));
     // Fail on an unwritable destination before running anything.
-    { io::OutFile probe(cells.size() == 1 ? out_path : numbered(out_path, 0), "adfield.probe", 1, "episode-run"); }
+    io::check_output_path(cells.size() == 1 ? out_path : numbered(out_path, 0));
 
     EpisodeMeta meta;
     meta.field_path = field_path;

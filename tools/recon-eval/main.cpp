@@ -39,7 +39,8 @@ int main(int argc, char** argv) {
     for (const auto& f : files) eps.push_back(read_episode_summary(f));
     check_same_field(eps, allow_mixed);
     // Validate every output location before writing any of them.
-    if (!out_h5.empty()) io::OutFile probe(out_h5, "adfield.probe", 1, "recon-eval");
+    if (!out_h5.empty()) io::check_output_path(out_h5);
+    if (!out_csv.empty()) io::check_output_path(out_csv);
     const Aggregate agg = aggregate(eps);
 
     if (!quiet)
