@@ -44,13 +44,13 @@ demo: fields episodes
 	@echo "demo: outputs in $(DATA)/"
 
 episodes: build fields
-	@mkdir -p $(DATA)/episodes
 	@for p in $(PLANNERS); do \
+	  rm -rf $(DATA)/episodes/$$p && mkdir -p $(DATA)/episodes/$$p || exit 1; \
 	  $(BIN)/episode-run -q -f $(DATA)/fields/field-1.h5 --planner $$p --starts $(STARTS) --seed $(SEED) \
-	    --save-every 50 -o $(DATA)/episodes/$$p.h5 || exit 1; \
-	  $(BIN)/recon-eval -q $(DATA)/episodes/$$p-*.h5 --out-h5 $(DATA)/episodes/$$p-metrics.h5 \
+	    --save-every 50 -o $(DATA)/episodes/$$p/ep.h5 || exit 1; \
+	  $(BIN)/recon-eval -q $(DATA)/episodes/$$p/ep-*.h5 --out-h5 $(DATA)/episodes/$$p-metrics.h5 \
 	    --out-csv $(DATA)/episodes/$$p-metrics.csv || exit 1; \
-	  $(PYTHON) scripts/plot-episode.py $(DATA)/episodes/$$p-000.h5 -o $(DATA)/episodes/$$p-000.png || exit 1; \
+	  $(PYTHON) scripts/plot-episode.py $(DATA)/episodes/$$p/ep-000.h5 -o $(DATA)/episodes/$$p-000.png || exit 1; \
 	done
 	@$(PYTHON) scripts/plot-errors.py $(foreach p,$(PLANNERS),$(DATA)/episodes/$(p)-metrics.h5) --norm \
 	  -o $(DATA)/episodes/errors.png

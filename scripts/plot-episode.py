@@ -9,12 +9,9 @@ import argparse
 import os
 import sys
 
-import h5py
-import matplotlib
+import matplotlib.patches as patches
 
-matplotlib.use("Agg")
-import matplotlib.patches as patches  # noqa: E402
-import matplotlib.pyplot as plt  # noqa: E402
+from adfield_plot import open_checked, plt, save_atomic, show_frame
 
 
 def main():
@@ -24,17 +21,8 @@ def main():
     ap.add_argument("--field")
     a = ap.parse_args()
     out = a.out or os.path.splitext(a.episode)[0] + ".png"
-    try:
-        ep = h5py.File(a.episode, "r")
-    except OSError as e:
-        sys.exit(f"plot-episode: {a.episode}: {e}")
-    if ep.attrs.get("schema") != "adfield.episode":
-        sys.exit(f"plot-episode: {a.episode}: schema is {ep.attrs.get('schema')!r}, expected 'adfield.episode'")
-    field_path = a.field or ep.attrs["field_path"]
-    try:
-        fld = h5py.File(field_path, "r")
-    except OSError as e:
-        sys.exit(f"plot-episode: {field_path}: {e} (give --field)")
+    ep = open_checked("plot-episode", a.episode, "adfield.episode")
+    fld = open_checked("plot-episode", a.field or ep.attrs["field_path"], "adfield.field")
     rk = ep["recon_k"][:]
     if len(rk) == 0:
         sys.exit(f"plot-episode: {a.episode}: no reconstructed frames saved (run episode-run with --save-every N)")
@@ -48,14 +36,10 @@ def main():
         vmax = max(zt.max(), zh.max())
         for row, (img, label) in enumerate(((zt, "true z"), (zh, "reconstructed"))):
             ax = axes[row][j]
-            im = ax.imshow(img, cmap="viridis", vmin=0, vmax=vmax)
+            show_frame(fig, ax, img, f"{label}, k = {k}", vmin=0, vmax=vmax)
             ax.plot(centre[: k + 1, 1], centre[: k + 1, 0], "w-", lw=0.8)
             r, c = centre[k]
             ax.add_patch(patches.Rectangle((c - h - 0.5, r - h - 0.5), 2 * h + 1, 2 * h + 1, fill=False, ec="r", lw=1.2))
-            ax.set_title(f"{label}, k = {k}")
-            ax.set_xlabel("col (y)")
-            ax.set_ylabel("row (x)")
-            fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
     ax = axes[0][-1]
     ax.plot(ep["k"][:], ep["e_map"][:], label="e_M(k)")
     ax.plot(ep["k"][:], ep["field_mass"][:], "--", label="sum |z| (z_hat = 0)")
@@ -70,9 +54,7 @@ def main():
     ax.set_title("normalised mapping error")
     fig.suptitle(f"{ep.attrs['planner']} on {ep.attrs['field_name']}, start {tuple(int(x) for x in ep.attrs['start'])}")
     fig.tight_layout()
-    tmp = out + ".tmp.png"
-    fig.savefig(tmp, dpi=90)
-    os.replace(tmp, out)
+    save_atomic(fig, out, dpi=90)
 
 
 if __name__ == "__main__":

@@ -6,13 +6,8 @@ usage: plot-errors.py METRICS.h5 [METRICS.h5 ...] [-o OUT.png] [--norm]
 """
 import argparse
 import os
-import sys
 
-import h5py
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from adfield_plot import open_checked, plt, save_atomic
 
 
 def main():
@@ -24,12 +19,7 @@ def main():
     key = "e_map_norm" if a.norm else "e_map"
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for path in a.metrics:
-        try:
-            f = h5py.File(path, "r")
-        except OSError as e:
-            sys.exit(f"plot-errors: {path}: {e}")
-        if f.attrs.get("schema") != "adfield.metrics":
-            sys.exit(f"plot-errors: {path}: schema is {f.attrs.get('schema')!r}, expected 'adfield.metrics'")
+        f = open_checked("plot-errors", path, "adfield.metrics")
         k = f["k"][:]
         label = f"{os.path.splitext(os.path.basename(path))[0]} (n = {int(f.attrs['episodes'])})"
         line, = ax.plot(k, f[key + "_mean"][:], label=label)
@@ -39,9 +29,7 @@ def main():
     ax.set_title("mapping error: mean and min-max over episodes")
     ax.legend()
     fig.tight_layout()
-    tmp = a.out + ".tmp.png"
-    fig.savefig(tmp, dpi=100)
-    os.replace(tmp, a.out)
+    save_atomic(fig, a.out, dpi=100)
 
 
 if __name__ == "__main__":
