@@ -131,6 +131,8 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
       rec.saved_frames.push_back(recon.estimate());
     }
 
+    const int h = p.formation.h_cells, n = p.formation.view_size();
+    rec.reward.push_back(k == 0 ? 0.0 : p.reward_a * z.block(centre.row - h, centre.col - h, n, n).sum());
     rec.centre.push_back(centre);
     rec.measurements.push_back(meas);
     rec.filter_state.push_back(kf.state());
@@ -144,6 +146,7 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
     if (k == T) {
       rec.action.push_back(-1);
       rec.end_reason = "t_max";
+      rec.reward.back() += p.r_max;
       break;
     }
     t0 = Clock::now();
@@ -154,10 +157,12 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
     const Cell next{centre.row + d.row, centre.col + d.col};
     if (!formation_inside(g, p.formation, next)) {
       rec.end_reason = "left_domain";
+      rec.reward.back() -= p.r_max;
       break;
     }
     centre = next;
   }
+  for (double r : rec.reward) rec.episode_return += r;
   return rec;
 }
 

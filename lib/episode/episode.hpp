@@ -30,6 +30,8 @@ struct EpisodeParams {
   int refine_every = 25;                      ///< steps between identification refreshes
   int steps = -1;                             ///< T_max; -1: the field file's steps
   int save_every = 10;                        ///< keep every N-th reconstructed frame (0: none)
+  double reward_a = 0.01;                     ///< the training reward, recorded for comparison:
+  double r_max = 1000.0;                      ///< a * sum_Gamma z per step, -R_max on leaving, +R_max at T_max
 
   void validate(const char* where) const;
 };
@@ -47,6 +49,8 @@ struct EpisodeRecord {
   std::vector<double> theta_source, theta_joint, theta_used;
   std::vector<Vec2> v_joint, v_used;
   std::vector<double> e_map, field_mass;       ///< e_M(k) and sum |z(k)|
+  std::vector<double> reward;                  ///< reward of the step into k (0 at k = 0; +-R_max at the end)
+  double episode_return = 0.0;
   std::vector<int> saved_k;
   std::vector<Frame> saved_frames;
   int identified_at = -1;                      ///< step at which v_hat was identified (-1: never)

@@ -38,6 +38,7 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   io::set_attr(root, "identified_at", rec.identified_at);
   io::set_attr(root, "steps", static_cast<long long>(K));
   io::set_attr(root, "end_reason", rec.end_reason);
+  io::set_attr(root, "return", rec.episode_return);
   io::set_attr(root, "options", meta.options);
 
   std::vector<long long> k(K), centre(2 * K), robots(8 * K), action(K);
@@ -80,6 +81,7 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   io::write_doubles(root, "v_used", v_used.data(), {K, 2}, "length/time");
   io::write_doubles(root, "e_map", rec.e_map.data(), {K}, "concentration (sum over cells)");
   io::write_doubles(root, "e_map_norm", e_norm.data(), {K}, "1");
+  io::write_doubles(root, "reward", rec.reward.data(), {K}, "reward (a * sum_Gamma z; +-R_max at the end)");
   io::write_doubles(root, "field_mass", rec.field_mass.data(), {K}, "concentration (sum over cells)");
   const hsize_t n = rec.saved_k.size();
   std::vector<long long> rk(rec.saved_k.begin(), rec.saved_k.end());
@@ -107,6 +109,7 @@ EpisodeSummary read_episode_summary(const std::string& path) {
   s.true_v = Vec2(v[0], v[1]);
   s.start = Cell{static_cast<int>(st[0]), static_cast<int>(st[1])};
   s.identified_at = static_cast<int>(in.attr_int("identified_at"));
+  s.episode_return = in.attr_double("return");
   std::vector<hsize_t> dims;
   s.e_map = in.read_doubles("e_map", dims, 1);
   s.e_map_norm = in.read_doubles("e_map_norm", dims, 1);

@@ -37,6 +37,7 @@ struct EpisodeSummary {
   double theta_source = 0, theta_joint = 0, theta_used = 0;
   Vec2 v_joint = Vec2::Zero(), v_used = Vec2::Zero();
   int identified_at = -1;
+  double episode_return = 0;
 };
 
 /// Reads and checks an episode file; InputError names the file and the problem.

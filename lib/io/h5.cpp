@@ -352,6 +352,26 @@ H5::DataSet write_ints(H5::Group& g, const std::string& name, const long long* d
   return ds;
 }
 
+void write_bytes(H5::Group& g, const std::string& name, const std::string& bytes) {
+  const hsize_t n = bytes.size();
+  H5::DataSpace space(1, &n);
+  H5::DataSet ds = g.createDataSet(name, H5::PredType::STD_U8LE, space, dataset_plist({n}));
+  if (n > 0) ds.write(bytes.data(), H5::PredType::NATIVE_UINT8);
+}
+
+std::string InFile::read_bytes(const std::string& name) const {
+  if (!has_dataset(name)) throw InputError(path_ + ": dataset '" + name + "' is missing");
+  try {
+    H5::DataSet ds = root_->openDataSet(name);
+    if (ds.getSpace().getSimpleExtentNdims() != 1) throw InputError(path_ + ": dataset '" + name + "' is not 1-D");
+    std::string s(static_cast<size_t>(ds.getSpace().getSimpleExtentNpoints()), '\0');
+    if (!s.empty()) ds.read(&s[0], H5::PredType::NATIVE_UINT8);
+    return s;
+  } catch (const H5::Exception& e) {
+    throw InputError(path_ + ": cannot read dataset '" + name + "' (" + h5msg(e) + ")");
+  }
+}
+
 H5::DataSet create_frames(H5::Group& g, const std::string& name, hsize_t frames, hsize_t rows, hsize_t cols,
                           const std::string& units) {
   const std::vector<hsize_t> dims = {frames, rows, cols};

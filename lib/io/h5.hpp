@@ -65,6 +65,8 @@ class InFile {
   /// it is missing, not numeric, or its rank differs from `rank` (when rank > 0).
   std::vector<double> read_doubles(const std::string& name, std::vector<hsize_t>& dims, int rank = 0) const;
   std::vector<long long> read_ints(const std::string& name, std::vector<hsize_t>& dims, int rank = 0) const;
+  /// Reads a 1-D uint8 dataset written by write_bytes.
+  std::string read_bytes(const std::string& name) const;
   /// Reads frame k of a [K][rows][cols] dataset into out (rows*cols doubles).
   void read_frame(const std::string& name, hsize_t k, std::vector<double>& out) const;
 
@@ -88,6 +90,9 @@ H5::DataSet write_doubles(H5::Group& g, const std::string& name, const double* d
                           const std::string& units);
 H5::DataSet write_ints(H5::Group& g, const std::string& name, const long long* data, const std::vector<hsize_t>& dims,
                        const std::string& units);
+
+/// Opaque bytes (e.g. a serialized optimizer) as a 1-D uint8 dataset; InFile::read_bytes reads it.
+void write_bytes(H5::Group& g, const std::string& name, const std::string& bytes);
 
 /// Creates a [frames][rows][cols] double dataset to be filled frame by frame with write_frame().
 H5::DataSet create_frames(H5::Group& g, const std::string& name, hsize_t frames, hsize_t rows, hsize_t cols,

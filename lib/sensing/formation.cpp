@@ -1,5 +1,6 @@
 #include "sensing/formation.hpp"
 
+#include <sstream>
 #include <string>
 
 #include "common/errors.hpp"
@@ -43,6 +44,18 @@ bool formation_inside(const Grid& g, const FormationParams& f, Cell c) {
 
 Sensor::Sensor(double sigma, std::uint64_t seed) : sigma_(sigma), rng_(seed), normal_(0.0, 1.0) {
   require_finite_nonnegative("Sensor", "sigma", sigma);
+}
+
+std::string Sensor::state() const {
+  std::ostringstream s;
+  s << rng_ << ' ' << normal_;
+  return s.str();
+}
+
+void Sensor::set_state(const std::string& text) {
+  std::istringstream s(text);
+  s >> rng_ >> normal_;
+  if (!s) throw InputError("Sensor: corrupt generator state");
 }
 
 std::array<double, 4> Sensor::measure(const Eigen::Ref<const Frame>& z, const std::array<Cell, 4>& robots) {

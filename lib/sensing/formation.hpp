@@ -4,6 +4,7 @@
 #include <array>
 #include <cstdint>
 #include <random>
+#include <string>
 
 #include "field/types.hpp"
 
@@ -45,6 +46,9 @@ class Sensor {
   Sensor(double sigma, std::uint64_t seed);
   std::array<double, 4> measure(const Eigen::Ref<const Frame>& z, const std::array<Cell, 4>& robots);
   double sigma() const { return sigma_; }
+  /// Generator state as text (engine and distribution), for checkpoints.
+  std::string state() const;
+  void set_state(const std::string& s);
 
  private:
   double sigma_;

@@ -12,6 +12,7 @@
 #include "episode/episode_file.hpp"
 #include "io/field_file.hpp"
 #include "io/h5.hpp"
+#include "rl/dqn_planner.hpp"
 
 using namespace adfield;
 
@@ -36,12 +37,15 @@ int main(int argc, char** argv) {
   app.set_config("--config", "", "read options from a TOML/INI file (keys are the long option names)");
   std::string field_path, out_path, start_text, planner = "lawnmower", view_scope = "estimate", theta_from = "joint";
   int starts = 0, threads = 2;
+  Grid weights_grid;
   std::uint64_t seed = 1;
   bool quiet = false;
   EpisodeParams p;
   app.add_option("-f,--field", field_path, "true field file (adfield-gen output)")->required();
   app.add_option("-o,--out", out_path, "output episode file (.h5)")->required();
-  app.add_option("--planner", planner, "lawnmower | gradient | random")->capture_default_str();
+  std::string weights_path;
+  app.add_option("--planner", planner, "lawnmower | gradient | random | dqn-only")->capture_default_str();
+  app.add_option("--weights", weights_path, "weights file (dqn-train output) for --planner dqn-only");
   auto* o_start = app.add_option("--start", start_text, "start centre ROW,COL in cells");
   auto* o_starts = app.add_option("--starts", starts, "number of random starts (reproducible with --seed)");
   o_start->excludes(o_starts);
@@ -78,12 +82,25 @@ int main(int argc, char** argv) {
     else if (theta_from != "joint")
       throw UsageError("--theta-from: expected joint or source (got '" + theta_from + "')");
     if (threads < 1) throw UsageError("--threads: must be >= 1");
-    make_baseline_planner(planner, 0);  // rejects an unknown name before any work
+    Mlp net;
+    if (planner == "dqn-only") {
+      if (weights_path.empty()) throw UsageError("--planner dqn-only needs --weights FILE");
+      WeightsMeta wmeta;
+      net = read_weights_file(weights_path, &wmeta);
+      weights_grid = wmeta.grid;
+    } else {
+      make_baseline_planner(planner, 0);  // rejects an unknown name before any work
+    }
     p.validate("episode-run");
     if (!o_start->count() && !o_starts->count()) throw UsageError("give --start ROW,COL or --starts N");
     if (o_starts->count() && starts < 1) throw UsageError("--starts: must be >= 1");
 
     const io::FieldFile field = io::read_field_file(field_path);
+    if (planner == "dqn-only" && !weights_grid.same_as(field.grid))
+      throw InputError(weights_path + ": trained on a " + std::to_string(weights_grid.rows) + "x" +
+                       std::to_string(weights_grid.cols) + " grid (dx " + fmt_num(weights_grid.dx) + "), " + field_path +
+                       " is " + std::to_string(field.grid.rows) + "x" + std::to_string(field.grid.cols) + " (dx " +
+                       fmt_num(field.grid.dx) + ")");
     std::vector<Cell> cells;
     if (o_start->count()) {
       double r = 0, c = 0;
@@ -118,7 +135,11 @@ int main(int argc, char** argv) {
       for (int i = next++; i < n; i = next++) {
         try {
           const std::uint64_t s = derive_seed(seed, static_cast<std::uint64_t>(i));
-          auto pl = make_baseline_planner(planner, s);
+          std::unique_ptr<Planner> pl;
+          if (planner == "dqn-only")
+            pl = std::make_unique<DqnOnlyPlanner>(net);
+          else
+            pl = make_baseline_planner(planner, s);
           const EpisodeRecord rec = run_episode(field, p, *pl, cells[static_cast<size_t>(i)], s);
           write_episode_file(n == 1 ? out_path : numbered(out_path, i), rec, p, meta);
           const int d = ++done;

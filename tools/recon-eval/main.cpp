@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
                   "final_e_M", "e_M/sum", "theta", "theta_e", "v", "v_err");
     struct Sum {
       int n = 0;
-      double e = 0, en = 0, te = 0, ve = 0;
+      double e = 0, en = 0, te = 0, ve = 0, ret = 0;
     };
     std::map<std::string, Sum> by_planner;
     double mean_final = 0, mean_norm = 0;
@@ -69,14 +69,15 @@ int main(int argc, char** argv) {
       s.en += e.e_map_norm.back();
       s.te += th_err;
       s.ve += v_err;
+      s.ret += e.episode_return;
       mean_final += e.e_map.back() / eps.size();
       mean_norm += e.e_map_norm.back() / eps.size();
     }
-    std::printf("%-10s %4s %14s %14s %14s %12s\n", "planner", "n", "mean_final_e_M", "mean_e_M/sum", "mean_theta_err",
-                "mean_v_err");
+    std::printf("%-10s %4s %14s %14s %14s %12s %12s\n", "planner", "n", "mean_final_e_M", "mean_e_M/sum",
+                "mean_theta_err", "mean_v_err", "mean_return");
     for (const auto& [name, s] : by_planner)
-      std::printf("%-10s %4d %14.2f %14.4f %14.4f %12.4f\n", name.c_str(), s.n, s.e / s.n, s.en / s.n, s.te / s.n,
-                  s.ve / s.n);
+      std::printf("%-10s %4d %14.2f %14.4f %14.4f %12.4f %12.1f\n", name.c_str(), s.n, s.e / s.n, s.en / s.n,
+                  s.te / s.n, s.ve / s.n, s.ret / s.n);
     if (!out_h5.empty()) write_metrics_h5(out_h5, agg, eps);
     if (!out_csv.empty()) write_metrics_csv(out_csv, agg);
     int status = 0;

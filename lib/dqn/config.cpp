@@ -1,0 +1,72 @@
+#include "dqn/config.hpp"
+
+#include <sstream>
+
+#include "common/errors.hpp"
+
+namespace adfield {
+
+DqnConfig DqnConfig::preset_named(const std::string& name) {
+  DqnConfig c;
+  if (name == "fast") return c;
+  if (name == "thesis") {
+    // The source's stated hyper-parameters; dropout rate and update frequency are not stated
+    // there, so: an update every step and dropout 0.1.
+    c.preset = "thesis";
+    c.total_steps = 4000000;
+    c.lr = 1e-4;
+    c.gamma = 0.99;
+    c.batch = 64;
+    c.replay = 200000;
+    c.target_sync = 900;
+    c.eps_start = 1.0;
+    c.eps_end = 0.0;
+    c.eps_fraction = 1.0;
+    c.loss = "mse";
+    c.double_dqn = false;
+    c.train_every = 1;
+    c.learning_starts = 64;
+    c.hidden = {512, 512, 512};
+    c.dropout = 0.1;
+    c.reward_scale = 1.0;
+    c.grad_clip = 0.0;
+    return c;
+  }
+  throw UsageError("--preset: unknown preset '" + name + "' (known: fast, thesis)");
+}
+
+void DqnConfig::validate() const {
+  const auto bad = [](const std::string& m) { throw ParameterError("dqn config: " + m); };
+  if (total_steps < 1) bad("total_steps must be >= 1");
+  require_finite_positive("dqn config", "lr", lr);
+  if (!(gamma >= 0.0 && gamma < 1.0)) bad("gamma must be in [0, 1)");
+  if (batch < 1 || replay < batch) bad("need batch >= 1 and replay >= batch");
+  if (target_sync < 1 || train_every < 1 || learning_starts < 0) bad("target_sync, train_every must be >= 1");
+  if (!(eps_start >= 0 && eps_start <= 1 && eps_end >= 0 && eps_end <= 1)) bad("epsilon must be in [0, 1]");
+  if (!(eps_fraction > 0 && eps_fraction <= 1)) bad("eps_fraction must be in (0, 1]");
+  if (loss != "mse" && loss != "huber") bad("loss must be mse or huber (got '" + loss + "')");
+  if (hidden.empty()) bad("need at least one hidden layer");
+  for (int h : hidden)
+    if (h < 1 || h > 65536) bad("hidden widths must be in 1..65536");
+  if (!(dropout >= 0 && dropout < 1)) bad("dropout must be in [0, 1)");
+  require_finite_positive("dqn config", "reward_scale", reward_scale);
+  require_finite_nonnegative("dqn config", "grad_clip", grad_clip);
+  if (threads < 1) bad("threads must be >= 1");
+}
+
+std::string DqnConfig::to_toml() const {
+  std::ostringstream s;
+  s.precision(17);
+  s << "preset = \"" << preset << "\"\n"
+    << "total_steps = " << total_steps << "\nlr = " << lr << "\ngamma = " << gamma << "\nbatch = " << batch
+    << "\nreplay = " << replay << "\ntarget_sync = " << target_sync << "\neps_start = " << eps_start
+    << "\neps_end = " << eps_end << "\neps_fraction = " << eps_fraction << "\nloss = \"" << loss << "\""
+    << "\ndouble_dqn = " << (double_dqn ? "true" : "false") << "\ntrain_every = " << train_every
+    << "\nlearning_starts = " << learning_starts << "\nhidden = [";
+  for (size_t i = 0; i < hidden.size(); ++i) s << (i ? ", " : "") << hidden[i];
+  s << "]\ndropout = " << dropout << "\nreward_scale = " << reward_scale << "\ngrad_clip = " << grad_clip
+    << "\nthreads = " << threads << "\nseed = " << seed << "\n";
+  return s.str();
+}
+
+}  // namespace adfield

@@ -1,0 +1,38 @@
+#pragma once
+// dqn-train's hyper-parameters, grouped as in configs/dqn-*.toml and on the command line.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace adfield {
+
+struct DqnConfig {
+  std::string preset = "fast";
+  long long total_steps = 150000;   ///< environment interactions
+  double lr = 5e-4;                 ///< Adam learning rate
+  double gamma = 0.99;
+  int batch = 64;
+  int replay = 50000;               ///< replay buffer capacity
+  int target_sync = 1000;           ///< steps between target-network syncs
+  double eps_start = 1.0;
+  double eps_end = 0.05;
+  double eps_fraction = 0.3;        ///< fraction of total_steps over which epsilon falls linearly
+  std::string loss = "huber";       ///< mse | huber
+  bool double_dqn = true;
+  int train_every = 4;              ///< environment steps per gradient update
+  int learning_starts = 2000;       ///< steps before the first update
+  std::vector<int> hidden = {128, 128, 128};
+  double dropout = 0.0;             ///< dropout after each hidden layer, training only
+  double reward_scale = 0.01;       ///< rewards are multiplied by this inside the learner
+  double grad_clip = 10.0;          ///< max gradient norm (0: none)
+  int threads = 1;                  ///< intra-op threads (results are reproducible per count)
+  std::uint64_t seed = 1;
+
+  /// The source's hyper-parameters ("thesis") or the measured faster default ("fast").
+  static DqnConfig preset_named(const std::string& name);
+  /// Throws ParameterError naming the first bad value.
+  void validate() const;
+  std::string to_toml() const;
+};
+
+}  // namespace adfield

@@ -1,0 +1,114 @@
+#include <catch2/catch.hpp>
+#include <fstream>
+
+#include "common/errors.hpp"
+#include "dqn/trainer.hpp"
+#include "field/initial.hpp"
+#include "field/solver.hpp"
+
+using namespace adfield;
+
+namespace {
+FieldSeries small_field() {
+  FieldSeries f;
+  f.name = "small";
+  f.grid = Grid{40, 40, 0.8};
+  f.steps = 60;
+  Frame z = gaussian_blobs(f.grid, {{20, 20, 20.0, 6, 8}});
+  Solver s(f.grid, FieldParams{1.0, Vec2(0.3, 0.2)}, 0.1);
+  for (int k = 0; k <= f.steps; ++k) {
+    if (k > 0) s.step(z);
+    f.z.insert(f.z.end(), z.data(), z.data() + z.size());
+  }
+  return f;
+}
+DqnConfig tiny() {
+  DqnConfig c;
+  c.total_steps = 3000;
+  c.hidden = {16, 16};
+  c.learning_starts = 200;
+  c.replay = 2000;
+  c.target_sync = 250;
+  c.seed = 5;
+  return c;
+}
+std::string slurp(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+}  // namespace
+
+TEST_CASE("the same seed and thread count give the same weights file", "[dqn]") {
+  const FieldSeries f = small_field();
+  std::atomic<bool> stop{false};
+  for (const char* out : {"/tmp/adfield_test_dqn_a.h5", "/tmp/adfield_test_dqn_b.h5"}) {
+    Trainer t(tiny(), EnvParams{}, {&f}, ObsScale{});
+    REQUIRE(t.run(stop, 0, "", {}));
+    CHECK(t.step() == 3000);
+    CHECK(t.episodes() > 10);
+    write_weights_file(out, t.export_mlp(), WeightsMeta{}, "test");
+  }
+  CHECK(slurp("/tmp/adfield_test_dqn_a.h5") == slurp("/tmp/adfield_test_dqn_b.h5"));
+  DqnConfig other = tiny();
+  other.seed = 6;
+  Trainer t(other, EnvParams{}, {&f}, ObsScale{});
+  REQUIRE(t.run(stop, 0, "", {}));
+  write_weights_file("/tmp/adfield_test_dqn_c.h5", t.export_mlp(), WeightsMeta{}, "test");
+  CHECK(slurp("/tmp/adfield_test_dqn_a.h5") != slurp("/tmp/adfield_test_dqn_c.h5"));
+}
+
+TEST_CASE("a resumed run continues the same schedule", "[dqn]") {
+  const FieldSeries f = small_field();
+  std::atomic<bool> stop{false};
+  Trainer straight(tiny(), EnvParams{}, {&f}, ObsScale{});
+  REQUIRE(straight.run(stop, 0, "", {}));
+  // Stop after the first checkpoint (checked between episodes), then resume in a new trainer.
+  const std::string ckpt = "/tmp/adfield_test_dqn_ckpt.h5";
+  {
+    Trainer first(tiny(), EnvParams{}, {&f}, ObsScale{});
+    std::atomic<bool> halt{false};
+    const bool done = first.run(halt, 1000, ckpt, [&](const TrainProgress& p) {
+      if (p.step >= 1000) halt = true;
+    });
+    REQUIRE_FALSE(done);
+    first.save_checkpoint(ckpt);
+  }
+  Trainer resumed(tiny(), EnvParams{}, {&f}, ObsScale{});
+  resumed.load_checkpoint(ckpt);
+  CHECK(resumed.step() >= 1000);
+  REQUIRE(resumed.run(stop, 0, "", {}));
+  const Mlp a = straight.export_mlp(), b = resumed.export_mlp();
+  REQUIRE(a.weight.size() == b.weight.size());
+  for (size_t l = 0; l < a.weight.size(); ++l) CHECK((a.weight[l] - b.weight[l]).cwiseAbs().maxCoeff() == 0.0f);
+  CHECK(straight.log().episode_return == resumed.log().episode_return);
+}
+
+TEST_CASE("checkpoints of another configuration or corrupt ones are rejected", "[dqn]") {
+  const FieldSeries f = small_field();
+  const std::string ckpt = "/tmp/adfield_test_dqn_ckpt2.h5";
+  Trainer t(tiny(), EnvParams{}, {&f}, ObsScale{});
+  t.save_checkpoint(ckpt);
+  DqnConfig other = tiny();
+  other.lr = 1e-3;
+  Trainer u(other, EnvParams{}, {&f}, ObsScale{});
+  CHECK_THROWS_WITH(u.load_checkpoint(ckpt), Catch::Contains("different configuration"));
+  std::ofstream("/tmp/adfield_test_dqn_junk.h5") << "junk";
+  CHECK_THROWS_AS(u.load_checkpoint("/tmp/adfield_test_dqn_junk.h5"), InputError);
+}
+
+TEST_CASE("presets are the source's and the fast default", "[dqn]") {
+  const DqnConfig th = DqnConfig::preset_named("thesis");
+  CHECK(th.total_steps == 4000000);
+  CHECK(th.lr == 1e-4);
+  CHECK(th.batch == 64);
+  CHECK(th.replay == 200000);
+  CHECK(th.target_sync == 900);
+  CHECK(th.eps_end == 0.0);
+  CHECK(th.eps_fraction == 1.0);
+  CHECK(th.loss == "mse");
+  CHECK(th.hidden == std::vector<int>{512, 512, 512});
+  CHECK_THROWS_AS(DqnConfig::preset_named("huge"), UsageError);
+  DqnConfig bad;
+  bad.gamma = 1.0;
+  CHECK_THROWS_AS(bad.validate(), ParameterError);
+}

@@ -1,0 +1,106 @@
+#include <catch2/catch.hpp>
+#include <csignal>
+#include <fstream>
+#include <thread>
+
+#include "io/h5.hpp"
+#include "rl/mlp.hpp"
+#include "run.hpp"
+
+using namespace adfield;
+
+namespace {
+const std::string kConfigs = std::string(ADFIELD_SOURCE_DIR) + "/configs/";
+std::string field(const std::string& name, const std::string& extra = "") {
+  static const std::string d = fresh_dir("dqn_fields");
+  const std::string path = d + "/" + name + (extra.empty() ? "" : "-x") + ".h5";
+  if (!file_exists(path))
+    REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + name + ".toml --steps 60 " + extra + " -o " + path).status == 0);
+  return path;
+}
+const std::string kTiny = " --steps 3000 --hidden 16,16 --seed 3 -q";
+}  // namespace
+
+TEST_CASE("dqn-train writes weights episode-run can use, reproducibly", "[tools][dqn]") {
+  const std::string d = fresh_dir("dqn_ok");
+  const std::string f1 = field("field-1"), f2 = field("field-2");
+  REQUIRE(run_tool("dqn-train", "-f " + f1 + " -f " + f2 + kTiny + " -o " + d + "/w.h5").status == 0);
+  REQUIRE(run_tool("dqn-train", "-f " + f1 + " -f " + f2 + kTiny + " -o " + d + "/w2.h5").status == 0);
+  CHECK(std::system(("cmp -s " + d + "/w.h5 " + d + "/w2.h5").c_str()) == 0);
+  WeightsMeta meta;
+  const Mlp net = read_weights_file(d + "/w.h5", &meta);
+  CHECK(meta.steps == 3000);
+  CHECK(meta.fields.find("field-2") != std::string::npos);
+  CHECK(net.weight.size() == 3);
+  io::InFile log(d + "/w-log.h5", "adfield.trainlog");
+  std::vector<hsize_t> dims;
+  CHECK(!log.read_doubles("episode_return", dims, 1).empty());
+  const RunResult r = run_tool("episode-run", "-q -f " + f1 + " --planner dqn-only --weights " + d +
+                                                  "/w.h5 --start 30,30 -o " + d + "/ep.h5");
+  CHECK(r.status == 0);
+  CHECK(file_exists(d + "/ep.h5"));
+}
+
+TEST_CASE("dqn-train stops on Ctrl-C with a checkpoint and resumes it", "[tools][dqn]") {
+  const std::string d = fresh_dir("dqn_int");
+  const std::string f1 = field("field-1");
+  // Long enough to be interrupted; the checkpoint goes next to the output.
+  const std::string cmd = std::string(ADFIELD_BIN_DIR) + "/dqn-train -q -f " + f1 +
+                          " --steps 40000 --hidden 16,16 -o " + d + "/w.h5 2>" + d + "/err & echo $! > " + d + "/pid";
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  std::ifstream pidf(d + "/pid");
+  int pid = 0;
+  pidf >> pid;
+  REQUIRE(pid > 0);
+  kill(pid, SIGINT);
+  int waited = 0;
+  while (kill(pid, 0) == 0 && waited++ < 100) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  CHECK(file_exists(d + "/w-ckpt.h5"));
+  CHECK_FALSE(file_exists(d + "/w.h5"));
+  // Resuming finishes the run with the same weights as one never interrupted.
+  const std::string opts = "-q -f " + f1 + " --steps 40000 --hidden 16,16";
+  REQUIRE(run_tool("dqn-train", opts + " --resume " + d + "/w-ckpt.h5 -o " + d + "/w.h5").status == 0);
+  REQUIRE(run_tool("dqn-train", opts + " -o " + d + "/straight.h5").status == 0);
+  CHECK(std::system(("cmp -s " + d + "/w.h5 " + d + "/straight.h5").c_str()) == 0);
+  // A checkpoint of another configuration is refused.
+  const RunResult r = run_tool("dqn-train", "-q -f " + f1 + " --steps 50000 --hidden 16,16 --resume " + d +
+                                                "/w-ckpt.h5 -o " + d + "/w3.h5");
+  CHECK(r.status == 3);
+  CHECK(r.stderr_text.find("different configuration") != std::string::npos);
+}
+
+TEST_CASE("dqn-train and episode-run reject bad input with one line and no output", "[tools][dqn]") {
+  const std::string d = fresh_dir("dqn_bad");
+  const std::string f1 = field("field-1"), small = field("field-1", "--rows 60 --cols 60");
+  std::ofstream(d + "/junk.h5") << "junk";
+  REQUIRE(run_tool("dqn-train", "-f " + f1 + kTiny + " -o " + d + "/w.h5").status == 0);
+  REQUIRE(run_tool("episode-run", "-q -f " + f1 + " --start 30,30 -o " + d + "/ep.h5").status == 0);
+  struct Case {
+    std::string tool, args;
+    int status;
+    std::string says;
+  };
+  const Case cases[] = {
+      {"dqn-train", "-f " + d + "/ep.h5" + kTiny, 3, "expected 'adfield.field'"},
+      {"dqn-train", "-f " + f1 + " -f " + small + kTiny, 3, "different grids"},
+      {"dqn-train", "-f " + f1 + kTiny + " --resume " + d + "/junk.h5", 3, "not an HDF5 file"},
+      {"dqn-train", "-f " + f1 + kTiny + " --preset huge", 2, "unknown preset"},
+      {"dqn-train", "-f " + f1 + kTiny + " --gamma 1.5", 4, "gamma"},
+      {"episode-run", "-f " + small + " --planner dqn-only --weights " + d + "/w.h5 --start 30,30", 3, "grid"},
+      {"episode-run", "-f " + f1 + " --planner dqn-only --weights " + d + "/ep.h5 --start 30,30", 3,
+       "expected 'adfield.weights'"},
+      {"episode-run", "-f " + f1 + " --planner dqn-only --start 30,30", 2, "needs --weights"},
+  };
+  for (const Case& c : cases) {
+    const RunResult r = run_tool(c.tool, c.args + " -o " + d + "/out.h5");
+    INFO(c.args << " -> " << r.stderr_text);
+    CHECK(r.status == c.status);
+    CHECK(r.stderr_text.rfind(c.tool + ": ", 0) == 0);
+    CHECK(r.stderr_text.find(c.says) != std::string::npos);
+    CHECK(std::count(r.stderr_text.begin(), r.stderr_text.end(), '\n') == 1);
+    CHECK_FALSE(file_exists(d + "/out.h5"));
+  }
+  const RunResult nodir = run_tool("dqn-train", "-f " + f1 + kTiny + " -o " + d + "/no/dir/w.h5");
+  CHECK(nodir.status == 5);
+}

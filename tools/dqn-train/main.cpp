@@ -1,0 +1,162 @@
+// dqn-train: train the formation's DQN controller on one or more field files (LibTorch).
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <sstream>
+
+#include "cli/tool.hpp"
+#include "common/errors.hpp"
+#include "dqn/trainer.hpp"
+#include "io/field_file.hpp"
+#include "io/h5.hpp"
+
+using namespace adfield;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_interrupt(int) {
+  g_stop = true;
+  std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends at once
+}
+
+std::string sibling(const std::string& out, const std::string& suffix) {
+  const auto dot = out.rfind(".h5");
+  return (dot != std::string::npos && dot + 3 == out.size() ? out.substr(0, dot) : out) + suffix;
+}
+
+std::vector<int> parse_widths(const std::string& text) {
+  std::vector<int> w;
+  std::stringstream s(text);
+  std::string part;
+  while (std::getline(s, part, ',')) {
+    try {
+      size_t used = 0;
+      w.push_back(std::stoi(part, &used));
+      if (used != part.size()) throw std::invalid_argument(part);
+    } catch (const std::exception&) {
+      throw UsageError("--hidden: expected widths like 512,512,512 (got '" + text + "')");
+    }
+  }
+  return w;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Train the DQN controller: input [z_c, dz/dx, dz/dy] from the cooperative filter, 9 actions, reward\n"
+      "a * sum over the view scope of z, -R_max when a robot would leave, +R_max at T_max (DESIGN \"Training\").\n"
+      "Presets: 'thesis' (the source's hyper-parameters, 4M steps) and 'fast' (the default). Options after\n"
+      "--preset override single values. Ctrl-C writes a checkpoint and exits 130; --resume continues it."};
+  cli::init_app(app, "dqn-train");
+  app.set_config("--config", "", "read options from a TOML/INI file (keys are the long option names)");
+  std::vector<std::string> field_paths;
+  std::string out_path, log_path, ckpt_path, resume_path, preset = "fast", hidden, loss;
+  long long checkpoint_every = 0;
+  bool quiet = false;
+  DqnConfig over;
+  EnvParams env;
+  app.add_option("-f,--field", field_paths, "field file(s) to train on; repeat for several")->required();
+  app.add_option("-o,--out", out_path, "output weights file (.h5)")->required();
+  app.add_option("--log", log_path, "training log (default: OUT-log.h5)");
+  app.add_option("--preset", preset, "fast | thesis")->capture_default_str();
+  auto* o_steps = app.add_option("--steps", over.total_steps, "environment interactions")->group("hyper-parameters");
+  auto* o_lr = app.add_option("--lr", over.lr, "Adam learning rate")->group("hyper-parameters");
+  auto* o_gamma = app.add_option("--gamma", over.gamma, "discount")->group("hyper-parameters");
+  auto* o_batch = app.add_option("--batch", over.batch, "minibatch size")->group("hyper-parameters");
+  auto* o_replay = app.add_option("--replay", over.replay, "replay capacity")->group("hyper-parameters");
+  auto* o_sync = app.add_option("--target-sync", over.target_sync, "steps between target syncs")->group("hyper-parameters");
+  auto* o_eps_end = app.add_option("--eps-end", over.eps_end, "final epsilon")->group("hyper-parameters");
+  auto* o_eps_frac = app.add_option("--eps-fraction", over.eps_fraction, "fraction of the run over which epsilon falls")
+                         ->group("hyper-parameters");
+  app.add_option("--loss", loss, "mse | huber")->group("hyper-parameters");
+  auto* o_double = app.add_option("--double-dqn", over.double_dqn, "true | false")->group("hyper-parameters");
+  auto* o_train_every = app.add_option("--train-every", over.train_every, "steps per update")->group("hyper-parameters");
+  app.add_option("--hidden", hidden, "hidden widths, e.g. 512,512,512")->group("hyper-parameters");
+  auto* o_dropout = app.add_option("--dropout", over.dropout, "dropout rate in training")->group("hyper-parameters");
+  auto* o_threads = app.add_option("--threads", over.threads, "intra-op threads")->group("hyper-parameters");
+  auto* o_seed = app.add_option("--seed", over.seed, "seed")->group("hyper-parameters");
+  app.add_option("--sigma", env.sigma, "measurement noise std")->capture_default_str()->group("environment");
+  app.add_option("--h", env.formation.h_cells, "formation half side, cells")->capture_default_str()->group("environment");
+  app.add_option("--checkpoint-every", checkpoint_every, "write a checkpoint every N steps (0: only on Ctrl-C)")
+      ->group("checkpoints");
+  app.add_option("--checkpoint", ckpt_path, "checkpoint file (default: OUT-ckpt.h5)")->group("checkpoints");
+  app.add_option("--resume", resume_path, "continue from a checkpoint of the same configuration")->group("checkpoints");
+  app.add_flag("-q,--quiet", quiet, "no progress messages");
+
+  return cli::run(app, argc, argv, [&] {
+    cli::setup_logging("dqn-train", quiet);
+    DqnConfig cfg = DqnConfig::preset_named(preset);
+    if (o_steps->count()) cfg.total_steps = over.total_steps;
+    if (o_lr->count()) cfg.lr = over.lr;
+    if (o_gamma->count()) cfg.gamma = over.gamma;
+    if (o_batch->count()) cfg.batch = over.batch;
+    if (o_replay->count()) cfg.replay = over.replay;
+    if (o_sync->count()) cfg.target_sync = over.target_sync;
+    if (o_eps_end->count()) cfg.eps_end = over.eps_end;
+    if (o_eps_frac->count()) cfg.eps_fraction = over.eps_fraction;
+    if (!loss.empty()) cfg.loss = loss;
+    if (o_double->count()) cfg.double_dqn = over.double_dqn;
+    if (o_train_every->count()) cfg.train_every = over.train_every;
+    if (!hidden.empty()) cfg.hidden = parse_widths(hidden);
+    if (o_dropout->count()) cfg.dropout = over.dropout;
+    if (o_threads->count()) cfg.threads = over.threads;
+    if (o_seed->count()) cfg.seed = over.seed;
+    cfg.validate();
+    if (log_path.empty()) log_path = sibling(out_path, "-log.h5");
+    if (ckpt_path.empty()) ckpt_path = sibling(out_path, "-ckpt.h5");
+    for (const auto& p : {out_path, log_path, ckpt_path}) io::check_output_path(p);
+
+    std::vector<io::FieldFile> files;
+    for (const auto& p : field_paths) files.push_back(io::read_field_file(p));
+    std::vector<const FieldSeries*> fields;
+    std::string names;
+    for (const auto& f : files) {
+      fields.push_back(&f);
+      names += (names.empty() ? "" : "\n") + f.name + " " + f.path;
+    }
+    Trainer trainer(cfg, env, fields, ObsScale{});
+    if (!resume_path.empty()) {
+      trainer.load_checkpoint(resume_path);
+      spdlog::info("resumed {} at step {} ({} episodes)", resume_path, trainer.step(), trainer.episodes());
+    }
+    std::signal(SIGINT, on_interrupt);
+    std::signal(SIGTERM, on_interrupt);
+    spdlog::info("preset {}: {} steps, hidden {}, {} field(s), {} thread(s)", cfg.preset, cfg.total_steps,
+                 hidden.empty() ? std::to_string(cfg.hidden.size()) + " layers" : hidden, fields.size(), cfg.threads);
+    const auto t0 = std::chrono::steady_clock::now();
+    auto last = t0;
+    const bool finished = trainer.run(g_stop, checkpoint_every, ckpt_path, [&](const TrainProgress& p) {
+      const auto now = std::chrono::steady_clock::now();
+      if (std::chrono::duration<double>(now - last).count() < 5.0 && p.step < p.total) return;
+      last = now;
+      spdlog::info("step {}/{} ({:.0f}%), {:.0f} steps/s, {} episodes, mean return (last 20) {:.1f}, eps {:.3f}, ETA {:.0f} s",
+                   p.step, p.total, 100.0 * double(p.step) / double(p.total), p.steps_per_s, p.episodes,
+                   p.mean_return, p.eps, p.eta_s);
+    });
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!finished) {
+      trainer.save_checkpoint(ckpt_path);
+      spdlog::warn("interrupted at step {}: checkpoint {} (continue with --resume {})", trainer.step(), ckpt_path,
+                   ckpt_path);
+      return static_cast<int>(ExitCode::interrupted);
+    }
+    WeightsMeta meta;
+    meta.preset = cfg.preset;
+    meta.config_toml = cfg.to_toml();
+    meta.fields = names;
+    meta.seed = static_cast<long long>(cfg.seed);
+    meta.steps = trainer.step();
+    meta.episodes = trainer.episodes();
+    meta.final_mean_return = trainer.mean_return(100);
+    meta.grid = files.front().grid;
+    write_weights_file(out_path, trainer.export_mlp(), meta, "dqn-train");
+    write_train_log(log_path, trainer.log(), cfg, seconds);
+    spdlog::info("wrote {} and {} ({:.1f} s, {} episodes, mean return of the last 100: {:.1f})", out_path, log_path,
+                 seconds, trainer.episodes(), meta.final_mean_return);
+    return 0;
+  });
+}
