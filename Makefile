@@ -9,7 +9,7 @@ DATA    ?= data
 FIELDS  := field-1 field-2 field-3 test-field-1 test-field-2
 SEED    ?= 1
 
-.PHONY: all setup build test test-asan test-slow demo fields episodes bench bench-field bench-episode clean
+.PHONY: all setup build test test-asan test-slow demo fields train episodes bench bench-field bench-episode bench-dqn clean
 
 all: build
 
@@ -35,26 +35,33 @@ test-asan: setup
 	cmake --build $(ASAN) -j $(JOBS)
 	cd $(ASAN) && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j $(JOBS)
 
-PLANNERS := lawnmower gradient random
+PLANNERS := lawnmower gradient random dqn-only
 STARTS  ?= 30
 
-# The main job on built-in defaults: the five fields and their pictures, then the baseline
-# planners from 30 random starts of field-1, evaluated, with figures, all under data/.
-demo: fields episodes
+# The main job on built-in defaults: the five fields and their pictures; the DQN trained on
+# field-1 with the fast preset; the DQN and the baseline planners from 30 random starts of
+# field-1, evaluated, with figures; all under data/.
+demo: fields train episodes
+
+train: build fields
+	@mkdir -p $(DATA)/dqn
+	$(BIN)/dqn-train -f $(DATA)/fields/field-1.h5 --preset fast --seed $(SEED) -o $(DATA)/dqn/fast.h5
+	$(PYTHON) scripts/plot-training.py $(DATA)/dqn/fast-log.h5 -o $(DATA)/dqn/fast-training.png
 	@echo "demo: outputs in $(DATA)/"
 
-episodes: build fields
+episodes: build fields train
 	@for p in $(PLANNERS); do \
 	  rm -rf $(DATA)/episodes/$$p && mkdir -p $(DATA)/episodes/$$p || exit 1; \
 	  $(BIN)/episode-run -q -f $(DATA)/fields/field-1.h5 --planner $$p --starts $(STARTS) --seed $(SEED) \
-	    --save-every 50 -o $(DATA)/episodes/$$p/ep.h5 || exit 1; \
+	    --weights $(DATA)/dqn/fast.h5 --save-every 50 -o $(DATA)/episodes/$$p/ep.h5 || exit 1; \
 	  $(BIN)/recon-eval -q $(DATA)/episodes/$$p/ep-*.h5 --out-h5 $(DATA)/episodes/$$p-metrics.h5 \
 	    --out-csv $(DATA)/episodes/$$p-metrics.csv || exit 1; \
 	  $(PYTHON) scripts/plot-episode.py $(DATA)/episodes/$$p/ep-000.h5 -o $(DATA)/episodes/$$p-000.png || exit 1; \
 	done
 	@$(PYTHON) scripts/plot-errors.py $(foreach p,$(PLANNERS),$(DATA)/episodes/$(p)-metrics.h5) --norm \
 	  -o $(DATA)/episodes/errors.png
-	@echo "episodes: $(DATA)/episodes/ (episode files, metrics, errors.png)"
+	@$(BIN)/recon-eval -q $(foreach p,$(PLANNERS),$(DATA)/episodes/$(p)/ep-*.h5) | tee $(DATA)/episodes/summary.txt
+	@echo "episodes: $(DATA)/episodes/ (episode files, metrics, errors.png, summary.txt)"
 
 fields: build
 	@mkdir -p $(DATA)/fields
@@ -64,7 +71,10 @@ fields: build
 	  echo "fields: $(DATA)/fields/$$f.h5 $(DATA)/fields/$$f.png"; \
 	done
 
-bench: bench-field bench-episode
+bench: bench-field bench-episode bench-dqn
+
+bench-dqn: build
+	$(PYTHON) bench/dqn/compare.py $(BUILD)/bench/bench-dqn
 
 bench-episode: build
 	$(BUILD)/bench/bench-episode $(DATA)/fields/field-1.h5 || \

@@ -14,6 +14,8 @@
 int main(int argc, char** argv) {
   const int n = argc > 1 ? std::atoi(argv[1]) : 200;
   const int threads = argc > 2 ? std::atoi(argv[2]) : 1;
+  const bool keep = argc > 3 ? std::atoi(argv[3]) != 0 : true;
+  if (keep) adfield::keep_freed_memory();
   adfield::DqnConfig cfg = adfield::DqnConfig::preset_named("thesis");
   cfg.threads = threads;
   // A tiny field: the environment is not exercised, only its grid is needed.

@@ -8,6 +8,7 @@ dropout 0.1 (the thesis preset). Prints updates/s for both and the ratio, per th
 
 usage: bench/dqn/compare.py [BENCH_DQN_BINARY] [UPDATES]
 """
+import os
 import subprocess
 import sys
 import time
@@ -70,14 +71,18 @@ def python_rate(threads, n):
 
 
 def main():
-    print(f"torch {torch.__version__}, BLAS: {torch.__config__.show().count('OpenBLAS') and 'OpenBLAS' or 'see torch.__config__'}")
+    print(f"torch {torch.__version__}; libblas.so.3 -> {os.path.realpath('/usr/lib/x86_64-linux-gnu/libblas.so.3')}")
     print(f"{'threads':>7} {'python upd/s':>13} {'C++ upd/s':>10} {'ratio':>7}")
+    best_py = best_cpp = 0.0
     for threads in (1, 2):
         py = python_rate(threads, N)
         out = subprocess.run([BIN, str(N), str(threads)], check=True, capture_output=True, text=True)
         cpp = float(out.stdout.split()[0])
+        best_py, best_cpp = max(best_py, py), max(best_cpp, cpp)
         print(f"{threads:>7} {py:13.1f} {cpp:10.1f} {cpp / py:6.2f}x")
-    print("(medians of 3 runs; ratio = C++ / Python)")
+    print(f"{'best':>7} {best_py:13.1f} {best_cpp:10.1f} {best_cpp / best_py:6.2f}x")
+    print("(medians of 3 runs; ratio = C++ / Python; 'threads' is torch.set_num_threads for Python and")
+    print(" dqn-train --threads for C++, which gives the threads to OpenBLAS; 'best' compares each at its best)")
 
 
 if __name__ == "__main__":

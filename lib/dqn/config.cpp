@@ -30,6 +30,7 @@ DqnConfig DqnConfig::preset_named(const std::string& name) {
     c.dropout = 0.1;
     c.reward_scale = 1.0;
     c.grad_clip = 0.0;
+    c.eval_every = 0;  // the source keeps the final network
     return c;
   }
   throw UsageError("--preset: unknown preset '" + name + "' (known: fast, thesis)");
@@ -52,6 +53,7 @@ void DqnConfig::validate() const {
   require_finite_positive("dqn config", "reward_scale", reward_scale);
   require_finite_nonnegative("dqn config", "grad_clip", grad_clip);
   if (threads < 1) bad("threads must be >= 1");
+  if (eval_every < 0 || eval_episodes < 1) bad("need eval_every >= 0 and eval_episodes >= 1");
 }
 
 std::string DqnConfig::to_toml() const {
@@ -65,7 +67,8 @@ std::string DqnConfig::to_toml() const {
     << "\nlearning_starts = " << learning_starts << "\nhidden = [";
   for (size_t i = 0; i < hidden.size(); ++i) s << (i ? ", " : "") << hidden[i];
   s << "]\ndropout = " << dropout << "\nreward_scale = " << reward_scale << "\ngrad_clip = " << grad_clip
-    << "\nthreads = " << threads << "\nseed = " << seed << "\n";
+    << "\neval_every = " << eval_every << "\neval_episodes = " << eval_episodes << "\nthreads = " << threads
+    << "\nseed = " << seed << "\n";
   return s.str();
 }
 

@@ -8,12 +8,12 @@ namespace adfield {
 
 struct DqnConfig {
   std::string preset = "fast";
-  long long total_steps = 150000;   ///< environment interactions
-  double lr = 5e-4;                 ///< Adam learning rate
+  long long total_steps = 400000;   ///< environment interactions
+  double lr = 2.5e-4;               ///< Adam learning rate
   double gamma = 0.99;
   int batch = 64;
   int replay = 50000;               ///< replay buffer capacity
-  int target_sync = 1000;           ///< steps between target-network syncs
+  int target_sync = 2000;           ///< steps between target-network syncs
   double eps_start = 1.0;
   double eps_end = 0.05;
   double eps_fraction = 0.3;        ///< fraction of total_steps over which epsilon falls linearly
@@ -25,8 +25,10 @@ struct DqnConfig {
   double dropout = 0.0;             ///< dropout after each hidden layer, training only
   double reward_scale = 0.01;       ///< rewards are multiplied by this inside the learner
   double grad_clip = 10.0;          ///< max gradient norm (0: none)
+  int eval_every = 20000;           ///< steps between greedy evaluations; the best network is kept (0: keep the last)
+  int eval_episodes = 30;           ///< evaluation episodes from fixed starts
   int threads = 1;                  ///< intra-op threads (results are reproducible per count)
-  std::uint64_t seed = 1;
+  std::uint64_t seed = 3;
 
   /// The source's hyper-parameters ("thesis") or the measured faster default ("fast").
   static DqnConfig preset_named(const std::string& name);

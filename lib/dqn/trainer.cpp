@@ -3,6 +3,7 @@
 // checkpointed, so a resumed run continues the same schedule.
 #include "dqn/trainer.hpp"
 
+#include <malloc.h>
 #include <torch/torch.h>
 
 #include <chrono>
@@ -15,9 +16,21 @@
 #include "common/errors.hpp"
 #include "io/h5.hpp"
 
+// OpenBLAS's thread control, when libblas.so.3 is OpenBLAS (weak: absent with another BLAS).
+extern "C" void openblas_set_num_threads(int) __attribute__((weak));
+
 namespace adfield {
 
 namespace {
+
+// The GEMMs dominate an update; measured here (3-512-512-512-9, batch 64), giving the threads to
+// OpenBLAS and running LibTorch's own intra-op pool single-threaded is fastest: 208 updates/s
+// against 192 the other way round and 72 with both pools at 2 threads (they oversubscribe the
+// two cores). OpenBLAS's GEMM is deterministic for a fixed thread count.
+void set_threads(int n) {
+  at::set_num_threads(1);
+  if (openblas_set_num_threads) openblas_set_num_threads(n);
+}
 
 torch::nn::Sequential make_net(const DqnConfig& c) {
   torch::nn::Sequential net;
@@ -54,8 +67,11 @@ void from_bytes(T& obj, const std::string& bytes, const std::string& what, const
 struct Trainer::Impl {
   DqnConfig cfg;
   ObsScale scale;
+  EnvParams env_params;
+  std::vector<const FieldSeries*> fields;
   FormationEnv env;
-  torch::nn::Sequential net, target;
+  torch::nn::Sequential net, target, best;
+  double best_return = NAN;
   std::unique_ptr<torch::optim::Adam> opt;
   std::mt19937_64 rng;
   // Replay ring buffer.
@@ -67,13 +83,15 @@ struct Trainer::Impl {
   TrainLog log;
 
   Impl(const DqnConfig& c, const EnvParams& e, std::vector<const FieldSeries*> fields, const ObsScale& s)
-      : cfg(c), scale(s), env(std::move(fields), e, s, c.seed), rng(c.seed ^ 0xA5A5A5A5ULL) {
+      : cfg(c), scale(s), env_params(e), fields(fields), env(std::move(fields), e, s, c.seed),
+        rng(c.seed ^ 0xA5A5A5A5ULL) {
     cfg.validate();
-    at::set_num_threads(cfg.threads);
+    set_threads(cfg.threads);
     torch::manual_seed(cfg.seed);
     net = make_net(cfg);
     target = make_net(cfg);
-    sync_target();
+    best = make_net(cfg);
+    copy_params(net, target);
     opt = std::make_unique<torch::optim::Adam>(net->parameters(), torch::optim::AdamOptions(cfg.lr));
     obs.assign(3 * static_cast<size_t>(cfg.replay), 0.f);
     next = obs;
@@ -82,11 +100,32 @@ struct Trainer::Impl {
     done = reward;
   }
 
-  void sync_target() {
+  static void copy_params(const torch::nn::Sequential& from, torch::nn::Sequential& to) {
     torch::NoGradGuard ng;
-    auto src = net->parameters();
-    auto dst = target->parameters();
+    auto src = from->parameters();
+    auto dst = to->parameters();
     for (size_t i = 0; i < src.size(); ++i) dst[i].copy_(src[i]);
+  }
+
+  /// Mean return of the greedy policy over eval_episodes from the same starts every time (an
+  /// environment of its own with a fixed seed), so evaluations compare.
+  double evaluate() {
+    FormationEnv ev(fields, env_params, scale, cfg.seed + 7919);
+    torch::NoGradGuard ng;
+    net->eval();
+    double total = 0;
+    for (int e = 0; e < cfg.eval_episodes; ++e) {
+      Obs o = ev.reset();
+      for (bool done = false; !done;) {
+        const torch::Tensor x = torch::tensor({o[0], o[1], o[2]}).reshape({1, 3});
+        const StepResult r = ev.step(static_cast<int>(net->forward(x).argmax(1).item<int64_t>()));
+        total += r.reward;
+        done = r.done;
+        o = r.obs;
+      }
+    }
+    net->train();
+    return total / cfg.eval_episodes;
   }
 
   double epsilon() const {
@@ -202,7 +241,16 @@ bool Trainer::run(const std::atomic<bool>& stop, long long checkpoint_every, con
           m.log.loss.push_back(l);
         }
       }
-      if (m.step % m.cfg.target_sync == 0) m.sync_target();
+      if (m.step % m.cfg.target_sync == 0) Impl::copy_params(m.net, m.target);
+      if (m.cfg.eval_every > 0 && m.step % m.cfg.eval_every == 0) {
+        const double r = m.evaluate();
+        m.log.eval_step.push_back(m.step);
+        m.log.eval_return.push_back(r);
+        if (!(r <= m.best_return)) {  // also true for the first, NaN
+          m.best_return = r;
+          Impl::copy_params(m.net, m.best);
+        }
+      }
     }
     if (!done) break;  // the step budget ended mid-episode
     ++m.episodes;
@@ -239,6 +287,8 @@ void Trainer::save_checkpoint(const std::string& path) const {
   io::set_attr(root, "env_rng", m.env.rng_state());
   io::write_bytes(root, "net", to_bytes(m.net));
   io::write_bytes(root, "target", to_bytes(m.target));
+  io::write_bytes(root, "best", to_bytes(m.best));
+  io::set_attr(root, "best_return", m.best_return);
   io::write_bytes(root, "optimizer", to_bytes(*m.opt));
   {
     auto gen = at::detail::getDefaultCPUGenerator();
@@ -260,6 +310,8 @@ void Trainer::save_checkpoint(const std::string& path) const {
   io::write_doubles(root, "log_episode_eps", L.episode_eps.data(), {L.episode_eps.size()}, "1");
   io::write_ints(root, "log_loss_step", L.loss_step.data(), {L.loss_step.size()}, "step");
   io::write_doubles(root, "log_loss", L.loss.data(), {L.loss.size()}, "scaled reward^2");
+  io::write_ints(root, "log_eval_step", L.eval_step.data(), {L.eval_step.size()}, "step");
+  io::write_doubles(root, "log_eval_return", L.eval_return.data(), {L.eval_return.size()}, "reward");
   out.commit();
 }
 
@@ -281,6 +333,8 @@ void Trainer::load_checkpoint(const std::string& path) {
   m.env.set_rng_state(in.attr_string("env_rng"));
   from_bytes(m.net, in.read_bytes("net"), "network", path);
   from_bytes(m.target, in.read_bytes("target"), "target network", path);
+  from_bytes(m.best, in.read_bytes("best"), "best network", path);
+  m.best_return = in.attr_double("best_return");
   // The optimizer must refer to the loaded parameters: rebuild it, then load its state.
   m.opt = std::make_unique<torch::optim::Adam>(m.net->parameters(), torch::optim::AdamOptions(m.cfg.lr));
   from_bytes(*m.opt, in.read_bytes("optimizer"), "optimizer", path);
@@ -313,12 +367,17 @@ void Trainer::load_checkpoint(const std::string& path) {
   L.episode_eps = in.read_doubles("log_episode_eps", dims, 1);
   L.loss_step = in.read_ints("log_loss_step", dims, 1);
   L.loss = in.read_doubles("log_loss", dims, 1);
+  L.eval_step = in.read_ints("log_eval_step", dims, 1);
+  L.eval_return = in.read_doubles("log_eval_return", dims, 1);
 }
+
+double Trainer::best_eval_return() const { return impl_->best_return; }
 
 Mlp Trainer::export_mlp() const {
   Mlp out;
   out.scale = impl_->scale;
-  for (const auto& mod : impl_->net->modules(false)) {
+  const bool use_best = impl_->cfg.eval_every > 0 && !std::isnan(impl_->best_return);
+  for (const auto& mod : (use_best ? impl_->best : impl_->net)->modules(false)) {
     if (auto* lin = mod->as<torch::nn::Linear>()) {
       const torch::Tensor w = lin->weight.detach().contiguous(), b = lin->bias.detach().contiguous();
       out.weight.push_back(Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
@@ -342,6 +401,11 @@ void Trainer::bench_updates(int n) {
   }
 }
 
+void keep_freed_memory() {
+  mallopt(M_MMAP_THRESHOLD, 256 * 1024 * 1024);
+  mallopt(M_TRIM_THRESHOLD, 512 * 1024 * 1024);
+}
+
 void write_train_log(const std::string& path, const TrainLog& L, const DqnConfig& cfg, double seconds) {
   io::OutFile out(path, "adfield.trainlog", 1, "dqn-train");
   H5::Group& root = out.root();
@@ -352,6 +416,8 @@ void write_train_log(const std::string& path, const TrainLog& L, const DqnConfig
   io::write_doubles(root, "episode_eps", L.episode_eps.data(), {L.episode_eps.size()}, "1");
   io::write_ints(root, "loss_step", L.loss_step.data(), {L.loss_step.size()}, "step");
   io::write_doubles(root, "loss", L.loss.data(), {L.loss.size()}, "scaled reward^2");
+  io::write_ints(root, "eval_step", L.eval_step.data(), {L.eval_step.size()}, "step");
+  io::write_doubles(root, "eval_return", L.eval_return.data(), {L.eval_return.size()}, "reward");
   out.commit();
 }
 

@@ -19,6 +19,8 @@ struct TrainLog {
   std::vector<double> episode_eps;
   std::vector<long long> loss_step;
   std::vector<double> loss;
+  std::vector<long long> eval_step;    ///< greedy evaluations: when, and their mean return
+  std::vector<double> eval_return;
 };
 
 struct TrainProgress {
@@ -41,7 +43,11 @@ class Trainer {
   /// Restores a checkpoint of the same configuration; InputError when it is corrupt or differs.
   void load_checkpoint(const std::string& path);
 
+  /// The network to deploy: the best greedy evaluation so far when eval_every > 0 (and at least
+  /// one evaluation ran), else the current one.
   Mlp export_mlp() const;
+  /// Best evaluation mean return (NaN when none ran).
+  double best_eval_return() const;
   const TrainLog& log() const;
   long long step() const;
   long long episodes() const;
@@ -56,6 +62,12 @@ class Trainer {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Keeps freed tensor buffers in the heap instead of returning them to the kernel: glibc serves
+/// blocks over 128 KiB (one 64x512 float activation) with mmap, so every update otherwise pays
+/// page faults and zeroing for each activation and gradient (measured: ~40 % of the time in the
+/// kernel). Process-wide; call once before training.
+void keep_freed_memory();
 
 void write_train_log(const std::string& path, const TrainLog& log, const DqnConfig& cfg, double seconds);
 

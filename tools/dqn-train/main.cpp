@@ -118,6 +118,7 @@ int main(int argc, char** argv) {
       fields.push_back(&f);
       names += (names.empty() ? "" : "\n") + f.name + " " + f.path;
     }
+    keep_freed_memory();
     Trainer trainer(cfg, env, fields, ObsScale{});
     if (!resume_path.empty()) {
       trainer.load_checkpoint(resume_path);
