@@ -52,11 +52,28 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) 
   }
 }
 
+std::vector<double> parse_numbers(const std::string& option, const std::string& text, const std::string& expected) {
+  std::vector<double> v;
+  std::stringstream s(text);
+  std::string part;
+  while (std::getline(s, part, ',')) {
+    try {
+      size_t used = 0;
+      v.push_back(std::stod(part, &used));
+      if (used != part.size()) throw std::invalid_argument(part);
+    } catch (const std::exception&) {
+      throw UsageError(option + ": '" + text + "' is not " + expected);
+    }
+  }
+  if (v.empty()) throw UsageError(option + ": '" + text + "' is not " + expected);
+  return v;
+}
+
 void parse_pair(const std::string& option, const std::string& text, double& a, double& b) {
-  std::istringstream s(text);
-  char comma = 0;
-  if (!(s >> a) || !(s >> comma) || comma != ',' || !(s >> b) || !(s >> std::ws).eof())
-    throw UsageError(option + ": expected two numbers A,B (got '" + text + "')");
+  const std::vector<double> v = parse_numbers(option, text, "two numbers A,B");
+  if (v.size() != 2) throw UsageError(option + ": '" + text + "' is not two numbers A,B");
+  a = v[0];
+  b = v[1];
 }
 
 }  // namespace adfield::cli

@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace adfield::cli {
 
@@ -17,6 +18,9 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
 /// Routes spdlog to stderr with the pattern "tool: message"; quiet raises the level to warn.
 void setup_logging(const std::string& tool, bool quiet);
 
+/// Parses comma-separated numbers "A,B,..."; throws UsageError "<option>: '<text>' is not
+/// <expected>" on anything else.
+std::vector<double> parse_numbers(const std::string& option, const std::string& text, const std::string& expected);
 /// Parses "A,B" into two numbers; throws UsageError naming the option.
 void parse_pair(const std::string& option, const std::string& text, double& a, double& b);
 

@@ -62,6 +62,30 @@ void from_bytes(T& obj, const std::string& bytes, const std::string& what, const
   }
 }
 
+// The training log's datasets, under names prefixed by prefix (checkpoints use "log_").
+void write_log(H5::Group& g, const TrainLog& L, const std::string& prefix) {
+  io::write_ints(g, prefix + "episode_end_step", L.episode_end_step.data(), {L.episode_end_step.size()}, "step");
+  io::write_doubles(g, prefix + "episode_return", L.episode_return.data(), {L.episode_return.size()}, "reward");
+  io::write_doubles(g, prefix + "episode_eps", L.episode_eps.data(), {L.episode_eps.size()}, "1");
+  io::write_ints(g, prefix + "loss_step", L.loss_step.data(), {L.loss_step.size()}, "step");
+  io::write_doubles(g, prefix + "loss", L.loss.data(), {L.loss.size()}, "scaled reward^2");
+  io::write_ints(g, prefix + "eval_step", L.eval_step.data(), {L.eval_step.size()}, "step");
+  io::write_doubles(g, prefix + "eval_return", L.eval_return.data(), {L.eval_return.size()}, "reward");
+}
+
+TrainLog read_log(const io::InFile& in, const std::string& prefix) {
+  std::vector<hsize_t> dims;
+  TrainLog L;
+  L.episode_end_step = in.read_ints(prefix + "episode_end_step", dims, 1);
+  L.episode_return = in.read_doubles(prefix + "episode_return", dims, 1);
+  L.episode_eps = in.read_doubles(prefix + "episode_eps", dims, 1);
+  L.loss_step = in.read_ints(prefix + "loss_step", dims, 1);
+  L.loss = in.read_doubles(prefix + "loss", dims, 1);
+  L.eval_step = in.read_ints(prefix + "eval_step", dims, 1);
+  L.eval_return = in.read_doubles(prefix + "eval_return", dims, 1);
+  return L;
+}
+
 }  // namespace
 
 struct Trainer::Impl {
@@ -304,14 +328,7 @@ void Trainer::save_checkpoint(const std::string& path) const {
   io::write_ints(root, "replay_action", m.action.data(), {R}, "action");
   io::write_doubles(root, "replay_reward", r.data(), {R}, "scaled reward");
   io::write_doubles(root, "replay_done", d.data(), {R}, "1");
-  const auto& L = m.log;
-  io::write_ints(root, "log_episode_end_step", L.episode_end_step.data(), {L.episode_end_step.size()}, "step");
-  io::write_doubles(root, "log_episode_return", L.episode_return.data(), {L.episode_return.size()}, "reward");
-  io::write_doubles(root, "log_episode_eps", L.episode_eps.data(), {L.episode_eps.size()}, "1");
-  io::write_ints(root, "log_loss_step", L.loss_step.data(), {L.loss_step.size()}, "step");
-  io::write_doubles(root, "log_loss", L.loss.data(), {L.loss.size()}, "scaled reward^2");
-  io::write_ints(root, "log_eval_step", L.eval_step.data(), {L.eval_step.size()}, "step");
-  io::write_doubles(root, "log_eval_return", L.eval_return.data(), {L.eval_return.size()}, "reward");
+  write_log(root, m.log, "log_");
   out.commit();
 }
 
@@ -361,14 +378,7 @@ void Trainer::load_checkpoint(const std::string& path) {
   m.reward.assign(r.begin(), r.end());
   m.done.assign(d.begin(), d.end());
   m.action = a;
-  TrainLog& L = m.log;
-  L.episode_end_step = in.read_ints("log_episode_end_step", dims, 1);
-  L.episode_return = in.read_doubles("log_episode_return", dims, 1);
-  L.episode_eps = in.read_doubles("log_episode_eps", dims, 1);
-  L.loss_step = in.read_ints("log_loss_step", dims, 1);
-  L.loss = in.read_doubles("log_loss", dims, 1);
-  L.eval_step = in.read_ints("log_eval_step", dims, 1);
-  L.eval_return = in.read_doubles("log_eval_return", dims, 1);
+  m.log = read_log(in, "log_");
 }
 
 double Trainer::best_eval_return() const { return impl_->best_return; }
@@ -411,13 +421,7 @@ void write_train_log(const std::string& path, const TrainLog& L, const DqnConfig
   H5::Group& root = out.root();
   io::set_attr(root, "config", cfg.to_toml());
   io::set_attr(root, "train_seconds", seconds);
-  io::write_ints(root, "episode_end_step", L.episode_end_step.data(), {L.episode_end_step.size()}, "step");
-  io::write_doubles(root, "episode_return", L.episode_return.data(), {L.episode_return.size()}, "reward");
-  io::write_doubles(root, "episode_eps", L.episode_eps.data(), {L.episode_eps.size()}, "1");
-  io::write_ints(root, "loss_step", L.loss_step.data(), {L.loss_step.size()}, "step");
-  io::write_doubles(root, "loss", L.loss.data(), {L.loss.size()}, "scaled reward^2");
-  io::write_ints(root, "eval_step", L.eval_step.data(), {L.eval_step.size()}, "step");
-  io::write_doubles(root, "eval_return", L.eval_return.data(), {L.eval_return.size()}, "reward");
+  write_log(root, L, "");
   out.commit();
 }
 

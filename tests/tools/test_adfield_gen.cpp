@@ -4,6 +4,7 @@
 #include "common/errors.hpp"
 #include "io/field_file.hpp"
 #include "io/h5.hpp"
+#include "rejected.hpp"
 #include "run.hpp"
 
 using namespace adfield;
@@ -77,15 +78,7 @@ TEST_CASE("adfield-gen rejects bad input with one line, a documented status and 
       {"-c " + kConfigs + "field-1.toml --blob 1,2", 2, "--blob"},
       {"-c " + kConfigs + "field-1.toml --no-such-option 3", 2, "no-such-option"},
   };
-  for (const Case& c : cases) {
-    const RunResult r = run_tool("adfield-gen", c.args + " -o " + d + "/out.h5");
-    INFO(c.args << " -> " << r.stderr_text);
-    CHECK(r.status == c.status);
-    CHECK(r.stderr_text.rfind("adfield-gen: ", 0) == 0);
-    CHECK(r.stderr_text.find(c.says) != std::string::npos);
-    CHECK(std::count(r.stderr_text.begin(), r.stderr_text.end(), '\n') == 1);
-    CHECK_FALSE(file_exists(d + "/out.h5"));
-  }
+  for (const Case& c : cases) check_rejected(BadInput{"adfield-gen", c.args, c.status, c.says}, d + "/out.h5");
   const RunResult r = run_tool("adfield-gen", "-c " + kConfigs + "field-1.toml -o " + d + "/no/such/dir/out.h5");
   CHECK(r.status == 5);
   CHECK(r.stderr_text.find("does not exist") != std::string::npos);

@@ -5,6 +5,7 @@
 
 #include "io/h5.hpp"
 #include "rl/mlp.hpp"
+#include "rejected.hpp"
 #include "run.hpp"
 
 using namespace adfield;
@@ -76,12 +77,7 @@ TEST_CASE("dqn-train and episode-run reject bad input with one line and no outpu
   std::ofstream(d + "/junk.h5") << "junk";
   REQUIRE(run_tool("dqn-train", "-f " + f1 + kTiny + " -o " + d + "/w.h5").status == 0);
   REQUIRE(run_tool("episode-run", "-q -f " + f1 + " --start 30,30 -o " + d + "/ep.h5").status == 0);
-  struct Case {
-    std::string tool, args;
-    int status;
-    std::string says;
-  };
-  const Case cases[] = {
+  const BadInput cases[] = {
       {"dqn-train", "-f " + d + "/ep.h5" + kTiny, 3, "expected 'adfield.field'"},
       {"dqn-train", "-f " + f1 + " -f " + small + kTiny, 3, "different grids"},
       {"dqn-train", "-f " + f1 + kTiny + " --resume " + d + "/junk.h5", 3, "not an HDF5 file"},
@@ -92,15 +88,7 @@ TEST_CASE("dqn-train and episode-run reject bad input with one line and no outpu
        "expected 'adfield.weights'"},
       {"episode-run", "-f " + f1 + " --planner dqn-only --start 30,30", 2, "needs --weights"},
   };
-  for (const Case& c : cases) {
-    const RunResult r = run_tool(c.tool, c.args + " -o " + d + "/out.h5");
-    INFO(c.args << " -> " << r.stderr_text);
-    CHECK(r.status == c.status);
-    CHECK(r.stderr_text.rfind(c.tool + ": ", 0) == 0);
-    CHECK(r.stderr_text.find(c.says) != std::string::npos);
-    CHECK(std::count(r.stderr_text.begin(), r.stderr_text.end(), '\n') == 1);
-    CHECK_FALSE(file_exists(d + "/out.h5"));
-  }
+  for (const BadInput& c : cases) check_rejected(c, d + "/out.h5");
   const RunResult nodir = run_tool("dqn-train", "-f " + f1 + kTiny + " -o " + d + "/no/dir/w.h5");
   CHECK(nodir.status == 5);
 }

@@ -3,6 +3,7 @@
 
 #include "episode/episode_file.hpp"
 #include "io/h5.hpp"
+#include "rejected.hpp"
 #include "run.hpp"
 
 using namespace adfield;
@@ -76,12 +77,7 @@ TEST_CASE("episode-run and recon-eval reject bad input with one line and no outp
   const std::string d = fresh_dir("episode_bad");
   const std::string f1 = field("field-1"), f2 = field("field-2");
   std::ofstream(d + "/junk.h5") << "junk";
-  struct Case {
-    std::string tool, args;
-    int status;
-    std::string says;
-  };
-  const Case cases[] = {
+  const BadInput cases[] = {
       {"episode-run", "-f " + d + "/junk.h5 --start 50,50", 3, "not an HDF5 file"},
       {"episode-run", "-f " + d + "/none.h5 --start 50,50", 3, "none.h5"},
       {"episode-run", "-f " + f1 + " --start 3,50", 4, "closer than h = 5"},
@@ -92,15 +88,7 @@ TEST_CASE("episode-run and recon-eval reject bad input with one line and no outp
       {"episode-run", "-f " + f1, 2, "--start ROW,COL or --starts N"},
       {"episode-run", "-f " + f1 + " --start 50", 2, "--start"},
   };
-  for (const Case& c : cases) {
-    const RunResult r = run_tool(c.tool, c.args + " -o " + d + "/out.h5");
-    INFO(c.args << " -> " << r.stderr_text);
-    CHECK(r.status == c.status);
-    CHECK(r.stderr_text.rfind(c.tool + ": ", 0) == 0);
-    CHECK(r.stderr_text.find(c.says) != std::string::npos);
-    CHECK(std::count(r.stderr_text.begin(), r.stderr_text.end(), '\n') == 1);
-    CHECK_FALSE(file_exists(d + "/out.h5"));
-  }
+  for (const BadInput& c : cases) check_rejected(c, d + "/out.h5");
   // A field file given where an episode is expected, and mixed fields.
   REQUIRE(run_tool("episode-run", "-q -f " + f1 + " --start 50,50 -o " + d + "/e1.h5").status == 0);
   REQUIRE(run_tool("episode-run", "-q -f " + f2 + " --start 50,50 -o " + d + "/e2.h5").status == 0);

@@ -12,18 +12,7 @@ using namespace adfield;
 namespace {
 
 Blob parse_blob(const std::string& text) {
-  std::vector<double> v;
-  std::stringstream s(text);
-  std::string part;
-  while (std::getline(s, part, ',')) {
-    try {
-      size_t used = 0;
-      v.push_back(std::stod(part, &used));
-      if (used != part.size()) throw std::invalid_argument(part);
-    } catch (const std::exception&) {
-      throw UsageError("--blob: '" + text + "' is not ROW,COL,AMPLITUDE[,SIGMA_ROW,SIGMA_COL]");
-    }
-  }
+  const std::vector<double> v = cli::parse_numbers("--blob", text, "ROW,COL,AMPLITUDE[,SIGMA_ROW,SIGMA_COL]");
   if (v.size() != 3 && v.size() != 5)
     throw UsageError("--blob: '" + text + "' must have 3 or 5 numbers: ROW,COL,AMPLITUDE[,SIGMA_ROW,SIGMA_COL]");
   Blob b;

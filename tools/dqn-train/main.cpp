@@ -2,6 +2,7 @@
 #include <spdlog/spdlog.h>
 
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <csignal>
 #include <sstream>
@@ -29,16 +30,9 @@ std::string sibling(const std::string& out, const std::string& suffix) {
 
 std::vector<int> parse_widths(const std::string& text) {
   std::vector<int> w;
-  std::stringstream s(text);
-  std::string part;
-  while (std::getline(s, part, ',')) {
-    try {
-      size_t used = 0;
-      w.push_back(std::stoi(part, &used));
-      if (used != part.size()) throw std::invalid_argument(part);
-    } catch (const std::exception&) {
-      throw UsageError("--hidden: expected widths like 512,512,512 (got '" + text + "')");
-    }
+  for (double x : cli::parse_numbers("--hidden", text, "widths like 512,512,512")) {
+    if (x != std::floor(x) || x < 1 || x > 65536) throw UsageError("--hidden: '" + text + "' is not widths like 512,512,512");
+    w.push_back(static_cast<int>(x));
   }
   return w;
 }
