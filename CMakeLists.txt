@@ -40,6 +40,12 @@ find_package(spdlog REQUIRED)
 find_package(tomlplusplus REQUIRED)
 if(ADFIELD_WITH_TORCH)
   find_package(Torch REQUIRED)
+  # oneDNN comes with Debian's libtorch; its headers are libdnnl-dev (scripts/setup-deps.sh).
+  find_path(DNNL_INCLUDE_DIR oneapi/dnnl/dnnl.h)
+  find_library(DNNL_LIBRARY dnnl)
+  if(NOT DNNL_INCLUDE_DIR OR NOT DNNL_LIBRARY)
+    message(FATAL_ERROR "oneDNN not found: install libdnnl-dev (scripts/setup-deps.sh), or configure with -DADFIELD_WITH_TORCH=OFF")
+  endif()
 endif()
 
 add_subdirectory(lib)

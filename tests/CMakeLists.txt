@@ -18,7 +18,9 @@ adfield_test(test_recon SOURCES recon/test_reconstruction.cpp LIBS adfield::reco
 adfield_test(test_episode SOURCES episode/test_identification.cpp episode/test_episode.cpp LIBS adfield::episode)
 adfield_test(test_rl SOURCES rl/test_env.cpp LIBS adfield::rl)
 if(ADFIELD_WITH_TORCH)
-  adfield_test(test_dqn SOURCES dqn/test_trainer.cpp LIBS adfield::dqn)
+  adfield_test(test_dqn SOURCES dqn/test_trainer.cpp dqn/test_learner.cpp LIBS adfield::dqn ${TORCH_LIBRARIES})
+  # test_learner.cpp checks the learner against autograd, so it includes torch (system headers).
+  target_include_directories(test_dqn SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 endif()
 adfield_test(test_io SOURCES io/test_h5.cpp LIBS adfield::io)
 adfield_test(test_tools SOURCES tools/test_adfield_gen.cpp tools/test_episode_tools.cpp tools/run.cpp LIBS adfield::episode)

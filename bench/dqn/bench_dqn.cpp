@@ -1,23 +1,24 @@
-// bench/dqn: dqn-train's full update step (sample, action selection forward, target forward,
+// bench/dqn: dqn-train's full update step (sample, action-selection forward, target forward,
 // loss, backward, Adam) for the thesis network; bench/dqn/compare.py runs it beside PyTorch.
-// Prints: updates_per_second (median of 3 runs of N updates after a warm-up)
+// usage: bench-dqn [UPDATES [THREADS [GEMM]]]   (GEMM: onednn | aten)
+// Prints: updates per second (median of 3 runs of UPDATES updates after a warm-up) and the kernel
+// set OpenBLAS runs.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <string>
 #include <vector>
 
 #include "dqn/trainer.hpp"
-#include "field/initial.hpp"
 #include "field/series.hpp"
 
 int main(int argc, char** argv) {
   const int n = argc > 1 ? std::atoi(argv[1]) : 200;
-  const int threads = argc > 2 ? std::atoi(argv[2]) : 1;
-  const bool keep = argc > 3 ? std::atoi(argv[3]) != 0 : true;
-  if (keep) adfield::keep_freed_memory();
+  adfield::keep_freed_memory();
   adfield::DqnConfig cfg = adfield::DqnConfig::preset_named("thesis");
-  cfg.threads = threads;
+  if (argc > 2) cfg.threads = std::atoi(argv[2]);
+  if (argc > 3) cfg.gemm = argv[3];
   // A tiny field: the environment is not exercised, only its grid is needed.
   adfield::FieldSeries f;
   f.grid = adfield::Grid{20, 20, 0.8};
@@ -32,6 +33,6 @@ int main(int argc, char** argv) {
     rates.push_back(n / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
   std::sort(rates.begin(), rates.end());
-  std::printf("%.3f\n", rates[1]);
+  std::printf("%.3f %s\n", rates[1], adfield::blas_core().c_str());
   return 0;
 }

@@ -53,6 +53,7 @@ void DqnConfig::validate() const {
   require_finite_positive("dqn config", "reward_scale", reward_scale);
   require_finite_nonnegative("dqn config", "grad_clip", grad_clip);
   if (threads < 1) bad("threads must be >= 1");
+  if (gemm != "onednn" && gemm != "aten") bad("gemm must be onednn or aten (got '" + gemm + "')");
   if (eval_every < 0 || eval_episodes < 1) bad("need eval_every >= 0 and eval_episodes >= 1");
 }
 
@@ -67,7 +68,7 @@ std::string DqnConfig::to_toml() const {
     << "\nlearning_starts = " << learning_starts << "\nhidden = [";
   for (size_t i = 0; i < hidden.size(); ++i) s << (i ? ", " : "") << hidden[i];
   s << "]\ndropout = " << dropout << "\nreward_scale = " << reward_scale << "\ngrad_clip = " << grad_clip
-    << "\neval_every = " << eval_every << "\neval_episodes = " << eval_episodes << "\nthreads = " << threads
+    << "\neval_every = " << eval_every << "\neval_episodes = " << eval_episodes << "\nthreads = " << threads << "\ngemm = \"" << gemm << "\""
     << "\nseed = " << seed << "\n";
   return s.str();
 }

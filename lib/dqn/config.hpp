@@ -27,7 +27,8 @@ struct DqnConfig {
   double grad_clip = 10.0;          ///< max gradient norm (0: none)
   int eval_every = 20000;           ///< steps between greedy evaluations; the best network is kept (0: keep the last)
   int eval_episodes = 30;           ///< evaluation episodes from fixed starts
-  int threads = 1;                  ///< intra-op threads (results are reproducible per count)
+  int threads = 2;                  ///< lanes of the learner (1 or 2 used; the results do not depend on it)
+  std::string gemm = "onednn";      ///< onednn | aten: who multiplies the learner's matrices
   std::uint64_t seed = 3;
 
   /// The source's hyper-parameters ("thesis") or the measured faster default ("fast").

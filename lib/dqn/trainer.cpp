@@ -1,65 +1,41 @@
-// The project's one LibTorch translation unit: network, replay, epsilon-greedy DQN updates,
-// target sync, checkpoints. Everything random comes from seeded generators whose states are
+// dqn-train's training loop: epsilon-greedy interaction with the environment, the replay buffer,
+// target syncs, greedy evaluations and checkpoints. The learner (dqn/learner.cpp) owns the
+// networks and the update. Everything random comes from seeded generators whose states are
 // checkpointed, so a resumed run continues the same schedule.
 #include "dqn/trainer.hpp"
 
 #include <malloc.h>
-#include <torch/torch.h>
 
 #include <chrono>
 #include <cmath>
-#include <cstring>
-#include <mutex>
+#include <cstdlib>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 
 #include "common/errors.hpp"
+#include "dqn/learner.hpp"
 #include "io/h5.hpp"
 
-// OpenBLAS's thread control, when libblas.so.3 is OpenBLAS (weak: absent with another BLAS).
-extern "C" void openblas_set_num_threads(int) __attribute__((weak));
+extern "C" char* openblas_get_corename() __attribute__((weak));
 
 namespace adfield {
 
 namespace {
 
-// The GEMMs dominate an update; measured here (3-512-512-512-9, batch 64), giving the threads to
-// OpenBLAS and running LibTorch's own intra-op pool single-threaded is fastest: 208 updates/s
-// against 192 the other way round and 72 with both pools at 2 threads (they oversubscribe the
-// two cores). OpenBLAS's GEMM is deterministic for a fixed thread count.
-void set_threads(int n) {
-  at::set_num_threads(1);
-  if (openblas_set_num_threads) openblas_set_num_threads(n);
-}
-
-torch::nn::Sequential make_net(const DqnConfig& c) {
-  torch::nn::Sequential net;
-  int in = 3;
-  for (int h : c.hidden) {
-    net->push_back(torch::nn::Linear(in, h));
-    net->push_back(torch::nn::ReLU());
-    if (c.dropout > 0) net->push_back(torch::nn::Dropout(c.dropout));
-    in = h;
-  }
-  net->push_back(torch::nn::Linear(in, kNumActions));
-  return net;
-}
-
-template <typename T>
-std::string to_bytes(const T& obj) {
-  std::ostringstream s;
-  torch::save(obj, s);
-  return s.str();
-}
-
-template <typename T>
-void from_bytes(T& obj, const std::string& bytes, const std::string& what, const std::string& path) {
-  std::istringstream s(bytes);
-  try {
-    torch::load(obj, s);
-  } catch (const c10::Error& e) {
-    throw InputError(path + ": corrupt checkpoint (" + what + ")");
-  }
+LearnerOptions learner_options(const DqnConfig& c) {
+  LearnerOptions o;
+  o.hidden = c.hidden;
+  o.lr = c.lr;
+  o.gamma = c.gamma;
+  o.dropout = c.dropout;
+  o.grad_clip = c.grad_clip;
+  o.huber = c.loss == "huber";
+  o.double_dqn = c.double_dqn;
+  o.batch = c.batch;
+  o.lanes = std::min(c.threads, 2);
+  o.gemm = c.gemm == "aten" ? GemmBackend::aten : GemmBackend::onednn;
+  return o;
 }
 
 // The training log's datasets, under names prefixed by prefix (checkpoints use "log_").
@@ -94,9 +70,9 @@ struct Trainer::Impl {
   EnvParams env_params;
   std::vector<const FieldSeries*> fields;
   FormationEnv env;
-  torch::nn::Sequential net, target, best;
+  QLearner learner;
+  std::vector<float> best;  // parameters of the best greedy evaluation
   double best_return = NAN;
-  std::unique_ptr<torch::optim::Adam> opt;
   std::mt19937_64 rng;
   // Replay ring buffer.
   std::vector<float> obs, next;
@@ -105,50 +81,46 @@ struct Trainer::Impl {
   long long head = 0, size = 0;
   long long step = 0, episodes = 0, updates = 0;
   TrainLog log;
+  // The sampled batch.
+  std::vector<float> bs, bs2, br, bd;
+  std::vector<long long> ba;
 
   Impl(const DqnConfig& c, const EnvParams& e, std::vector<const FieldSeries*> fields, const ObsScale& s)
-      : cfg(c), scale(s), env_params(e), fields(fields), env(std::move(fields), e, s, c.seed),
-        rng(c.seed ^ 0xA5A5A5A5ULL) {
-    cfg.validate();
-    set_threads(cfg.threads);
-    torch::manual_seed(cfg.seed);
-    net = make_net(cfg);
-    target = make_net(cfg);
-    best = make_net(cfg);
-    copy_params(net, target);
-    opt = std::make_unique<torch::optim::Adam>(net->parameters(), torch::optim::AdamOptions(cfg.lr));
+      : cfg(validated(c)), scale(s), env_params(e), fields(fields), env(std::move(fields), e, s, c.seed),
+        learner(learner_options(c), c.seed), best(learner.online()), rng(c.seed ^ 0xA5A5A5A5ULL) {
     obs.assign(3 * static_cast<size_t>(cfg.replay), 0.f);
     next = obs;
     action.assign(static_cast<size_t>(cfg.replay), 0);
     reward.assign(static_cast<size_t>(cfg.replay), 0.f);
     done = reward;
+    const size_t B = static_cast<size_t>(cfg.batch);
+    bs.assign(3 * B, 0.f);
+    bs2 = bs;
+    br.assign(B, 0.f);
+    bd = br;
+    ba.assign(B, 0);
   }
 
-  static void copy_params(const torch::nn::Sequential& from, torch::nn::Sequential& to) {
-    torch::NoGradGuard ng;
-    auto src = from->parameters();
-    auto dst = to->parameters();
-    for (size_t i = 0; i < src.size(); ++i) dst[i].copy_(src[i]);
+  static const DqnConfig& validated(const DqnConfig& c) {
+    c.validate();
+    return c;
   }
 
   /// Mean return of the greedy policy over eval_episodes from the same starts every time (an
   /// environment of its own with a fixed seed), so evaluations compare.
   double evaluate() {
     FormationEnv ev(fields, env_params, scale, cfg.seed + 7919);
-    torch::NoGradGuard ng;
-    net->eval();
     double total = 0;
     for (int e = 0; e < cfg.eval_episodes; ++e) {
       Obs o = ev.reset();
       for (bool done = false; !done;) {
-        const torch::Tensor x = torch::tensor({o[0], o[1], o[2]}).reshape({1, 3});
-        const StepResult r = ev.step(static_cast<int>(net->forward(x).argmax(1).item<int64_t>()));
+        const float x[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]), static_cast<float>(o[2])};
+        const StepResult r = ev.step(learner.greedy(x));
         total += r.reward;
         done = r.done;
         o = r.obs;
       }
     }
-    net->train();
     return total / cfg.eval_episodes;
   }
 
@@ -160,19 +132,15 @@ struct Trainer::Impl {
   int act(const Obs& o) {
     std::uniform_real_distribution<double> u(0.0, 1.0);
     if (u(rng) < epsilon()) return std::uniform_int_distribution<int>(0, kNumActions - 1)(rng);
-    torch::NoGradGuard ng;
-    net->eval();
-    const torch::Tensor x = torch::tensor({o[0], o[1], o[2]}).reshape({1, 3});
-    const int a = static_cast<int>(net->forward(x).argmax(1).item<int64_t>());
-    net->train();
-    return a;
+    const float x[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]), static_cast<float>(o[2])};
+    return learner.greedy(x);
   }
 
   void store(const Obs& o, int a, double r, const Obs& o2, bool d) {
     const size_t i = static_cast<size_t>(head);
     for (int j = 0; j < 3; ++j) {
-      obs[3 * i + j] = o[static_cast<size_t>(j)];
-      next[3 * i + j] = o2[static_cast<size_t>(j)];
+      obs[3 * i + j] = static_cast<float>(o[static_cast<size_t>(j)]);
+      next[3 * i + j] = static_cast<float>(o2[static_cast<size_t>(j)]);
     }
     action[i] = a;
     reward[i] = static_cast<float>(r * cfg.reward_scale);
@@ -182,42 +150,19 @@ struct Trainer::Impl {
   }
 
   double update() {
-    const int B = cfg.batch;
-    torch::Tensor s = torch::empty({B, 3}), s2 = torch::empty({B, 3}), r = torch::empty({B}), d = torch::empty({B});
-    torch::Tensor a = torch::empty({B, 1}, torch::kLong);
-    float *ps = s.data_ptr<float>(), *ps2 = s2.data_ptr<float>(), *pr = r.data_ptr<float>(), *pd = d.data_ptr<float>();
-    int64_t* pa = a.data_ptr<int64_t>();
     std::uniform_int_distribution<long long> pick(0, size - 1);
-    for (int b = 0; b < B; ++b) {
+    for (size_t b = 0; b < static_cast<size_t>(cfg.batch); ++b) {
       const size_t i = static_cast<size_t>(pick(rng));
-      for (int j = 0; j < 3; ++j) {
-        ps[3 * b + j] = obs[3 * i + j];
-        ps2[3 * b + j] = next[3 * i + j];
+      for (size_t j = 0; j < 3; ++j) {
+        bs[3 * b + j] = obs[3 * i + j];
+        bs2[3 * b + j] = next[3 * i + j];
       }
-      pa[b] = action[i];
-      pr[b] = reward[i];
-      pd[b] = done[i];
+      ba[b] = action[i];
+      br[b] = reward[i];
+      bd[b] = done[i];
     }
-    torch::Tensor y;
-    {
-      torch::NoGradGuard ng;
-      torch::Tensor qn;
-      if (cfg.double_dqn) {
-        const torch::Tensor a2 = net->forward(s2).argmax(1, true);
-        qn = target->forward(s2).gather(1, a2).squeeze(1);
-      } else {
-        qn = std::get<0>(target->forward(s2).max(1));
-      }
-      y = r + cfg.gamma * (1 - d) * qn;
-    }
-    const torch::Tensor q = net->forward(s).gather(1, a).squeeze(1);
-    const torch::Tensor loss = cfg.loss == "huber" ? torch::smooth_l1_loss(q, y) : torch::mse_loss(q, y);
-    opt->zero_grad();
-    loss.backward();
-    if (cfg.grad_clip > 0) torch::nn::utils::clip_grad_norm_(net->parameters(), cfg.grad_clip);
-    opt->step();
     ++updates;
-    return loss.item<double>();
+    return learner.update(Batch{bs.data(), bs2.data(), ba.data(), br.data(), bd.data()});
   }
 };
 
@@ -265,14 +210,14 @@ bool Trainer::run(const std::atomic<bool>& stop, long long checkpoint_every, con
           m.log.loss.push_back(l);
         }
       }
-      if (m.step % m.cfg.target_sync == 0) Impl::copy_params(m.net, m.target);
+      if (m.step % m.cfg.target_sync == 0) m.learner.sync_target();
       if (m.cfg.eval_every > 0 && m.step % m.cfg.eval_every == 0) {
         const double r = m.evaluate();
         m.log.eval_step.push_back(m.step);
         m.log.eval_return.push_back(r);
         if (!(r <= m.best_return)) {  // also true for the first, NaN
           m.best_return = r;
-          Impl::copy_params(m.net, m.best);
+          m.best = m.learner.online();
         }
       }
     }
@@ -297,7 +242,7 @@ bool Trainer::run(const std::atomic<bool>& stop, long long checkpoint_every, con
 
 void Trainer::save_checkpoint(const std::string& path) const {
   const Impl& m = *impl_;
-  io::OutFile out(path, "adfield.checkpoint", 1, "dqn-train");
+  io::OutFile out(path, "adfield.checkpoint", 2, "dqn-train");
   H5::Group& root = out.root();
   io::set_attr(root, "config", m.cfg.to_toml());
   io::set_attr(root, "step", m.step);
@@ -309,32 +254,28 @@ void Trainer::save_checkpoint(const std::string& path) const {
   rs << m.rng;
   io::set_attr(root, "trainer_rng", rs.str());
   io::set_attr(root, "env_rng", m.env.rng_state());
-  io::write_bytes(root, "net", to_bytes(m.net));
-  io::write_bytes(root, "target", to_bytes(m.target));
-  io::write_bytes(root, "best", to_bytes(m.best));
+  const hsize_t P = m.best.size();
+  io::write_floats(root, "net", m.learner.online().data(), {P}, "parameter (flat, docs/hdf5.md)");
+  io::write_floats(root, "target", m.learner.target().data(), {P}, "parameter");
+  io::write_floats(root, "best", m.best.data(), {P}, "parameter");
+  io::write_floats(root, "adam_m", m.learner.adam_m().data(), {P}, "1");
+  io::write_floats(root, "adam_v", m.learner.adam_v().data(), {P}, "1");
+  io::set_attr(root, "adam_steps", m.learner.adam_steps());
   io::set_attr(root, "best_return", m.best_return);
-  io::write_bytes(root, "optimizer", to_bytes(*m.opt));
-  {
-    auto gen = at::detail::getDefaultCPUGenerator();
-    std::lock_guard<std::mutex> lock(gen.mutex());
-    const torch::Tensor st = gen.get_state();
-    io::write_bytes(root, "torch_rng", std::string(static_cast<const char*>(st.data_ptr()), st.numel()));
-  }
+  io::set_attr(root, "learner_rng", m.learner.rng_state());
   const hsize_t R = static_cast<hsize_t>(m.cfg.replay);
-  const std::vector<double> o(m.obs.begin(), m.obs.end()), n(m.next.begin(), m.next.end()),
-      r(m.reward.begin(), m.reward.end()), d(m.done.begin(), m.done.end());
-  io::write_doubles(root, "replay_obs", o.data(), {R, 3}, "scaled observation");
-  io::write_doubles(root, "replay_next", n.data(), {R, 3}, "scaled observation");
+  io::write_floats(root, "replay_obs", m.obs.data(), {R, 3}, "scaled observation");
+  io::write_floats(root, "replay_next", m.next.data(), {R, 3}, "scaled observation");
   io::write_ints(root, "replay_action", m.action.data(), {R}, "action");
-  io::write_doubles(root, "replay_reward", r.data(), {R}, "scaled reward");
-  io::write_doubles(root, "replay_done", d.data(), {R}, "1");
+  io::write_floats(root, "replay_reward", m.reward.data(), {R}, "scaled reward");
+  io::write_floats(root, "replay_done", m.done.data(), {R}, "1");
   write_log(root, m.log, "log_");
   out.commit();
 }
 
 void Trainer::load_checkpoint(const std::string& path) {
   Impl& m = *impl_;
-  io::InFile in(path, "adfield.checkpoint", 1);
+  io::InFile in(path, "adfield.checkpoint", 2);
   if (in.attr_string("config") != m.cfg.to_toml())
     throw InputError(path + ": checkpoint was made with a different configuration (preset, hyper-parameters or seed)");
   m.step = in.attr_int("step");
@@ -348,35 +289,29 @@ void Trainer::load_checkpoint(const std::string& path) {
   rs >> m.rng;
   if (!rs) throw InputError(path + ": corrupt checkpoint (trainer generator)");
   m.env.set_rng_state(in.attr_string("env_rng"));
-  from_bytes(m.net, in.read_bytes("net"), "network", path);
-  from_bytes(m.target, in.read_bytes("target"), "target network", path);
-  from_bytes(m.best, in.read_bytes("best"), "best network", path);
-  m.best_return = in.attr_double("best_return");
-  // The optimizer must refer to the loaded parameters: rebuild it, then load its state.
-  m.opt = std::make_unique<torch::optim::Adam>(m.net->parameters(), torch::optim::AdamOptions(m.cfg.lr));
-  from_bytes(*m.opt, in.read_bytes("optimizer"), "optimizer", path);
-  {
-    const std::string st = in.read_bytes("torch_rng");
-    auto gen = at::detail::getDefaultCPUGenerator();
-    std::lock_guard<std::mutex> lock(gen.mutex());
-    torch::Tensor t = torch::empty({static_cast<long long>(st.size())}, torch::kUInt8);
-    std::memcpy(t.data_ptr(), st.data(), st.size());
-    try {
-      gen.set_state(t);
-    } catch (const c10::Error&) {
-      throw InputError(path + ": corrupt checkpoint (torch generator)");
-    }
-  }
   std::vector<hsize_t> dims;
-  const auto o = in.read_doubles("replay_obs", dims, 2), n = in.read_doubles("replay_next", dims, 2);
-  const auto r = in.read_doubles("replay_reward", dims, 1), d = in.read_doubles("replay_done", dims, 1);
+  const std::vector<float> net = in.read_floats("net", dims, 1), target = in.read_floats("target", dims, 1),
+                           best = in.read_floats("best", dims, 1), am = in.read_floats("adam_m", dims, 1),
+                           av = in.read_floats("adam_v", dims, 1);
+  try {
+    m.learner.set_state(net, target, am, av, in.attr_int("adam_steps"));
+    m.learner.set_rng_state(in.attr_string("learner_rng"));
+  } catch (const std::invalid_argument& e) {
+    throw InputError(path + ": corrupt checkpoint (" + e.what() + ")");
+  }
+  if (best.size() != m.best.size()) throw InputError(path + ": corrupt checkpoint (best network size)");
+  m.best = best;
+  m.best_return = in.attr_double("best_return");
+  const auto o = in.read_floats("replay_obs", dims, 2), n = in.read_floats("replay_next", dims, 2);
+  const auto r = in.read_floats("replay_reward", dims, 1), d = in.read_floats("replay_done", dims, 1);
   const auto a = in.read_ints("replay_action", dims, 1);
-  if (o.size() != m.obs.size() || n.size() != m.next.size() || r.size() != m.reward.size() || a.size() != m.action.size())
+  if (o.size() != m.obs.size() || n.size() != m.next.size() || r.size() != m.reward.size() ||
+      d.size() != m.done.size() || a.size() != m.action.size())
     throw InputError(path + ": corrupt checkpoint (replay buffer size)");
-  m.obs.assign(o.begin(), o.end());
-  m.next.assign(n.begin(), n.end());
-  m.reward.assign(r.begin(), r.end());
-  m.done.assign(d.begin(), d.end());
+  m.obs = o;
+  m.next = n;
+  m.reward = r;
+  m.done = d;
   m.action = a;
   m.log = read_log(in, "log_");
 }
@@ -384,16 +319,17 @@ void Trainer::load_checkpoint(const std::string& path) {
 double Trainer::best_eval_return() const { return impl_->best_return; }
 
 Mlp Trainer::export_mlp() const {
+  const Impl& m = *impl_;
   Mlp out;
-  out.scale = impl_->scale;
-  const bool use_best = impl_->cfg.eval_every > 0 && !std::isnan(impl_->best_return);
-  for (const auto& mod : (use_best ? impl_->best : impl_->net)->modules(false)) {
-    if (auto* lin = mod->as<torch::nn::Linear>()) {
-      const torch::Tensor w = lin->weight.detach().contiguous(), b = lin->bias.detach().contiguous();
-      out.weight.push_back(Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-          w.data_ptr<float>(), w.size(0), w.size(1)));
-      out.bias.push_back(Eigen::Map<const Eigen::VectorXf>(b.data_ptr<float>(), b.size(0)));
-    }
+  out.scale = m.scale;
+  const bool use_best = m.cfg.eval_every > 0 && !std::isnan(m.best_return);
+  const std::vector<float>& p = use_best ? m.best : m.learner.online();
+  const std::vector<int>& dims = m.learner.dims();
+  for (int l = 0; l + 1 < static_cast<int>(dims.size()); ++l) {
+    const Eigen::Index rows = dims[static_cast<size_t>(l) + 1], cols = dims[static_cast<size_t>(l)];
+    out.weight.push_back(Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+        p.data() + m.learner.weight_offset(l), rows, cols));
+    out.bias.push_back(Eigen::Map<const Eigen::VectorXf>(p.data() + m.learner.bias_offset(l), rows));
   }
   return out;
 }
@@ -406,10 +342,13 @@ void Trainer::bench_updates(int n) {
     m.store(o, static_cast<int>(m.rng() % kNumActions), g(m.rng), o2, false);
   }
   for (int i = 0; i < n; ++i) {
-    m.act(Obs{g(m.rng), g(m.rng), g(m.rng)});
+    const float x[3] = {g(m.rng), g(m.rng), g(m.rng)};
+    m.learner.greedy(x);  // the action-selection forward of every step
     m.update();
   }
 }
+
+std::string blas_core() { return openblas_get_corename ? std::string(openblas_get_corename()) : std::string(); }
 
 void keep_freed_memory() {
   mallopt(M_MMAP_THRESHOLD, 256 * 1024 * 1024);

@@ -69,6 +69,9 @@ class Trainer {
 /// kernel). Process-wide; call once before training.
 void keep_freed_memory();
 
+/// The kernel set OpenBLAS runs ("" when libblas.so.3 is not OpenBLAS).
+std::string blas_core();
+
 void write_train_log(const std::string& path, const TrainLog& log, const DqnConfig& cfg, double seconds);
 
 }  // namespace adfield

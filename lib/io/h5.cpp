@@ -284,6 +284,10 @@ std::vector<double> InFile::read_doubles(const std::string& name, std::vector<hs
   return read_numeric<double>(*root_, path_, name, dims, rank, H5::PredType::NATIVE_DOUBLE);
 }
 
+std::vector<float> InFile::read_floats(const std::string& name, std::vector<hsize_t>& dims, int rank) const {
+  return read_numeric<float>(*root_, path_, name, dims, rank, H5::PredType::NATIVE_FLOAT);
+}
+
 std::vector<long long> InFile::read_ints(const std::string& name, std::vector<hsize_t>& dims, int rank) const {
   return read_numeric<long long>(*root_, path_, name, dims, rank, H5::PredType::NATIVE_LLONG);
 }
@@ -337,6 +341,17 @@ H5::DataSet write_doubles(H5::Group& g, const std::string& name, const double* d
   hsize_t total = 1;
   for (hsize_t d : dims) total *= d;
   if (total > 0) ds.write(data, H5::PredType::NATIVE_DOUBLE);
+  set_attr(ds, "units", units);
+  return ds;
+}
+
+H5::DataSet write_floats(H5::Group& g, const std::string& name, const float* data, const std::vector<hsize_t>& dims,
+                         const std::string& units) {
+  H5::DataSpace space(static_cast<int>(dims.size()), dims.data());
+  H5::DataSet ds = g.createDataSet(name, H5::PredType::IEEE_F32LE, space, dataset_plist(dims));
+  hsize_t total = 1;
+  for (hsize_t d : dims) total *= d;
+  if (total > 0) ds.write(data, H5::PredType::NATIVE_FLOAT);
   set_attr(ds, "units", units);
   return ds;
 }

@@ -64,6 +64,7 @@ class InFile {
   /// Reads a whole numeric dataset as doubles; dims receives its shape. Throws InputError when
   /// it is missing, not numeric, or its rank differs from `rank` (when rank > 0).
   std::vector<double> read_doubles(const std::string& name, std::vector<hsize_t>& dims, int rank = 0) const;
+  std::vector<float> read_floats(const std::string& name, std::vector<hsize_t>& dims, int rank = 0) const;
   std::vector<long long> read_ints(const std::string& name, std::vector<hsize_t>& dims, int rank = 0) const;
   /// Reads a 1-D uint8 dataset written by write_bytes.
   std::string read_bytes(const std::string& name) const;
@@ -88,6 +89,9 @@ void set_attr(H5::H5Object& obj, const std::string& name, const std::vector<doub
 /// are chunked one frame per chunk; everything larger than a few KiB is gzip-compressed.
 H5::DataSet write_doubles(H5::Group& g, const std::string& name, const double* data, const std::vector<hsize_t>& dims,
                           const std::string& units);
+/// The same in single precision (network parameters, replay buffers).
+H5::DataSet write_floats(H5::Group& g, const std::string& name, const float* data, const std::vector<hsize_t>& dims,
+                         const std::string& units);
 H5::DataSet write_ints(H5::Group& g, const std::string& name, const long long* data, const std::vector<hsize_t>& dims,
                        const std::string& units);
 

@@ -38,7 +38,7 @@ std::string slurp(const std::string& p) {
 }
 }  // namespace
 
-TEST_CASE("the same seed and thread count give the same weights file", "[dqn]") {
+TEST_CASE("the same seed gives the same weights file, with one learner lane or two", "[dqn]") {
   const FieldSeries f = small_field();
   std::atomic<bool> stop{false};
   for (const char* out : {"/tmp/adfield_test_dqn_a.h5", "/tmp/adfield_test_dqn_b.h5"}) {
@@ -49,6 +49,15 @@ TEST_CASE("the same seed and thread count give the same weights file", "[dqn]") 
     write_weights_file(out, t.export_mlp(), WeightsMeta{}, "test");
   }
   CHECK(slurp("/tmp/adfield_test_dqn_a.h5") == slurp("/tmp/adfield_test_dqn_b.h5"));
+  {  // the learner's lanes never change the result
+    DqnConfig one = tiny();
+    one.threads = 1;
+    Trainer t(one, EnvParams{}, {&f}, ObsScale{});
+    REQUIRE(t.run(stop, 0, "", {}));
+    write_weights_file("/tmp/adfield_test_dqn_d.h5", t.export_mlp(), WeightsMeta{}, "test");
+    CHECK(tiny().threads == 2);
+    CHECK(slurp("/tmp/adfield_test_dqn_a.h5") == slurp("/tmp/adfield_test_dqn_d.h5"));
+  }
   DqnConfig other = tiny();
   other.seed = 6;
   Trainer t(other, EnvParams{}, {&f}, ObsScale{});

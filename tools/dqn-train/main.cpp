@@ -71,7 +71,13 @@ int main(int argc, char** argv) {
   auto* o_train_every = app.add_option("--train-every", over.train_every, "steps per update")->group("hyper-parameters");
   app.add_option("--hidden", hidden, "hidden widths, e.g. 512,512,512")->group("hyper-parameters");
   auto* o_dropout = app.add_option("--dropout", over.dropout, "dropout rate in training")->group("hyper-parameters");
-  auto* o_threads = app.add_option("--threads", over.threads, "intra-op threads")->group("hyper-parameters");
+  auto* o_threads =
+      app.add_option("--threads", over.threads, "learner lanes, 1 or 2 (default 2; the results do not depend on it)")
+          ->group("hyper-parameters");
+  std::string gemm;
+  app.add_option("--gemm", gemm, "onednn (default) | aten: who multiplies the learner's matrices")
+      ->check(CLI::IsMember({"onednn", "aten"}))
+      ->group("hyper-parameters");
   auto* o_seed = app.add_option("--seed", over.seed, "seed")->group("hyper-parameters");
   app.add_option("--sigma", env.sigma, "measurement noise std")->capture_default_str()->group("environment");
   app.add_option("--h", env.formation.h_cells, "formation half side, cells")->capture_default_str()->group("environment");
@@ -98,6 +104,7 @@ int main(int argc, char** argv) {
     if (!hidden.empty()) cfg.hidden = parse_widths(hidden);
     if (o_dropout->count()) cfg.dropout = over.dropout;
     if (o_threads->count()) cfg.threads = over.threads;
+    if (!gemm.empty()) cfg.gemm = gemm;
     if (o_seed->count()) cfg.seed = over.seed;
     cfg.validate();
     if (log_path.empty()) log_path = sibling(out_path, "-log.h5");

@@ -1,0 +1,598 @@
+// The DQN learner on raw float buffers: GEMMs through oneDNN (or LibTorch's ATen, which calls
+// OpenBLAS), everything else written out. Layout of the flat parameter arrays: for each layer l,
+// its weight [out][in] row-major, then its bias [out]. Gradients and Adam moments use the same
+// layout.
+#include "dqn/learner.hpp"
+
+#include <ATen/ATen.h>
+#include <ATen/Parallel.h>
+#include <oneapi/dnnl/dnnl.h>
+
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstring>
+#include <exception>
+#include <mutex>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+#include <type_traits>
+#include <utility>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
+// Thread controls of OpenBLAS (when libblas.so.3 is OpenBLAS) and of the OpenMP runtime oneDNN
+// uses; weak, so their absence is harmless.
+extern "C" void openblas_set_num_threads(int) __attribute__((weak));
+extern "C" void omp_set_num_threads(int) __attribute__((weak));
+
+namespace adfield {
+
+namespace {
+
+// Every GEMM runs on the thread that calls it (LibTorch's pool, OpenBLAS's and oneDNN's OpenMP
+// team all at one): the two lanes give the parallelism, and a single-threaded GEMM gives the same
+// bits whatever the lane count. Called on each lane's thread.
+void single_threaded_gemms() {
+  at::set_num_threads(1);
+  if (openblas_set_num_threads) openblas_set_num_threads(1);
+  if (omp_set_num_threads) omp_set_num_threads(1);
+}
+
+inline void cpu_relax() {
+#if defined(__x86_64__)
+  _mm_pause();
+#endif
+}
+
+/// Two lanes: run(a, b) runs b on a worker thread and a on the caller, and returns when both are
+/// done. The worker spins briefly between jobs (an update posts several within a millisecond),
+/// then sleeps. With one lane, run(a, b) is a(); b().
+class Lanes {
+ public:
+  explicit Lanes(bool two) {
+    if (two) worker_ = std::thread([this] {
+        single_threaded_gemms();
+        loop();
+      });
+  }
+  ~Lanes() {
+    if (!worker_.joinable()) return;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      quit_ = true;
+      posted_.fetch_add(1, std::memory_order_release);
+    }
+    cv_.notify_one();
+    worker_.join();
+  }
+  Lanes(const Lanes&) = delete;
+  Lanes& operator=(const Lanes&) = delete;
+  bool two() const { return worker_.joinable(); }
+
+  template <typename A, typename B>
+  void run(A&& a, B&& b) {
+    if (!worker_.joinable()) {
+      a();
+      b();
+      return;
+    }
+    fn_ = [](void* ctx) { (*static_cast<std::remove_reference_t<B>*>(ctx))(); };
+    ctx_ = &b;
+    const std::uint64_t ticket = posted_.load(std::memory_order_relaxed) + 1;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      posted_.store(ticket, std::memory_order_release);
+    }
+    cv_.notify_one();
+    std::exception_ptr mine;
+    try {
+      a();
+    } catch (...) {
+      mine = std::current_exception();
+    }
+    for (int k = 0; finished_.load(std::memory_order_acquire) != ticket; ++k) {
+      if (k < 4096)
+        cpu_relax();
+      else
+        std::this_thread::yield();
+    }
+    if (mine) std::rethrow_exception(mine);
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+  }
+
+ private:
+  void loop() {
+    std::uint64_t seen = 0;
+    for (;;) {
+      const auto t0 = std::chrono::steady_clock::now();
+      for (int k = 0; posted_.load(std::memory_order_acquire) == seen; ++k) {
+        cpu_relax();
+        if ((k & 255) == 255 && std::chrono::steady_clock::now() - t0 > std::chrono::microseconds(300)) {
+          std::unique_lock<std::mutex> lock(mu_);
+          cv_.wait(lock, [&] { return posted_.load(std::memory_order_acquire) != seen; });
+        }
+      }
+      seen = posted_.load(std::memory_order_acquire);
+      if (quit_) return;
+      try {
+        fn_(ctx_);
+      } catch (...) {
+        error_ = std::current_exception();
+      }
+      finished_.store(seen, std::memory_order_release);
+    }
+  }
+
+  std::thread worker_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::atomic<std::uint64_t> posted_{0}, finished_{0};
+  bool quit_ = false;
+  void (*fn_)(void*) = nullptr;
+  void* ctx_ = nullptr;
+  std::exception_ptr error_;
+};
+
+/// xoshiro256** (Blackman and Vigna), seeded through splitmix64.
+struct Xoshiro {
+  std::uint64_t s[4];
+  explicit Xoshiro(std::uint64_t seed) {
+    for (auto& w : s) {
+      seed += 0x9E3779B97F4A7C15ULL;
+      std::uint64_t z = seed;
+      z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+      z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+      w = z ^ (z >> 31);
+    }
+  }
+  static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  std::uint64_t next() {
+    const std::uint64_t r = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
+    s[2] ^= s[0];
+    s[3] ^= s[1];
+    s[1] ^= s[2];
+    s[0] ^= s[3];
+    s[2] ^= t;
+    s[3] = rotl(s[3], 45);
+    return r;
+  }
+  /// Uniform in [-1, 1) with 24 random bits.
+  float symmetric() { return static_cast<float>(next() >> 40) * (2.0f / 16777216.0f) - 1.0f; }
+};
+
+#define ADFIELD_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+
+// One Adam step over [0, n) with the gradient scaled by c first. Vectorised (this file is compiled with -fno-math-errno so sqrt vectorises); AVX-512 and AVX2
+// clones are picked at load time.
+ADFIELD_CLONES void adam_range(
+    float* __restrict p, float* __restrict g, float* __restrict m, float* __restrict v, std::size_t n, float c,
+    float step_size, float sbc2) {
+  const float b1 = 0.9f, b2 = 0.999f, eps = 1e-8f;
+  if (c == 1.0f) {  // no clipping: the gradient stays as it is (one array fewer to write)
+    for (std::size_t i = 0; i < n; ++i) {
+      const float gi = g[i];
+      m[i] = b1 * m[i] + (1.0f - b1) * gi;
+      v[i] = b2 * v[i] + (1.0f - b2) * gi * gi;
+      p[i] -= step_size * m[i] / (std::sqrt(v[i]) / sbc2 + eps);
+    }
+    return;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const float gi = g[i] * c;
+    g[i] = gi;
+    m[i] = b1 * m[i] + (1.0f - b1) * gi;
+    v[i] = b2 * v[i] + (1.0f - b2) * gi * gi;
+    p[i] -= step_size * m[i] / (std::sqrt(v[i]) / sbc2 + eps);
+  }
+}
+
+ADFIELD_CLONES double sum_squares(const float* __restrict g,
+                                                                                 std::size_t n) {
+  // Eight partial sums in a fixed order: vectorisable and the same result on every machine path.
+  double s[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8)
+    for (int k = 0; k < 8; ++k) s[k] += double(g[i + k]) * g[i + k];
+  for (; i < n; ++i) s[0] += double(g[i]) * g[i];
+  return ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]));
+}
+
+__attribute__((target_clones("arch=skylake-avx512", "avx2", "default"))) void bits_to_dropout(
+    const std::uint16_t* __restrict bits, float* __restrict dr, std::size_t n, std::uint16_t below, float keep) {
+  for (std::size_t i = 0; i < n; ++i) dr[i] = bits[i] < below ? 0.0f : keep;
+}
+
+// Epilogues of a layer's GEMM on a [rows][w] block: add the bias, then (hidden layers) ReLU, and
+// in training the dropout factors dr, with mu receiving d(out)/d(pre-activation).
+ADFIELD_CLONES void bias_relu_dropout(float* __restrict h, const float* __restrict b, float* __restrict mu,
+                                      const float* __restrict dr, std::size_t rows, std::size_t w) {
+  for (std::size_t i = 0; i < rows; ++i)
+    for (std::size_t j = 0; j < w; ++j) {
+      const std::size_t q = i * w + j;
+      const float z = h[q] + b[j];
+      mu[q] = z > 0.0f ? dr[q] : 0.0f;
+      h[q] = z * mu[q];
+    }
+}
+ADFIELD_CLONES void bias_relu(float* __restrict h, const float* __restrict b, std::size_t rows, std::size_t w) {
+  for (std::size_t i = 0; i < rows; ++i)
+    for (std::size_t j = 0; j < w; ++j) {
+      const float z = h[i * w + j] + b[j];
+      h[i * w + j] = z > 0.0f ? z : 0.0f;
+    }
+}
+ADFIELD_CLONES void bias_add(float* __restrict h, const float* __restrict b, std::size_t rows, std::size_t w) {
+  for (std::size_t i = 0; i < rows; ++i)
+    for (std::size_t j = 0; j < w; ++j) h[i * w + j] += b[j];
+}
+// Backward through a hidden layer's ReLU and dropout, and the bias gradient: db = column sums.
+ADFIELD_CLONES void times(float* __restrict d, const float* __restrict mu, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) d[i] *= mu[i];
+}
+ADFIELD_CLONES void column_sums(const float* __restrict d, float* __restrict out, std::size_t rows, std::size_t w) {
+  for (std::size_t j = 0; j < w; ++j) out[j] = 0.0f;
+  for (std::size_t i = 0; i < rows; ++i)
+    for (std::size_t j = 0; j < w; ++j) out[j] += d[i * w + j];
+}
+
+// Row-major C[M][N] = op(A) op(B) + beta C, op = transpose when ta / tb.
+void gemm(GemmBackend be, bool ta, bool tb, int M, int N, int K, const float* A, int lda, const float* B, int ldb,
+          float beta, float* C, int ldc) {
+  if (M <= 0 || N <= 0) return;
+  if (be == GemmBackend::onednn) {
+    if (dnnl_sgemm(ta ? 'T' : 'N', tb ? 'T' : 'N', M, N, K, 1.0f, A, lda, B, ldb, beta, C, ldc) != dnnl_success)
+      throw std::runtime_error("oneDNN sgemm failed");
+    return;
+  }
+  // ATen: views of the same memory; addmm_out/mm_out hand them to the BLAS with these strides.
+  const auto mat = [](const float* p, int rows, int cols, int ld, bool t) {
+    at::Tensor v = at::from_blob(const_cast<float*>(p), {t ? cols : rows, t ? rows : cols}, {ld, 1}, at::kFloat);
+    return t ? v.t() : v;
+  };
+  at::Tensor a = mat(A, M, K, lda, ta), b = mat(B, K, N, ldb, tb);
+  at::Tensor c = at::from_blob(C, {M, N}, {ldc, 1}, at::kFloat);
+  if (beta == 0.0f)
+    at::mm_out(c, a, b);
+  else
+    at::addmm_out(c, c, a, b, beta, 1.0f);
+}
+
+}  // namespace
+
+// Two lanes (LearnerOptions::lanes): the online forward on one and the target forward on the
+// other; backward, each layer's input gradient on one and its weight gradient on the other, with
+// the previous layer's Adam step (halved) beside them when there is no clipping. Which lane runs
+// a piece never changes what it computes, so the result is the same with one lane or two.
+struct QLearner::Impl {
+  LearnerOptions o;
+  std::vector<int> dims;
+  int L;  // linear layers
+  std::vector<std::size_t> woff, boff;
+  std::size_t P = 0;
+  std::vector<float> p, tp, g, m, v;
+  long long t = 0;
+  Xoshiro rng;
+  std::uint32_t drop_below = 0;  // a 16-bit draw below this drops the unit
+  float keep_scale = 1.0f;
+  Lanes lanes;
+
+  int B, R;  // batch; rows of the online forward (2B with double DQN: s, then s2)
+  std::vector<float> x;                        // [R][3]
+  std::vector<float> x2;                       // [B][3], the target's input
+  std::vector<std::vector<float>> act, tact;   // layer outputs: online [R][w], target [B][w]
+  std::vector<std::vector<float>> dz;          // dL/d(pre-activation) [B][w]
+  std::vector<std::vector<float>> mult, drop;  // hidden layers [B][w]: d(out)/d(pre-activation); dropout factor
+  std::vector<std::uint16_t> bits;
+  std::atomic<bool> masks_ready{false};
+  std::vector<float> ex;                       // evaluation forward
+  std::vector<std::vector<float>> eact;
+  int eval_rows = 0;
+  double grad_norm = 0;
+  float step_c = 1.0f, step_size = 0.0f, step_sbc2 = 1.0f;
+
+  Impl(const LearnerOptions& opt, std::uint64_t seed) : o(opt), rng(seed), lanes(opt.lanes >= 2) {
+    single_threaded_gemms();
+    dims.push_back(3);
+    for (int h : o.hidden) dims.push_back(h);
+    dims.push_back(9);
+    L = static_cast<int>(dims.size()) - 1;
+    for (int l = 0; l < L; ++l) {
+      woff.push_back(P);
+      P += static_cast<std::size_t>(dims[l + 1]) * dims[l];
+      boff.push_back(P);
+      P += static_cast<std::size_t>(dims[l + 1]);
+    }
+    p.assign(P, 0.f);
+    for (int l = 0; l < L; ++l) {  // as nn.Linear: U(-1/sqrt(fan_in), 1/sqrt(fan_in))
+      const float bound = 1.0f / std::sqrt(static_cast<float>(dims[l]));
+      for (std::size_t i = woff[l]; i < boff[l] + dims[l + 1]; ++i) p[i] = bound * rng.symmetric();
+    }
+    tp = p;
+    g.assign(P, 0.f);
+    m.assign(P, 0.f);
+    v.assign(P, 0.f);
+    drop_below = static_cast<std::uint32_t>(std::lround(o.dropout * 65536.0));
+    keep_scale = static_cast<float>(1.0 / (1.0 - o.dropout));
+    B = o.batch;
+    R = o.double_dqn ? 2 * B : B;
+    x.assign(static_cast<std::size_t>(R) * 3, 0.f);
+    x2.assign(static_cast<std::size_t>(B) * 3, 0.f);
+    for (int l = 0; l < L; ++l) {
+      const std::size_t w = static_cast<std::size_t>(dims[l + 1]);
+      act.emplace_back(static_cast<std::size_t>(R) * w);
+      tact.emplace_back(static_cast<std::size_t>(B) * w);
+      dz.emplace_back(static_cast<std::size_t>(B) * w);
+      if (l + 1 < L) {
+        mult.emplace_back(static_cast<std::size_t>(B) * w);
+        drop.emplace_back(static_cast<std::size_t>(B) * w, 1.0f);
+      }
+    }
+  }
+
+  const float* Wp(const std::vector<float>& q, int l) const { return q.data() + woff[l]; }
+
+  // out[n][w] = in[n][dims[l]] W_l^T (no bias: the epilogues add it).
+  void matmul(const std::vector<float>& q, int l, const float* in, int n, float* out) const {
+    const int w = dims[l + 1], k = dims[l];
+    gemm(o.gemm, false, true, n, w, k, in, k, Wp(q, l), k, 0.0f, out, w);
+  }
+  // The evaluation-mode layer: bias, then ReLU for hidden layers.
+  void linear(const std::vector<float>& q, int l, const float* in, int n, float* out) const {
+    matmul(q, l, in, n, out);
+    const std::size_t w = static_cast<std::size_t>(dims[l + 1]);
+    if (l + 1 < L)
+      bias_relu(out, q.data() + boff[l], static_cast<std::size_t>(n), w);
+    else
+      bias_add(out, q.data() + boff[l], static_cast<std::size_t>(n), w);
+  }
+
+  // Dropout factors of hidden layer h: 0 with probability drop_below / 65536, else 1/(1-p); four
+  // 16-bit draws per 64-bit number.
+  void draw_dropout(std::size_t h) {
+    if (drop_below == 0) return;
+    const std::size_t n = drop[h].size();
+    bits.resize((n + 3) / 4 * 4);
+    for (std::size_t i = 0; i < bits.size(); i += 4) {
+      const std::uint64_t r = rng.next();
+      std::memcpy(&bits[i], &r, sizeof r);
+    }
+    bits_to_dropout(bits.data(), drop[h].data(), n, static_cast<std::uint16_t>(std::min<std::uint32_t>(drop_below, 65535)),
+                    keep_scale);
+  }
+
+  // The training forward: rows 0..B-1 with dropout, rows B..R-1 (s2) in evaluation mode. With
+  // wait set, the dropout factors of hidden layers 1.. come from the other lane (masks_ready).
+  void forward_train(bool wait) {
+    const float* cur = x.data();
+    for (int l = 0; l < L; ++l) {
+      const std::size_t w = static_cast<std::size_t>(dims[l + 1]);
+      float* h = act[l].data();
+      const float* bias = p.data() + boff[l];
+      matmul(p, l, cur, R, h);
+      if (l + 1 < L) {
+        if (wait && l == 1)
+          while (!masks_ready.load(std::memory_order_acquire)) cpu_relax();
+        bias_relu_dropout(h, bias, mult[l].data(), drop[l].data(), static_cast<std::size_t>(B), w);
+        bias_relu(h + static_cast<std::size_t>(B) * w, bias, static_cast<std::size_t>(R - B), w);
+      } else {
+        bias_add(h, bias, static_cast<std::size_t>(R), w);
+      }
+      cur = h;
+    }
+  }
+
+  void forward_target() {
+    const float* cur = x2.data();
+    for (int l = 0; l < L; ++l) {
+      linear(tp, l, cur, B, tact[l].data());
+      cur = tact[l].data();
+    }
+  }
+
+  double update(const Batch& bt) {
+    std::copy(bt.s, bt.s + 3 * B, x.begin());
+    std::copy(bt.s2, bt.s2 + 3 * B, x2.begin());
+    if (o.double_dqn) std::copy(bt.s2, bt.s2 + 3 * B, x.begin() + 3 * B);
+
+    // The dropout factors are drawn in layer order from one generator, whatever the lanes.
+    const bool split = lanes.two();
+    draw_dropout(0);
+    if (!split)
+      for (std::size_t h = 1; h < drop.size(); ++h) draw_dropout(h);
+    masks_ready.store(false, std::memory_order_relaxed);
+    lanes.run([&] { forward_train(split); },
+              [&] {
+                if (split)
+                  for (std::size_t h = 1; h < drop.size(); ++h) draw_dropout(h);
+                masks_ready.store(true, std::memory_order_release);
+                forward_target();
+              });
+
+    // Loss and its gradient with respect to the online Q values.
+    const float* q = act[L - 1].data();
+    const float* qt = tact[L - 1].data();
+    float* d = dz[L - 1].data();
+    const float gamma = static_cast<float>(o.gamma);
+    double loss = 0;
+    for (int i = 0; i < B; ++i) {
+      const float* qti = qt + 9 * i;
+      float qn;
+      if (o.double_dqn) {
+        const float* qo = q + 9 * (B + i);
+        int best = 0;
+        for (int k = 1; k < 9; ++k)
+          if (qo[k] > qo[best]) best = k;
+        qn = qti[best];
+      } else {
+        qn = qti[0];
+        for (int k = 1; k < 9; ++k) qn = std::max(qn, qti[k]);
+      }
+      const float y = bt.r[i] + gamma * (1.0f - bt.d[i]) * qn;
+      const float diff = q[9 * i + bt.a[i]] - y;
+      for (int k = 0; k < 9; ++k) d[9 * i + k] = 0.0f;
+      if (o.huber) {
+        const float ad = std::fabs(diff);
+        loss += ad < 1.0f ? 0.5 * double(diff) * diff : double(ad) - 0.5;
+        d[9 * i + bt.a[i]] = std::max(-1.0f, std::min(1.0f, diff)) / float(B);
+      } else {
+        loss += double(diff) * diff;
+        d[9 * i + bt.a[i]] = 2.0f * diff / float(B);
+      }
+    }
+    loss /= B;
+
+    // Backward, layer by layer: the input gradient on one lane, the weight gradient on the other.
+    // Without clipping, layer l+1's Adam step runs beside layer l's GEMMs (neither reads it),
+    // half on each lane.
+    const bool overlap = !(o.grad_clip > 0);
+    if (overlap) begin_step(1.0f);
+    for (int l = L - 1; l >= 0; --l) {
+      const int w = dims[l + 1], k = dims[l];
+      const float* in = l == 0 ? x.data() : act[l - 1].data();
+      lanes.run(
+          [&] {
+            if (l > 0) {
+              float* dp = dz[l - 1].data();
+              gemm(o.gemm, false, false, B, k, w, dz[l].data(), w, Wp(p, l), k, 0.0f, dp, k);
+              times(dp, mult[l - 1].data(), static_cast<std::size_t>(B) * k);
+            }
+            if (overlap && l + 1 < L) adam_layer(l + 1, 0);
+          },
+          [&] {
+            gemm(o.gemm, true, false, w, k, B, dz[l].data(), w, in, k, 0.0f, g.data() + woff[l], k);
+            column_sums(dz[l].data(), g.data() + boff[l], static_cast<std::size_t>(B), static_cast<std::size_t>(w));
+            if (overlap && l + 1 < L) adam_layer(l + 1, 1);
+          });
+    }
+    if (overlap) {
+      adam_layer(0, 0);
+      adam_layer(0, 1);
+    } else {
+      clip_and_step();
+    }
+    return loss;
+  }
+
+  // The Adam step (as torch.optim.Adam: betas 0.9/0.999, eps 1e-8, no weight decay) with the
+  // gradient scaled by c first (written back, as clip_grad_norm_ does).
+  void begin_step(float c) {
+    ++t;
+    const double bc1 = 1.0 - std::pow(0.9, double(t)), bc2 = 1.0 - std::pow(0.999, double(t));
+    step_c = c;
+    step_size = static_cast<float>(o.lr / bc1);
+    step_sbc2 = static_cast<float>(std::sqrt(bc2));
+  }
+  void adam(std::size_t off, std::size_t n) {
+    adam_range(p.data() + off, g.data() + off, m.data() + off, v.data() + off, n, step_c, step_size, step_sbc2);
+  }
+  // Half k (0 or 1) of layer l's parameters.
+  void adam_layer(int l, int k) {
+    const std::size_t n = boff[l] + dims[l + 1] - woff[l], h = n / 2;
+    if (k == 0)
+      adam(woff[l], h);
+    else
+      adam(woff[l] + h, n - h);
+  }
+
+  // Gradient clipping as torch.nn.utils.clip_grad_norm_ (global norm), then Adam over each half.
+  void clip_and_step() {
+    const std::size_t half = P / 2;
+    double part[2] = {0, 0};
+    lanes.run([&] { part[0] = sum_squares(g.data(), half); }, [&] { part[1] = sum_squares(g.data() + half, P - half); });
+    grad_norm = std::sqrt(part[0] + part[1]);
+    const double coef = o.grad_clip / (grad_norm + 1e-6);
+    begin_step(coef < 1.0 ? static_cast<float>(coef) : 1.0f);
+    lanes.run([&] { adam(0, half); }, [&] { adam(half, P - half); });
+  }
+
+  // Evaluation-mode forward of n rows of ex.
+  const float* forward_eval(int n, bool target) {
+    const std::vector<float>& q = target ? tp : p;
+    const float* cur = ex.data();
+    for (int l = 0; l < L; ++l) {
+      linear(q, l, cur, n, eact[static_cast<std::size_t>(l)].data());
+      cur = eact[static_cast<std::size_t>(l)].data();
+    }
+    return cur;
+  }
+  void size_eval(int n) {
+    if (n == eval_rows) return;
+    eval_rows = n;
+    ex.assign(static_cast<std::size_t>(n) * 3, 0.f);
+    eact.clear();
+    for (int l = 0; l < L; ++l) eact.emplace_back(static_cast<std::size_t>(n) * dims[l + 1]);
+  }
+};
+
+QLearner::QLearner(const LearnerOptions& opt, std::uint64_t seed) : impl_(std::make_unique<Impl>(opt, seed)) {}
+QLearner::~QLearner() = default;
+
+const std::vector<int>& QLearner::dims() const { return impl_->dims; }
+std::size_t QLearner::weight_offset(int l) const { return impl_->woff.at(static_cast<std::size_t>(l)); }
+std::size_t QLearner::bias_offset(int l) const { return impl_->boff.at(static_cast<std::size_t>(l)); }
+double QLearner::update(const Batch& b) { return impl_->update(b); }
+void QLearner::sync_target() { std::copy(impl_->p.begin(), impl_->p.end(), impl_->tp.begin()); }
+
+std::vector<float> QLearner::q_values(const float* x, int n, bool target) {
+  Impl& m = *impl_;
+  m.size_eval(n);
+  std::copy(x, x + 3 * n, m.ex.begin());
+  const float* q = m.forward_eval(n, target);
+  return std::vector<float>(q, q + 9 * n);
+}
+
+int QLearner::greedy(const float x[3]) {
+  Impl& m = *impl_;
+  m.size_eval(1);
+  std::copy(x, x + 3, m.ex.begin());
+  const float* q = m.forward_eval(1, false);
+  int best = 0;
+  for (int k = 1; k < 9; ++k)
+    if (q[k] > q[best]) best = k;
+  return best;
+}
+
+const std::vector<float>& QLearner::online() const { return impl_->p; }
+const std::vector<float>& QLearner::target() const { return impl_->tp; }
+const std::vector<float>& QLearner::adam_m() const { return impl_->m; }
+const std::vector<float>& QLearner::adam_v() const { return impl_->v; }
+long long QLearner::adam_steps() const { return impl_->t; }
+
+void QLearner::set_state(const std::vector<float>& online, const std::vector<float>& target,
+                         const std::vector<float>& m, const std::vector<float>& v, long long adam_steps) {
+  Impl& s = *impl_;
+  if (online.size() != s.P || target.size() != s.P || m.size() != s.P || v.size() != s.P || adam_steps < 0)
+    throw std::invalid_argument("learner state of another network size");
+  // Copy into the existing arrays: the tensor views point at them.
+  std::copy(online.begin(), online.end(), s.p.begin());
+  std::copy(target.begin(), target.end(), s.tp.begin());
+  std::copy(m.begin(), m.end(), s.m.begin());
+  std::copy(v.begin(), v.end(), s.v.begin());
+  s.t = adam_steps;
+}
+
+std::string QLearner::rng_state() const {
+  std::ostringstream os;
+  for (int i = 0; i < 4; ++i) os << (i ? " " : "") << impl_->rng.s[i];
+  return os.str();
+}
+
+void QLearner::set_rng_state(const std::string& text) {
+  std::istringstream is(text);
+  std::uint64_t s[4];
+  for (auto& w : s) is >> w;
+  std::string rest;
+  if (!is || (is >> rest) || (s[0] | s[1] | s[2] | s[3]) == 0) throw std::invalid_argument("not a generator state");
+  std::copy(s, s + 4, impl_->rng.s);
+}
+
+const std::vector<float>& QLearner::last_grad() const { return impl_->g; }
+double QLearner::last_grad_norm() const { return impl_->grad_norm; }
+const std::vector<std::vector<float>>& QLearner::last_dropout() const { return impl_->drop; }
+
+}  // namespace adfield

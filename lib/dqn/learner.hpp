@@ -1,0 +1,93 @@
+#pragma once
+// The DQN learner: online and target Q networks (3 -> hidden... -> 9, ReLU, inverted dropout after
+// each hidden layer while training), one full update per call (target values, loss, backward, Adam).
+//
+// Written by hand rather than with torch::nn + autograd + torch::optim (docs/dqn.md, "Speed"):
+// every buffer is allocated once; parameters, gradients and Adam moments are flat arrays (one
+// fused, vectorised Adam pass); dropout factors come from a fast generator; the GEMMs go to oneDNN
+// (or ATen); and the independent GEMMs of an update (online and target forward; a layer's weight
+// and input gradients) run on two lanes at once.
+// tests/dqn/test_learner.cpp checks the gradients against autograd and the step against
+// torch::optim::Adam. The header is torch-free.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace adfield {
+
+/// Who multiplies the matrices: oneDNN (the CPU kernel library LibTorch ships with; AVX-512 when
+/// the CPU has it) or LibTorch's ATen (which calls the BLAS behind libblas.so.3, here OpenBLAS).
+enum class GemmBackend { onednn, aten };
+
+struct LearnerOptions {
+  std::vector<int> hidden = {128, 128, 128};
+  double lr = 2.5e-4;
+  double gamma = 0.99;
+  double dropout = 0.0;
+  double grad_clip = 0.0;  ///< max global gradient norm (0: none)
+  bool huber = false;      ///< smooth L1 (beta 1) instead of MSE, both averaged over the batch
+  bool double_dqn = false;
+  int batch = 64;
+  int lanes = 1;           ///< 1 or 2 concurrent lanes; results do not depend on it
+  GemmBackend gemm = GemmBackend::onednn;
+};
+
+/// One batch of transitions, row-major: s, s2 [batch][3]; a, r, d [batch]. r is already scaled,
+/// d is 1 for terminal transitions.
+struct Batch {
+  const float* s;
+  const float* s2;
+  const long long* a;
+  const float* r;
+  const float* d;
+};
+
+class QLearner {
+ public:
+  /// Layers initialised as PyTorch's nn.Linear does (weights and biases uniform in
+  /// +-1/sqrt(fan_in)) from the seed; the target network starts as a copy.
+  QLearner(const LearnerOptions& opt, std::uint64_t seed);
+  ~QLearner();
+  QLearner(const QLearner&) = delete;
+  QLearner& operator=(const QLearner&) = delete;
+
+  /// Layer widths 3, hidden..., 9.
+  const std::vector<int>& dims() const;
+  /// Offsets of layer l's weight ([out][in], row-major) and bias in the flat parameter arrays.
+  std::size_t weight_offset(int l) const;
+  std::size_t bias_offset(int l) const;
+
+  /// One update on the batch; returns the loss (before the step).
+  double update(const Batch& b);
+  /// Greedy action of the online network in evaluation mode (lowest index on ties).
+  int greedy(const float x[3]);
+  /// Q values of the online (or target) network in evaluation mode for n rows of x.
+  std::vector<float> q_values(const float* x, int n, bool target = false);
+  void sync_target();
+
+  // State, for checkpoints, export and tests. Parameters are flat (see weight_offset).
+  const std::vector<float>& online() const;
+  const std::vector<float>& target() const;
+  const std::vector<float>& adam_m() const;
+  const std::vector<float>& adam_v() const;
+  long long adam_steps() const;
+  /// Replaces the whole state; std::invalid_argument when a size differs.
+  void set_state(const std::vector<float>& online, const std::vector<float>& target, const std::vector<float>& m,
+                 const std::vector<float>& v, long long adam_steps);
+  std::string rng_state() const;
+  /// std::invalid_argument when the text is not a state of this generator.
+  void set_rng_state(const std::string& s);
+
+  // The last update's internals, for tests: the gradient after clipping, its norm before, and
+  // each hidden layer's dropout multipliers [batch][width] (0 or 1/(1-p); 1 without dropout).
+  const std::vector<float>& last_grad() const;
+  double last_grad_norm() const;
+  const std::vector<std::vector<float>>& last_dropout() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace adfield
