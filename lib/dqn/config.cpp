@@ -16,6 +16,7 @@ DqnConfig DqnConfig::preset_named(const std::string& name) {
     c.total_steps = 4000000;
     c.lr = 1e-4;
     c.gamma = 0.99;
+    c.n_step = 1;
     c.batch = 64;
     c.replay = 200000;
     c.target_sync = 900;
@@ -24,12 +25,14 @@ DqnConfig DqnConfig::preset_named(const std::string& name) {
     c.eps_fraction = 1.0;
     c.loss = "mse";
     c.double_dqn = false;
+    c.dueling = false;
     c.train_every = 1;
     c.learning_starts = 64;
     c.hidden = {512, 512, 512};
     c.dropout = 0.1;
     c.reward_scale = 1.0;
     c.grad_clip = 0.0;
+    c.timeout_bootstrap = false;  // the source: T_max ends the episode like any terminal state
     c.eval_every = 0;  // the source keeps the final network
     return c;
   }
@@ -42,6 +45,7 @@ void DqnConfig::validate() const {
   require_finite_positive("dqn config", "lr", lr);
   if (!(gamma >= 0.0 && gamma < 1.0)) bad("gamma must be in [0, 1)");
   if (batch < 1 || replay < batch) bad("need batch >= 1 and replay >= batch");
+  if (n_step < 1 || n_step > 100) bad("n_step must be in 1..100");
   if (target_sync < 1 || train_every < 1 || learning_starts < 0) bad("target_sync, train_every must be >= 1");
   if (!(eps_start >= 0 && eps_start <= 1 && eps_end >= 0 && eps_end <= 1)) bad("epsilon must be in [0, 1]");
   if (!(eps_fraction > 0 && eps_fraction <= 1)) bad("eps_fraction must be in (0, 1]");
@@ -61,13 +65,14 @@ std::string DqnConfig::to_toml() const {
   std::ostringstream s;
   s.precision(17);
   s << "preset = \"" << preset << "\"\n"
-    << "total_steps = " << total_steps << "\nlr = " << lr << "\ngamma = " << gamma << "\nbatch = " << batch
+    << "total_steps = " << total_steps << "\nlr = " << lr << "\ngamma = " << gamma << "\nn_step = " << n_step << "\nbatch = " << batch
     << "\nreplay = " << replay << "\ntarget_sync = " << target_sync << "\neps_start = " << eps_start
     << "\neps_end = " << eps_end << "\neps_fraction = " << eps_fraction << "\nloss = \"" << loss << "\""
-    << "\ndouble_dqn = " << (double_dqn ? "true" : "false") << "\ntrain_every = " << train_every
+    << "\ndouble_dqn = " << (double_dqn ? "true" : "false") << "\ndueling = " << (dueling ? "true" : "false") << "\ntrain_every = " << train_every
     << "\nlearning_starts = " << learning_starts << "\nhidden = [";
   for (size_t i = 0; i < hidden.size(); ++i) s << (i ? ", " : "") << hidden[i];
   s << "]\ndropout = " << dropout << "\nreward_scale = " << reward_scale << "\ngrad_clip = " << grad_clip
+    << "\ntimeout_bootstrap = " << (timeout_bootstrap ? "true" : "false")
     << "\neval_every = " << eval_every << "\neval_episodes = " << eval_episodes << "\nthreads = " << threads << "\ngemm = \"" << gemm << "\""
     << "\nseed = " << seed << "\n";
   return s.str();

@@ -289,6 +289,7 @@ struct QLearner::Impl {
   std::vector<std::vector<float>> mult, drop;  // hidden layers [B][w]: d(out)/d(pre-activation); dropout factor
   std::vector<std::uint16_t> bits;
   std::atomic<bool> masks_ready{false};
+  std::vector<float> qon, qtg, qev, dq;         // dueling: Q of the online, target, evaluation forwards; dL/dQ
   std::vector<float> ex;                       // evaluation forward
   std::vector<std::vector<float>> eact;
   int eval_rows = 0;
@@ -299,7 +300,7 @@ struct QLearner::Impl {
     single_threaded_gemms();
     dims.push_back(3);
     for (int h : o.hidden) dims.push_back(h);
-    dims.push_back(9);
+    dims.push_back(o.dueling ? 10 : 9);
     L = static_cast<int>(dims.size()) - 1;
     for (int l = 0; l < L; ++l) {
       woff.push_back(P);
@@ -320,6 +321,11 @@ struct QLearner::Impl {
     keep_scale = static_cast<float>(1.0 / (1.0 - o.dropout));
     B = o.batch;
     R = o.double_dqn ? 2 * B : B;
+    if (o.dueling) {
+      qon.assign(static_cast<std::size_t>(R) * 9, 0.f);
+      qtg.assign(static_cast<std::size_t>(B) * 9, 0.f);
+      dq.assign(static_cast<std::size_t>(B) * 9, 0.f);
+    }
     x.assign(static_cast<std::size_t>(R) * 3, 0.f);
     x2.assign(static_cast<std::size_t>(B) * 3, 0.f);
     for (int l = 0; l < L; ++l) {
@@ -414,10 +420,9 @@ struct QLearner::Impl {
               });
 
     // Loss and its gradient with respect to the online Q values.
-    const float* q = act[L - 1].data();
-    const float* qt = tact[L - 1].data();
-    float* d = dz[L - 1].data();
-    const float gamma = static_cast<float>(o.gamma);
+    const float* q = o.dueling ? dueling_q(act[L - 1].data(), R, qon.data()) : act[L - 1].data();
+    const float* qt = o.dueling ? dueling_q(tact[L - 1].data(), B, qtg.data()) : tact[L - 1].data();
+    float* d = o.dueling ? dq.data() : dz[L - 1].data();
     double loss = 0;
     for (int i = 0; i < B; ++i) {
       const float* qti = qt + 9 * i;
@@ -432,7 +437,7 @@ struct QLearner::Impl {
         qn = qti[0];
         for (int k = 1; k < 9; ++k) qn = std::max(qn, qti[k]);
       }
-      const float y = bt.r[i] + gamma * (1.0f - bt.d[i]) * qn;
+      const float y = bt.r[i] + bt.disc[i] * qn;
       const float diff = q[9 * i + bt.a[i]] - y;
       for (int k = 0; k < 9; ++k) d[9 * i + k] = 0.0f;
       if (o.huber) {
@@ -445,6 +450,15 @@ struct QLearner::Impl {
       }
     }
     loss /= B;
+    if (o.dueling) {  // Q_a = V + A_a - mean(A): dV = sum_a dQ_a, dA_a = dQ_a - mean_b dQ_b
+      float* out = dz[L - 1].data();
+      for (int i = 0; i < B; ++i) {
+        float sum = 0.0f;
+        for (int k = 0; k < 9; ++k) sum += d[9 * i + k];
+        out[10 * i] = sum;
+        for (int k = 0; k < 9; ++k) out[10 * i + 1 + k] = d[9 * i + k] - sum / 9.0f;
+      }
+    }
 
     // Backward, layer by layer: the input gradient on one lane, the weight gradient on the other.
     // Without clipping, layer l+1's Adam step runs beside layer l's GEMMs (neither reads it),
@@ -510,7 +524,19 @@ struct QLearner::Impl {
     lanes.run([&] { adam(0, half); }, [&] { adam(half, P - half); });
   }
 
-  // Evaluation-mode forward of n rows of ex.
+  // The dueling head's Q values, Q_a = V + A_a - mean(A), from n rows of [V, A_0..A_8].
+  static const float* dueling_q(const float* va, int n, float* q) {
+    for (int i = 0; i < n; ++i) {
+      const float* r = va + 10 * i;
+      float mean = 0.0f;
+      for (int k = 1; k < 10; ++k) mean += r[k];
+      mean /= 9.0f;
+      for (int k = 0; k < 9; ++k) q[9 * i + k] = r[0] + r[1 + k] - mean;
+    }
+    return q;
+  }
+
+  // Evaluation-mode forward of n rows of ex; returns the Q values [n][9].
   const float* forward_eval(int n, bool target) {
     const std::vector<float>& q = target ? tp : p;
     const float* cur = ex.data();
@@ -518,7 +544,7 @@ struct QLearner::Impl {
       linear(q, l, cur, n, eact[static_cast<std::size_t>(l)].data());
       cur = eact[static_cast<std::size_t>(l)].data();
     }
-    return cur;
+    return o.dueling ? dueling_q(cur, n, qev.data()) : cur;
   }
   void size_eval(int n) {
     if (n == eval_rows) return;
@@ -526,6 +552,7 @@ struct QLearner::Impl {
     ex.assign(static_cast<std::size_t>(n) * 3, 0.f);
     eact.clear();
     for (int l = 0; l < L; ++l) eact.emplace_back(static_cast<std::size_t>(n) * dims[l + 1]);
+    qev.assign(static_cast<std::size_t>(n) * 9, 0.f);
   }
 };
 
@@ -555,6 +582,36 @@ int QLearner::greedy(const float x[3]) {
   for (int k = 1; k < 9; ++k)
     if (q[k] > q[best]) best = k;
   return best;
+}
+
+std::vector<std::pair<std::vector<float>, std::vector<float>>> QLearner::plain_layers(
+    const std::vector<float>& flat) const {
+  const Impl& m = *impl_;
+  if (flat.size() != m.P) throw std::invalid_argument("parameters of another network size");
+  std::vector<std::pair<std::vector<float>, std::vector<float>>> out;
+  for (int l = 0; l < m.L; ++l) {
+    const std::size_t w = static_cast<std::size_t>(m.dims[l + 1]), k = static_cast<std::size_t>(m.dims[l]);
+    std::vector<float> W(flat.begin() + static_cast<std::ptrdiff_t>(m.woff[l]),
+                         flat.begin() + static_cast<std::ptrdiff_t>(m.woff[l] + w * k));
+    std::vector<float> b(flat.begin() + static_cast<std::ptrdiff_t>(m.boff[l]),
+                         flat.begin() + static_cast<std::ptrdiff_t>(m.boff[l] + w));
+    if (l + 1 == m.L && m.o.dueling) {  // fold V + A - mean(A) into nine linear outputs
+      std::vector<float> W9(9 * k), b9(9), meanW(k, 0.0f);
+      float meanb = 0.0f;
+      for (std::size_t a = 1; a < 10; ++a) {
+        for (std::size_t j = 0; j < k; ++j) meanW[j] += W[a * k + j] / 9.0f;
+        meanb += b[a] / 9.0f;
+      }
+      for (std::size_t a = 0; a < 9; ++a) {
+        for (std::size_t j = 0; j < k; ++j) W9[a * k + j] = W[j] + W[(a + 1) * k + j] - meanW[j];
+        b9[a] = b[0] + b[a + 1] - meanb;
+      }
+      W = std::move(W9);
+      b = std::move(b9);
+    }
+    out.emplace_back(std::move(W), std::move(b));
+  }
+  return out;
 }
 
 const std::vector<float>& QLearner::online() const { return impl_->p; }

@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace adfield {
@@ -23,24 +24,27 @@ enum class GemmBackend { onednn, aten };
 struct LearnerOptions {
   std::vector<int> hidden = {128, 128, 128};
   double lr = 2.5e-4;
-  double gamma = 0.99;
   double dropout = 0.0;
   double grad_clip = 0.0;  ///< max global gradient norm (0: none)
   bool huber = false;      ///< smooth L1 (beta 1) instead of MSE, both averaged over the batch
   bool double_dqn = false;
+  /// Dueling head (Wang et al. 2016) on the last hidden layer: outputs V and A_0..A_8, Q_a = V +
+  /// A_a - mean(A). Linear, so plain_layers() folds it into an ordinary 9-output layer.
+  bool dueling = false;
   int batch = 64;
   int lanes = 1;           ///< 1 or 2 concurrent lanes; results do not depend on it
   GemmBackend gemm = GemmBackend::onednn;
 };
 
-/// One batch of transitions, row-major: s, s2 [batch][3]; a, r, d [batch]. r is already scaled,
-/// d is 1 for terminal transitions.
+/// One batch of transitions, row-major: s, s2 [batch][3]; a, r, disc [batch]. The target is
+/// y = r + disc * Q_target(s2, a*): r is the (scaled, possibly n-step) return, disc the discount of
+/// the bootstrap (gamma^n, 0 after a terminal state).
 struct Batch {
   const float* s;
   const float* s2;
   const long long* a;
   const float* r;
-  const float* d;
+  const float* disc;
 };
 
 class QLearner {
@@ -52,11 +56,15 @@ class QLearner {
   QLearner(const QLearner&) = delete;
   QLearner& operator=(const QLearner&) = delete;
 
-  /// Layer widths 3, hidden..., 9.
+  /// Layer widths 3, hidden..., 9 (10 with the dueling head: V, then A_0..A_8).
   const std::vector<int>& dims() const;
   /// Offsets of layer l's weight ([out][in], row-major) and bias in the flat parameter arrays.
   std::size_t weight_offset(int l) const;
   std::size_t bias_offset(int l) const;
+
+  /// The layers (weight [out][in] row-major, bias) of the plain network with the same Q values:
+  /// the parameters as they are, with a dueling head folded into 9 outputs.
+  std::vector<std::pair<std::vector<float>, std::vector<float>>> plain_layers(const std::vector<float>& flat) const;
 
   /// One update on the batch; returns the loss (before the step).
   double update(const Batch& b);

@@ -15,6 +15,7 @@
 
 #include "common/errors.hpp"
 #include "dqn/learner.hpp"
+#include "dqn/nstep.hpp"
 #include "io/h5.hpp"
 
 extern "C" char* openblas_get_corename() __attribute__((weak));
@@ -27,11 +28,11 @@ LearnerOptions learner_options(const DqnConfig& c) {
   LearnerOptions o;
   o.hidden = c.hidden;
   o.lr = c.lr;
-  o.gamma = c.gamma;
   o.dropout = c.dropout;
   o.grad_clip = c.grad_clip;
   o.huber = c.loss == "huber";
   o.double_dqn = c.double_dqn;
+  o.dueling = c.dueling;
   o.batch = c.batch;
   o.lanes = std::min(c.threads, 2);
   o.gemm = c.gemm == "aten" ? GemmBackend::aten : GemmBackend::onednn;
@@ -77,7 +78,7 @@ struct Trainer::Impl {
   // Replay ring buffer.
   std::vector<float> obs, next;
   std::vector<long long> action;
-  std::vector<float> reward, done;
+  std::vector<float> reward, disc;  // disc: discount of the bootstrap, gamma^n or 0 (terminal)
   long long head = 0, size = 0;
   long long step = 0, episodes = 0, updates = 0;
   TrainLog log;
@@ -92,7 +93,7 @@ struct Trainer::Impl {
     next = obs;
     action.assign(static_cast<size_t>(cfg.replay), 0);
     reward.assign(static_cast<size_t>(cfg.replay), 0.f);
-    done = reward;
+    disc = reward;
     const size_t B = static_cast<size_t>(cfg.batch);
     bs.assign(3 * B, 0.f);
     bs2 = bs;
@@ -109,7 +110,10 @@ struct Trainer::Impl {
   /// Mean return of the greedy policy over eval_episodes from the same starts every time (an
   /// environment of its own with a fixed seed), so evaluations compare.
   double evaluate() {
-    FormationEnv ev(fields, env_params, scale, cfg.seed + 7919);
+    EnvParams whole = env_params;  // evaluations run whole episodes from k = 0, as episode-run does
+    whole.steps = -1;
+    whole.random_start_frame = false;
+    FormationEnv ev(fields, whole, scale, cfg.seed + 7919);
     double total = 0;
     for (int e = 0; e < cfg.eval_episodes; ++e) {
       Obs o = ev.reset();
@@ -136,7 +140,17 @@ struct Trainer::Impl {
     return learner.greedy(x);
   }
 
-  void store(const Obs& o, int a, double r, const Obs& o2, bool d) {
+  NStepBuffer nstep{cfg.n_step, cfg.gamma};
+
+  /// One environment step into the n-step buffer, which stores what it completes.
+  void record(const Obs& o, int a, const StepResult& sr) {
+    const bool timeout = sr.done && !sr.left && cfg.timeout_bootstrap;
+    const double r = timeout ? sr.reward - env_params.r_max : sr.reward;  // a time-out, not an end
+    nstep.push(o, a, r, sr.obs, sr.done, sr.done && !timeout,
+               [&](const Obs& so, int sa, double ret, const Obs& so2, double d) { store(so, sa, ret, so2, d); });
+  }
+
+  void store(const Obs& o, int a, double r, const Obs& o2, double discount) {
     const size_t i = static_cast<size_t>(head);
     for (int j = 0; j < 3; ++j) {
       obs[3 * i + j] = static_cast<float>(o[static_cast<size_t>(j)]);
@@ -144,7 +158,7 @@ struct Trainer::Impl {
     }
     action[i] = a;
     reward[i] = static_cast<float>(r * cfg.reward_scale);
-    done[i] = d ? 1.f : 0.f;
+    disc[i] = static_cast<float>(discount);
     head = (head + 1) % cfg.replay;
     size = std::min<long long>(size + 1, cfg.replay);
   }
@@ -159,7 +173,7 @@ struct Trainer::Impl {
       }
       ba[b] = action[i];
       br[b] = reward[i];
-      bd[b] = done[i];
+      bd[b] = disc[i];
     }
     ++updates;
     return learner.update(Batch{bs.data(), bs2.data(), ba.data(), br.data(), bd.data()});
@@ -198,7 +212,7 @@ bool Trainer::run(const std::atomic<bool>& stop, long long checkpoint_every, con
     while (!done && m.step < m.cfg.total_steps) {
       const int a = m.act(o);
       const StepResult sr = m.env.step(a);
-      m.store(o, a, sr.reward, sr.obs, sr.done);
+      m.record(o, a, sr);
       ret += sr.reward;
       done = sr.done;
       o = sr.obs;
@@ -221,7 +235,10 @@ bool Trainer::run(const std::atomic<bool>& stop, long long checkpoint_every, con
         }
       }
     }
-    if (!done) break;  // the step budget ended mid-episode
+    if (!done) {  // the step budget ended mid-episode
+      m.nstep.clear();
+      break;
+    }
     ++m.episodes;
     m.log.episode_end_step.push_back(m.step);
     m.log.episode_return.push_back(ret);
@@ -245,6 +262,8 @@ void Trainer::save_checkpoint(const std::string& path) const {
   io::OutFile out(path, "adfield.checkpoint", 2, "dqn-train");
   H5::Group& root = out.root();
   io::set_attr(root, "config", m.cfg.to_toml());
+  io::set_attr(root, "obs_scale", std::vector<double>(m.scale.scale.begin(), m.scale.scale.end()));
+  io::set_attr(root, "environment", m.env_params.describe());
   io::set_attr(root, "step", m.step);
   io::set_attr(root, "episodes", m.episodes);
   io::set_attr(root, "updates", m.updates);
@@ -268,7 +287,7 @@ void Trainer::save_checkpoint(const std::string& path) const {
   io::write_floats(root, "replay_next", m.next.data(), {R, 3}, "scaled observation");
   io::write_ints(root, "replay_action", m.action.data(), {R}, "action");
   io::write_floats(root, "replay_reward", m.reward.data(), {R}, "scaled reward");
-  io::write_floats(root, "replay_done", m.done.data(), {R}, "1");
+  io::write_floats(root, "replay_discount", m.disc.data(), {R}, "1");
   write_log(root, m.log, "log_");
   out.commit();
 }
@@ -278,6 +297,11 @@ void Trainer::load_checkpoint(const std::string& path) {
   io::InFile in(path, "adfield.checkpoint", 2);
   if (in.attr_string("config") != m.cfg.to_toml())
     throw InputError(path + ": checkpoint was made with a different configuration (preset, hyper-parameters or seed)");
+  if (in.attr_doubles("obs_scale") != std::vector<double>(m.scale.scale.begin(), m.scale.scale.end()))
+    throw InputError(path + ": checkpoint was made with a different --obs-scale");
+  if (in.attr_string("environment") != m.env_params.describe())
+    throw InputError(path + ": checkpoint was made with different environment settings (" +
+                     in.attr_string("environment") + ")");
   m.step = in.attr_int("step");
   m.episodes = in.attr_int("episodes");
   m.updates = in.attr_int("updates");
@@ -303,15 +327,15 @@ void Trainer::load_checkpoint(const std::string& path) {
   m.best = best;
   m.best_return = in.attr_double("best_return");
   const auto o = in.read_floats("replay_obs", dims, 2), n = in.read_floats("replay_next", dims, 2);
-  const auto r = in.read_floats("replay_reward", dims, 1), d = in.read_floats("replay_done", dims, 1);
+  const auto r = in.read_floats("replay_reward", dims, 1), d = in.read_floats("replay_discount", dims, 1);
   const auto a = in.read_ints("replay_action", dims, 1);
   if (o.size() != m.obs.size() || n.size() != m.next.size() || r.size() != m.reward.size() ||
-      d.size() != m.done.size() || a.size() != m.action.size())
+      d.size() != m.disc.size() || a.size() != m.action.size())
     throw InputError(path + ": corrupt checkpoint (replay buffer size)");
   m.obs = o;
   m.next = n;
   m.reward = r;
-  m.done = d;
+  m.disc = d;
   m.action = a;
   m.log = read_log(in, "log_");
 }
@@ -324,12 +348,11 @@ Mlp Trainer::export_mlp() const {
   out.scale = m.scale;
   const bool use_best = m.cfg.eval_every > 0 && !std::isnan(m.best_return);
   const std::vector<float>& p = use_best ? m.best : m.learner.online();
-  const std::vector<int>& dims = m.learner.dims();
-  for (int l = 0; l + 1 < static_cast<int>(dims.size()); ++l) {
-    const Eigen::Index rows = dims[static_cast<size_t>(l) + 1], cols = dims[static_cast<size_t>(l)];
-    out.weight.push_back(Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-        p.data() + m.learner.weight_offset(l), rows, cols));
-    out.bias.push_back(Eigen::Map<const Eigen::VectorXf>(p.data() + m.learner.bias_offset(l), rows));
+  for (const auto& [W, b] : m.learner.plain_layers(p)) {
+    const Eigen::Index rows = static_cast<Eigen::Index>(b.size()), cols = static_cast<Eigen::Index>(W.size() / b.size());
+    out.weight.push_back(
+        Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(W.data(), rows, cols));
+    out.bias.push_back(Eigen::Map<const Eigen::VectorXf>(b.data(), rows));
   }
   return out;
 }
@@ -339,7 +362,7 @@ void Trainer::bench_updates(int n) {
   std::normal_distribution<float> g(0.f, 1.f);
   while (m.size < m.cfg.batch) {
     const Obs o{g(m.rng), g(m.rng), g(m.rng)}, o2{g(m.rng), g(m.rng), g(m.rng)};
-    m.store(o, static_cast<int>(m.rng() % kNumActions), g(m.rng), o2, false);
+    m.store(o, static_cast<int>(m.rng() % kNumActions), g(m.rng), o2, m.cfg.gamma);
   }
   for (int i = 0; i < n; ++i) {
     const float x[3] = {g(m.rng), g(m.rng), g(m.rng)};

@@ -14,6 +14,16 @@ void EnvParams::validate(const char* where) const {
   require_finite_nonnegative(where, "r_max", r_max);
 }
 
+std::string EnvParams::describe() const {
+  std::ostringstream s;
+  s.precision(17);
+  s << "h_cells=" << formation.h_cells << " sigma=" << sigma << " reward_a=" << reward_a << " r_max=" << r_max
+    << " steps=" << steps << " random_start_frame=" << random_start_frame << " filter=" << filter.sigma << ","
+    << filter.q_value << "," << filter.q_gradient << "," << filter.q_hessian << "," << filter.q_hessian_move << ","
+    << filter.p0_value << "," << filter.p0_gradient << "," << filter.p0_hessian;
+  return s.str();
+}
+
 Obs make_obs(const CooperativeKF& kf, const ObsScale& s) {
   return {static_cast<float>(kf.value()) * s.scale[0], static_cast<float>(kf.gradient().x()) * s.scale[1],
           static_cast<float>(kf.gradient().y()) * s.scale[2]};
@@ -61,7 +71,11 @@ Obs FormationEnv::reset() {
   centre_ = Cell{r, col(rng_)};
   k_ = 0;
   T_ = params_.steps < 0 ? field_->steps : std::min(params_.steps, field_->steps);
-  kf_.init(sensor_.measure(field_->frame(0), robot_cells(params_.formation, centre_)));
+  if (params_.random_start_frame && params_.steps > 0) {
+    k_ = std::uniform_int_distribution<int>(0, field_->steps - T_)(rng_);
+    T_ += k_;
+  }
+  kf_.init(sensor_.measure(field_->frame(k_), robot_cells(params_.formation, centre_)));
   return observe();
 }
 

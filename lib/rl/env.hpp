@@ -27,8 +27,13 @@ struct EnvParams {
   double reward_a = 0.01;    ///< reward per step a * sum over the view scope of z
   double r_max = 1000.0;     ///< -R_max on leaving, +R_max at T_max
   int steps = -1;            ///< T_max; -1: each field's steps
+  /// With steps > 0: each episode starts at a random frame k0 in [0, field steps - steps] and ends
+  /// at k0 + steps (training on shorter windows of the fields; the observation never holds k).
+  bool random_start_frame = false;
 
   void validate(const char* where) const;
+  /// Every setting as text (checkpoints compare it on resume).
+  std::string describe() const;
 };
 
 using Obs = std::array<float, 3>;

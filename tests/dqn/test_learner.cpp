@@ -12,7 +12,7 @@ using namespace adfield;
 namespace {
 
 struct BatchData {
-  std::vector<float> s, s2, r, d;
+  std::vector<float> s, s2, r, d;  // d: the bootstrap discount, gamma or 0 (terminal)
   std::vector<long long> a;
   Batch view() const { return Batch{s.data(), s2.data(), a.data(), r.data(), d.data()}; }
 };
@@ -27,7 +27,7 @@ BatchData random_batch(int n, std::mt19937& rng) {
   for (int i = 0; i < n; ++i) {
     b.a.push_back(static_cast<long long>(rng() % 9));
     b.r.push_back(2.0f * g(rng));
-    b.d.push_back(rng() % 5 == 0 ? 1.f : 0.f);
+    b.d.push_back(rng() % 5 == 0 ? 0.f : 0.99f);
   }
   return b;
 }
@@ -35,7 +35,8 @@ BatchData random_batch(int n, std::mt19937& rng) {
 // The network as torch tensors, copied from a flat parameter array.
 struct TorchNet {
   std::vector<torch::Tensor> W, b;
-  TorchNet(const QLearner& L, const std::vector<float>& flat, bool grad) {
+  bool dueling = false;
+  TorchNet(const QLearner& L, const std::vector<float>& flat, bool grad) : dueling(L.dims().back() == 10) {
     const auto& dims = L.dims();
     for (size_t l = 0; l + 1 < dims.size(); ++l) {
       const int o = dims[l + 1], in = dims[l];
@@ -55,6 +56,10 @@ struct TorchNet {
         x = torch::relu(x);
         if (masks) x = x * (*masks)[l];
       }
+    }
+    if (dueling) {
+      const torch::Tensor a = x.narrow(1, 1, 9);
+      x = x.narrow(1, 0, 1) + a - a.mean(1, true);
     }
     return x;
   }
@@ -85,7 +90,7 @@ torch::Tensor reference_loss(const TorchNet& net, const TorchNet& target, const 
       qn = target.forward(s2).gather(1, net.forward(s2).argmax(1, true)).squeeze(1);
     else
       qn = std::get<0>(target.forward(s2).max(1));
-    y = r + static_cast<float>(o.gamma) * (1 - d) * qn;
+    y = r + d * qn;
   }
   const auto q = net.forward(s, masks).gather(1, a).squeeze(1);
   return o.huber ? torch::smooth_l1_loss(q, y) : torch::mse_loss(q, y);
@@ -113,11 +118,13 @@ double max_abs(const std::vector<float>& a) {
 
 }  // namespace
 
-TEST_CASE("the learner's gradient is autograd's, with dropout, for DQN and double DQN", "[dqn]") {
+TEST_CASE("the learner's gradient is autograd's, with dropout, for DQN, double DQN and the dueling head", "[dqn]") {
   for (const bool double_dqn : {false, true})
-    for (const bool huber : {false, true}) {
-      CAPTURE(double_dqn, huber);
+    for (const bool huber : {false, true})
+      for (const bool dueling : {false, true}) {
+      CAPTURE(double_dqn, huber, dueling);
       LearnerOptions o;
+      o.dueling = dueling;
       o.hidden = {16, 12};
       o.dropout = 0.25;
       o.double_dqn = double_dqn;
@@ -193,6 +200,35 @@ TEST_CASE("the learner's steps are torch::optim::Adam's, with and without clippi
     CHECK(max_abs_diff(ref, L.target()) > 5e-3);
     CHECK(max_abs_diff(ref, L.online()) < 2e-5);
   }
+}
+
+TEST_CASE("the plain layers of a dueling network give its Q values", "[dqn]") {
+  LearnerOptions o;
+  o.hidden = {20, 16};
+  o.dueling = true;
+  o.batch = 8;
+  QLearner L(o, 8);
+  std::mt19937 rng(1);
+  for (int k = 0; k < 5; ++k) L.update(random_batch(o.batch, rng).view());
+  const auto layers = L.plain_layers(L.online());
+  REQUIRE(layers.back().second.size() == 9);
+  const BatchData bd = random_batch(16, rng);
+  const std::vector<float> q = L.q_values(bd.s.data(), 16);
+  double worst = 0;
+  for (int i = 0; i < 16; ++i) {
+    std::vector<float> h(bd.s.begin() + 3 * i, bd.s.begin() + 3 * i + 3);
+    for (size_t l = 0; l < layers.size(); ++l) {
+      const auto& [W, b] = layers[l];
+      std::vector<float> next(b);
+      for (size_t r = 0; r < b.size(); ++r)
+        for (size_t c = 0; c < h.size(); ++c) next[r] += W[r * h.size() + c] * h[c];
+      if (l + 1 < layers.size())
+        for (float& v : next) v = std::max(v, 0.0f);
+      h = next;
+    }
+    for (int a = 0; a < 9; ++a) worst = std::max(worst, std::abs(double(h[size_t(a)]) - q[size_t(9 * i + a)]));
+  }
+  CHECK(worst < 1e-5);
 }
 
 TEST_CASE("two lanes give the same bits as one; the two GEMM back-ends agree", "[dqn]") {

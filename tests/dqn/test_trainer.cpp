@@ -2,6 +2,7 @@
 #include <fstream>
 
 #include "common/errors.hpp"
+#include "dqn/nstep.hpp"
 #include "dqn/trainer.hpp"
 #include "field/initial.hpp"
 #include "field/solver.hpp"
@@ -101,6 +102,16 @@ TEST_CASE("checkpoints of another configuration or corrupt ones are rejected", "
   other.lr = 1e-3;
   Trainer u(other, EnvParams{}, {&f}, ObsScale{});
   CHECK_THROWS_WITH(u.load_checkpoint(ckpt), Catch::Contains("different configuration"));
+  EnvParams noisier;
+  noisier.sigma = 0.2;
+  Trainer w(tiny(), noisier, {&f}, ObsScale{});
+  CHECK_THROWS_WITH(w.load_checkpoint(ckpt), Catch::Contains("different environment settings"));
+  ObsScale wider;
+  wider.scale[1] = 2.0f;
+  Trainer x(tiny(), EnvParams{}, {&f}, wider);
+  CHECK_THROWS_WITH(x.load_checkpoint(ckpt), Catch::Contains("different --obs-scale"));
+  Trainer same(tiny(), EnvParams{}, {&f}, ObsScale{});
+  CHECK_NOTHROW(same.load_checkpoint(ckpt));
   std::ofstream("/tmp/adfield_test_dqn_junk.h5") << "junk";
   CHECK_THROWS_AS(u.load_checkpoint("/tmp/adfield_test_dqn_junk.h5"), InputError);
 }
@@ -120,4 +131,50 @@ TEST_CASE("presets are the source's and the fast default", "[dqn]") {
   DqnConfig bad;
   bad.gamma = 1.0;
   CHECK_THROWS_AS(bad.validate(), ParameterError);
+}
+
+TEST_CASE("n-step transitions sum discounted rewards and bootstrap with gamma^m, not after a terminal", "[dqn]") {
+  struct T {
+    float o;
+    int a;
+    double ret;
+    float o2;
+    double disc;
+  };
+  std::vector<T> got;
+  const auto emit = [&](const Obs& o, int a, double ret, const Obs& o2, double d) {
+    got.push_back(T{o[0], a, ret, o2[0], d});
+  };
+  const auto obs = [](float k) { return Obs{k, 0.f, 0.f}; };
+  NStepBuffer b(3, 0.5);
+  // Rewards 1, 2, 4, 8 from states 0..3; the episode times out after state 4 (bootstraps).
+  for (int k = 0; k < 4; ++k) b.push(obs(float(k)), k, double(1 << k), obs(float(k + 1)), k == 3, false, emit);
+  REQUIRE(got.size() == 4);
+  CHECK(got[0].ret == Approx(1 + 0.5 * 2 + 0.25 * 4));  // three steps from state 0 to state 3
+  CHECK(got[0].o2 == 3.f);
+  CHECK(got[0].disc == Approx(0.125));
+  CHECK(got[1].o == 1.f);  // the time-out flushes the rest, each with its own number of steps
+  CHECK(got[1].ret == Approx(2 + 0.5 * 4 + 0.25 * 8));
+  CHECK(got[1].disc == Approx(0.125));
+  CHECK(got[2].ret == Approx(4 + 0.5 * 8));
+  CHECK(got[2].disc == Approx(0.25));
+  CHECK(got[3].ret == Approx(8));
+  CHECK(got[3].disc == Approx(0.5));
+  CHECK(got[3].o2 == 4.f);
+  CHECK(b.empty());
+  got.clear();
+  // A terminal state after two steps: nothing bootstraps.
+  b.push(obs(0), 0, 1.0, obs(1), false, false, emit);
+  b.push(obs(1), 1, -10.0, obs(2), true, true, emit);
+  REQUIRE(got.size() == 2);
+  CHECK(got[0].ret == Approx(1 - 5.0));
+  CHECK(got[0].disc == 0.0);
+  CHECK(got[1].disc == 0.0);
+  // n = 1 is the one-step target.
+  got.clear();
+  NStepBuffer one(1, 0.9);
+  one.push(obs(0), 4, 2.0, obs(1), false, false, emit);
+  REQUIRE(got.size() == 1);
+  CHECK(got[0].ret == 2.0);
+  CHECK(got[0].disc == Approx(0.9));
 }

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <catch2/catch.hpp>
 
 #include "common/errors.hpp"
@@ -94,4 +95,33 @@ TEST_CASE("the plain forward pass matches a hand computation and round-trips thr
   bad.bias.back() = Eigen::VectorXf::Zero(5);
   write_weights_file(path, bad, meta, "test");
   CHECK_THROWS_WITH(read_weights_file(path), Catch::Contains("expected 9 actions"));
+}
+
+TEST_CASE("shorter training episodes start at random frames and end after their steps", "[rl]") {
+  const FieldSeries f = ramp_field(30, 30, 40);
+  EnvParams p;
+  p.sigma = 0.0;
+  p.steps = 10;
+  p.random_start_frame = true;
+  p.r_max = 0.0;
+  FormationEnv env({&f}, p, ObsScale{}, 7);
+  std::vector<int> starts;
+  for (int e = 0; e < 30; ++e) {
+    env.reset();
+    const int k0 = env.k();
+    REQUIRE(k0 >= 0);
+    REQUIRE(k0 <= 30);
+    starts.push_back(k0);
+    const Cell c = env.centre();
+    const StepResult s = env.step(static_cast<int>(Action::stay));
+    // The reward is the view sum of frame k0 + 1: the episode really runs on those frames.
+    double sum = 0;
+    for (int r = c.row - 5; r <= c.row + 5; ++r) sum += 11 * (1.0 + 0.1 * r + 0.01 * (k0 + 1));
+    CHECK(s.reward == Approx(0.01 * sum));
+    int n = 1;
+    for (bool done = s.done; !done; ++n) done = env.step(static_cast<int>(Action::stay)).done;
+    CHECK(n == 10);
+  }
+  std::sort(starts.begin(), starts.end());
+  CHECK(starts.back() - starts.front() >= 15);  // spread over the window, not one frame
 }

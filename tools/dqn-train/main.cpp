@@ -79,6 +79,31 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"onednn", "aten"}))
       ->group("hyper-parameters");
   auto* o_seed = app.add_option("--seed", over.seed, "seed")->group("hyper-parameters");
+  auto* o_reward_scale =
+      app.add_option("--reward-scale", over.reward_scale, "rewards times this inside the learner")->group("hyper-parameters");
+  auto* o_dueling = app.add_option("--dueling", over.dueling, "true | false: dueling head") ->group("hyper-parameters");
+  auto* o_nstep = app.add_option("--n-step", over.n_step, "n-step returns (1: the source's one-step target)")
+                      ->group("hyper-parameters");
+  auto* o_timeout = app.add_option("--timeout-bootstrap", over.timeout_bootstrap,
+                                   "true | false: T_max is a time-out the learner bootstraps through (docs/dqn.md)")
+                        ->group("hyper-parameters");
+  auto* o_clip = app.add_option("--grad-clip", over.grad_clip, "max gradient norm (0: none)")->group("hyper-parameters");
+  auto* o_eval_every = app.add_option("--eval-every", over.eval_every,
+                                      "steps between greedy evaluations; the best network is kept (0: keep the last)")
+                           ->group("hyper-parameters");
+  auto* o_eval_eps =
+      app.add_option("--eval-episodes", over.eval_episodes, "episodes per greedy evaluation")->group("hyper-parameters");
+  std::string obs_scale;
+  app.add_option("--obs-scale", obs_scale,
+                 "observation scale Z,GX,GY: the network sees these times [z_c, dz/dx, dz/dy] (default 0.1,1,1; stored "
+                 "with the weights)")
+      ->group("environment");
+  int episode_steps = -1;
+  app.add_option("--episode-steps", episode_steps,
+                 "training episodes of this many steps from a random frame (default: whole fields from k = 0); "
+                 "greedy evaluations always run whole episodes")
+      ->check(CLI::Range(1, 1000000))
+      ->group("environment");
   app.add_option("--sigma", env.sigma, "measurement noise std")->capture_default_str()->group("environment");
   app.add_option("--h", env.formation.h_cells, "formation half side, cells")->capture_default_str()->group("environment");
   app.add_option("--checkpoint-every", checkpoint_every, "write a checkpoint every N steps (0: only on Ctrl-C)")
@@ -106,6 +131,13 @@ int main(int argc, char** argv) {
     if (o_threads->count()) cfg.threads = over.threads;
     if (!gemm.empty()) cfg.gemm = gemm;
     if (o_seed->count()) cfg.seed = over.seed;
+    if (o_reward_scale->count()) cfg.reward_scale = over.reward_scale;
+    if (o_clip->count()) cfg.grad_clip = over.grad_clip;
+    if (o_timeout->count()) cfg.timeout_bootstrap = over.timeout_bootstrap;
+    if (o_nstep->count()) cfg.n_step = over.n_step;
+    if (o_dueling->count()) cfg.dueling = over.dueling;
+    if (o_eval_every->count()) cfg.eval_every = over.eval_every;
+    if (o_eval_eps->count()) cfg.eval_episodes = over.eval_episodes;
     cfg.validate();
     if (log_path.empty()) log_path = sibling(out_path, "-log.h5");
     if (ckpt_path.empty()) ckpt_path = sibling(out_path, "-ckpt.h5");
@@ -120,7 +152,18 @@ int main(int argc, char** argv) {
       names += (names.empty() ? "" : "\n") + f.name + " " + f.path;
     }
     keep_freed_memory();
-    Trainer trainer(cfg, env, fields, ObsScale{});
+    if (episode_steps > 0) {
+      env.steps = episode_steps;
+      env.random_start_frame = true;
+    }
+    ObsScale scale;
+    if (!obs_scale.empty()) {
+      const std::vector<double> v = cli::parse_numbers("--obs-scale", obs_scale, "three scales like 0.1,1,1");
+      if (v.size() != 3 || !(v[0] > 0 && v[1] > 0 && v[2] > 0 && std::isfinite(v[0] + v[1] + v[2])))
+        throw UsageError("--obs-scale: '" + obs_scale + "' is not three positive scales like 0.1,1,1");
+      for (int i = 0; i < 3; ++i) scale.scale[static_cast<size_t>(i)] = static_cast<float>(v[static_cast<size_t>(i)]);
+    }
+    Trainer trainer(cfg, env, fields, scale);
     if (!resume_path.empty()) {
       trainer.load_checkpoint(resume_path);
       spdlog::info("resumed {} at step {} ({} episodes)", resume_path, trainer.step(), trainer.episodes());
