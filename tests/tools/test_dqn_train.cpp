@@ -45,11 +45,18 @@ TEST_CASE("dqn-train writes weights episode-run can use, reproducibly", "[tools]
 TEST_CASE("dqn-train stops on Ctrl-C with a checkpoint and resumes it", "[tools][dqn]") {
   const std::string d = fresh_dir("dqn_int");
   const std::string f1 = field("field-1");
-  // Long enough to be interrupted; the checkpoint goes next to the output.
-  const std::string cmd = std::string(ADFIELD_BIN_DIR) + "/dqn-train -q -f " + f1 +
-                          " --steps 40000 --hidden 16,16 -o " + d + "/w.h5 2>" + d + "/err & echo $! > " + d + "/pid";
+  // Long enough to be interrupted (~4 s of training here); the checkpoint goes next to the output.
+  // Not quiet: the "preset" line on stderr comes right after the Ctrl-C handler is installed.
+  const std::string cmd = std::string(ADFIELD_BIN_DIR) + "/dqn-train -f " + f1 +
+                          " --steps 300000 --hidden 16,16 -o " + d + "/w.h5 2>" + d + "/err & echo $! > " + d + "/pid";
   REQUIRE(std::system(cmd.c_str()) == 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  const auto started = [&] {
+    std::ifstream err(d + "/err");
+    return std::string(std::istreambuf_iterator<char>(err), {}).find("preset") != std::string::npos;
+  };
+  for (int i = 0; i < 300 && !started(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  REQUIRE(started());
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   std::ifstream pidf(d + "/pid");
   int pid = 0;
   pidf >> pid;
@@ -60,7 +67,7 @@ TEST_CASE("dqn-train stops on Ctrl-C with a checkpoint and resumes it", "[tools]
   CHECK(file_exists(d + "/w-ckpt.h5"));
   CHECK_FALSE(file_exists(d + "/w.h5"));
   // Resuming finishes the run with the same weights as one never interrupted.
-  const std::string opts = "-q -f " + f1 + " --steps 40000 --hidden 16,16";
+  const std::string opts = "-q -f " + f1 + " --steps 300000 --hidden 16,16";
   REQUIRE(run_tool("dqn-train", opts + " --resume " + d + "/w-ckpt.h5 -o " + d + "/w.h5").status == 0);
   REQUIRE(run_tool("dqn-train", opts + " -o " + d + "/straight.h5").status == 0);
   CHECK(std::system(("cmp -s " + d + "/w.h5 " + d + "/straight.h5").c_str()) == 0);
