@@ -45,7 +45,7 @@ demo: fields train episodes
 
 train: build fields
 	@mkdir -p $(DATA)/dqn
-	$(BIN)/dqn-train -f $(DATA)/fields/field-1.h5 --preset fast --seed $(SEED) -o $(DATA)/dqn/fast.h5
+	$(BIN)/dqn-train -f $(DATA)/fields/field-1.h5 --preset fast -o $(DATA)/dqn/fast.h5
 	$(PYTHON) scripts/plot-training.py $(DATA)/dqn/fast-log.h5 -o $(DATA)/dqn/fast-training.png
 	@echo "demo: outputs in $(DATA)/"
 

@@ -14,6 +14,7 @@ DqnConfig DqnConfig::preset_named(const std::string& name) {
     // there, so: an update every step and dropout 0.1.
     c.preset = "thesis";
     c.total_steps = 4000000;
+    c.restarts = 1;
     c.lr = 1e-4;
     c.gamma = 0.99;
     c.n_step = 1;
@@ -42,6 +43,7 @@ DqnConfig DqnConfig::preset_named(const std::string& name) {
 void DqnConfig::validate() const {
   const auto bad = [](const std::string& m) { throw ParameterError("dqn config: " + m); };
   if (total_steps < 1) bad("total_steps must be >= 1");
+  if (restarts < 1 || restarts > 1000) bad("restarts must be in 1..1000");
   require_finite_positive("dqn config", "lr", lr);
   if (!(gamma >= 0.0 && gamma < 1.0)) bad("gamma must be in [0, 1)");
   if (batch < 1 || replay < batch) bad("need batch >= 1 and replay >= batch");
@@ -65,7 +67,7 @@ std::string DqnConfig::to_toml() const {
   std::ostringstream s;
   s.precision(17);
   s << "preset = \"" << preset << "\"\n"
-    << "total_steps = " << total_steps << "\nlr = " << lr << "\ngamma = " << gamma << "\nn_step = " << n_step << "\nbatch = " << batch
+    << "total_steps = " << total_steps << "\nrestarts = " << restarts << "\nlr = " << lr << "\ngamma = " << gamma << "\nn_step = " << n_step << "\nbatch = " << batch
     << "\nreplay = " << replay << "\ntarget_sync = " << target_sync << "\neps_start = " << eps_start
     << "\neps_end = " << eps_end << "\neps_fraction = " << eps_fraction << "\nloss = \"" << loss << "\""
     << "\ndouble_dqn = " << (double_dqn ? "true" : "false") << "\ndueling = " << (dueling ? "true" : "false") << "\ntrain_every = " << train_every

@@ -70,9 +70,11 @@ struct Trainer::Impl {
   ObsScale scale;
   EnvParams env_params;
   std::vector<const FieldSeries*> fields;
-  FormationEnv env;
-  QLearner learner;
-  std::vector<float> best;  // parameters of the best greedy evaluation
+  // The live restart ("member") of the run: its environment, learner and replay buffer.
+  int member = 0;
+  std::unique_ptr<FormationEnv> env;
+  std::unique_ptr<QLearner> learner;
+  std::vector<float> best;  // parameters of the best greedy evaluation, over all members
   double best_return = NAN;
   std::mt19937_64 rng;
   // Replay ring buffer.
@@ -87,8 +89,10 @@ struct Trainer::Impl {
   std::vector<long long> ba;
 
   Impl(const DqnConfig& c, const EnvParams& e, std::vector<const FieldSeries*> fields, const ObsScale& s)
-      : cfg(validated(c)), scale(s), env_params(e), fields(fields), env(std::move(fields), e, s, c.seed),
-        learner(learner_options(c), c.seed), best(learner.online()), rng(c.seed ^ 0xA5A5A5A5ULL) {
+      : cfg(validated(c)), scale(s), env_params(e), fields(std::move(fields)),
+        env(std::make_unique<FormationEnv>(this->fields, e, s, c.seed)),
+        learner(std::make_unique<QLearner>(learner_options(c), c.seed)), best(learner->online()),
+        rng(c.seed ^ 0xA5A5A5A5ULL) {
     obs.assign(3 * static_cast<size_t>(cfg.replay), 0.f);
     next = obs;
     action.assign(static_cast<size_t>(cfg.replay), 0);
@@ -101,6 +105,21 @@ struct Trainer::Impl {
     bd = br;
     ba.assign(B, 0);
   }
+
+  /// Starts member k (when it is not the live one): fresh environment, learner, generator and
+  /// replay buffer, all seeded from seed + k. The best network so far is kept.
+  void enter_member(int k) {
+    if (k == member) return;
+    member = k;
+    const std::uint64_t sk = cfg.seed + static_cast<std::uint64_t>(k);
+    env = std::make_unique<FormationEnv>(fields, env_params, scale, sk);
+    learner = std::make_unique<QLearner>(learner_options(cfg), sk);
+    rng.seed(sk ^ 0xA5A5A5A5ULL);
+    head = size = 0;
+    nstep.clear();
+  }
+  /// Steps into the live member.
+  long long local() const { return step - static_cast<long long>(member) * cfg.total_steps; }
 
   static const DqnConfig& validated(const DqnConfig& c) {
     c.validate();
@@ -119,7 +138,7 @@ struct Trainer::Impl {
       Obs o = ev.reset();
       for (bool done = false; !done;) {
         const float x[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]), static_cast<float>(o[2])};
-        const StepResult r = ev.step(learner.greedy(x));
+        const StepResult r = ev.step(learner->greedy(x));
         total += r.reward;
         done = r.done;
         o = r.obs;
@@ -129,7 +148,7 @@ struct Trainer::Impl {
   }
 
   double epsilon() const {
-    const double frac = std::min(1.0, double(step) / (cfg.eps_fraction * double(cfg.total_steps)));
+    const double frac = std::min(1.0, double(local()) / (cfg.eps_fraction * double(cfg.total_steps)));
     return cfg.eps_start + frac * (cfg.eps_end - cfg.eps_start);
   }
 
@@ -137,7 +156,7 @@ struct Trainer::Impl {
     std::uniform_real_distribution<double> u(0.0, 1.0);
     if (u(rng) < epsilon()) return std::uniform_int_distribution<int>(0, kNumActions - 1)(rng);
     const float x[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]), static_cast<float>(o[2])};
-    return learner.greedy(x);
+    return learner->greedy(x);
   }
 
   NStepBuffer nstep{cfg.n_step, cfg.gamma};
@@ -176,7 +195,7 @@ struct Trainer::Impl {
       bd[b] = disc[i];
     }
     ++updates;
-    return learner.update(Batch{bs.data(), bs2.data(), ba.data(), br.data(), bd.data()});
+    return learner->update(Batch{bs.data(), bs2.data(), ba.data(), br.data(), bd.data()});
   }
 };
 
@@ -202,42 +221,45 @@ bool Trainer::run(const std::atomic<bool>& stop, long long checkpoint_every, con
                   const std::function<void(const TrainProgress&)>& progress) {
   Impl& m = *impl_;
   const auto t0 = std::chrono::steady_clock::now();
-  const long long step0 = m.step;
+  const long long step0 = m.step, total = m.cfg.total_steps * m.cfg.restarts;
   long long next_checkpoint = checkpoint_every > 0 ? (m.step / checkpoint_every + 1) * checkpoint_every : -1;
-  while (m.step < m.cfg.total_steps) {
+  while (m.step < total) {
     if (stop) return false;
-    Obs o = m.env.reset();
+    m.enter_member(static_cast<int>(m.step / m.cfg.total_steps));
+    const long long end = (m.member + 1LL) * m.cfg.total_steps;
+    Obs o = m.env->reset();
     double ret = 0;
     bool done = false;
-    while (!done && m.step < m.cfg.total_steps) {
+    while (!done && m.step < end) {
       const int a = m.act(o);
-      const StepResult sr = m.env.step(a);
+      const StepResult sr = m.env->step(a);
       m.record(o, a, sr);
       ret += sr.reward;
       done = sr.done;
       o = sr.obs;
       ++m.step;
-      if (m.step >= m.cfg.learning_starts && m.size >= m.cfg.batch && m.step % m.cfg.train_every == 0) {
+      const long long k = m.local();
+      if (k >= m.cfg.learning_starts && m.size >= m.cfg.batch && k % m.cfg.train_every == 0) {
         const double l = m.update();
         if (m.updates % 100 == 0) {
           m.log.loss_step.push_back(m.step);
           m.log.loss.push_back(l);
         }
       }
-      if (m.step % m.cfg.target_sync == 0) m.learner.sync_target();
-      if (m.cfg.eval_every > 0 && m.step % m.cfg.eval_every == 0) {
+      if (k % m.cfg.target_sync == 0) m.learner->sync_target();
+      if (m.cfg.eval_every > 0 && k % m.cfg.eval_every == 0) {
         const double r = m.evaluate();
         m.log.eval_step.push_back(m.step);
         m.log.eval_return.push_back(r);
         if (!(r <= m.best_return)) {  // also true for the first, NaN
           m.best_return = r;
-          m.best = m.learner.online();
+          m.best = m.learner->online();
         }
       }
     }
-    if (!done) {  // the step budget ended mid-episode
+    if (!done) {  // the member's step budget ended mid-episode: what is pending is dropped
       m.nstep.clear();
-      break;
+      continue;
     }
     ++m.episodes;
     m.log.episode_end_step.push_back(m.step);
@@ -250,8 +272,8 @@ bool Trainer::run(const std::atomic<bool>& stop, long long checkpoint_every, con
     if (progress) {
       const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const double sps = el > 0 ? double(m.step - step0) / el : 0.0;
-      progress(TrainProgress{m.step, m.cfg.total_steps, m.episodes, sps, mean_return(20), m.epsilon(),
-                             sps > 0 ? double(m.cfg.total_steps - m.step) / sps : 0.0});
+      progress(TrainProgress{m.step, total, m.episodes, sps, mean_return(20), m.epsilon(),
+                             sps > 0 ? double(total - m.step) / sps : 0.0});
     }
   }
   return true;
@@ -265,6 +287,7 @@ void Trainer::save_checkpoint(const std::string& path) const {
   io::set_attr(root, "obs_scale", std::vector<double>(m.scale.scale.begin(), m.scale.scale.end()));
   io::set_attr(root, "environment", m.env_params.describe());
   io::set_attr(root, "step", m.step);
+  io::set_attr(root, "member", static_cast<long long>(m.member));
   io::set_attr(root, "episodes", m.episodes);
   io::set_attr(root, "updates", m.updates);
   io::set_attr(root, "replay_head", m.head);
@@ -272,16 +295,16 @@ void Trainer::save_checkpoint(const std::string& path) const {
   std::ostringstream rs;
   rs << m.rng;
   io::set_attr(root, "trainer_rng", rs.str());
-  io::set_attr(root, "env_rng", m.env.rng_state());
+  io::set_attr(root, "env_rng", m.env->rng_state());
   const hsize_t P = m.best.size();
-  io::write_floats(root, "net", m.learner.online().data(), {P}, "parameter (flat, docs/hdf5.md)");
-  io::write_floats(root, "target", m.learner.target().data(), {P}, "parameter");
+  io::write_floats(root, "net", m.learner->online().data(), {P}, "parameter (flat, docs/hdf5.md)");
+  io::write_floats(root, "target", m.learner->target().data(), {P}, "parameter");
   io::write_floats(root, "best", m.best.data(), {P}, "parameter");
-  io::write_floats(root, "adam_m", m.learner.adam_m().data(), {P}, "1");
-  io::write_floats(root, "adam_v", m.learner.adam_v().data(), {P}, "1");
-  io::set_attr(root, "adam_steps", m.learner.adam_steps());
+  io::write_floats(root, "adam_m", m.learner->adam_m().data(), {P}, "1");
+  io::write_floats(root, "adam_v", m.learner->adam_v().data(), {P}, "1");
+  io::set_attr(root, "adam_steps", m.learner->adam_steps());
   io::set_attr(root, "best_return", m.best_return);
-  io::set_attr(root, "learner_rng", m.learner.rng_state());
+  io::set_attr(root, "learner_rng", m.learner->rng_state());
   const hsize_t R = static_cast<hsize_t>(m.cfg.replay);
   io::write_floats(root, "replay_obs", m.obs.data(), {R, 3}, "scaled observation");
   io::write_floats(root, "replay_next", m.next.data(), {R, 3}, "scaled observation");
@@ -303,6 +326,11 @@ void Trainer::load_checkpoint(const std::string& path) {
     throw InputError(path + ": checkpoint was made with different environment settings (" +
                      in.attr_string("environment") + ")");
   m.step = in.attr_int("step");
+  const long long member = in.attr_int("member");
+  if (member < 0 || member >= m.cfg.restarts || m.step < member * m.cfg.total_steps ||
+      m.step > (member + 1) * m.cfg.total_steps)
+    throw InputError(path + ": corrupt checkpoint (member out of range)");
+  m.enter_member(static_cast<int>(member));
   m.episodes = in.attr_int("episodes");
   m.updates = in.attr_int("updates");
   m.head = in.attr_int("replay_head");
@@ -312,14 +340,14 @@ void Trainer::load_checkpoint(const std::string& path) {
   std::istringstream rs(in.attr_string("trainer_rng"));
   rs >> m.rng;
   if (!rs) throw InputError(path + ": corrupt checkpoint (trainer generator)");
-  m.env.set_rng_state(in.attr_string("env_rng"));
+  m.env->set_rng_state(in.attr_string("env_rng"));
   std::vector<hsize_t> dims;
   const std::vector<float> net = in.read_floats("net", dims, 1), target = in.read_floats("target", dims, 1),
                            best = in.read_floats("best", dims, 1), am = in.read_floats("adam_m", dims, 1),
                            av = in.read_floats("adam_v", dims, 1);
   try {
-    m.learner.set_state(net, target, am, av, in.attr_int("adam_steps"));
-    m.learner.set_rng_state(in.attr_string("learner_rng"));
+    m.learner->set_state(net, target, am, av, in.attr_int("adam_steps"));
+    m.learner->set_rng_state(in.attr_string("learner_rng"));
   } catch (const std::invalid_argument& e) {
     throw InputError(path + ": corrupt checkpoint (" + e.what() + ")");
   }
@@ -347,8 +375,8 @@ Mlp Trainer::export_mlp() const {
   Mlp out;
   out.scale = m.scale;
   const bool use_best = m.cfg.eval_every > 0 && !std::isnan(m.best_return);
-  const std::vector<float>& p = use_best ? m.best : m.learner.online();
-  for (const auto& [W, b] : m.learner.plain_layers(p)) {
+  const std::vector<float>& p = use_best ? m.best : m.learner->online();
+  for (const auto& [W, b] : m.learner->plain_layers(p)) {
     const Eigen::Index rows = static_cast<Eigen::Index>(b.size()), cols = static_cast<Eigen::Index>(W.size() / b.size());
     out.weight.push_back(
         Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(W.data(), rows, cols));
@@ -366,7 +394,7 @@ void Trainer::bench_updates(int n) {
   }
   for (int i = 0; i < n; ++i) {
     const float x[3] = {g(m.rng), g(m.rng), g(m.rng)};
-    m.learner.greedy(x);  // the action-selection forward of every step
+    m.learner->greedy(x);  // the action-selection forward of every step
     m.update();
   }
 }

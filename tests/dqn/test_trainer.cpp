@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <fstream>
 
@@ -26,6 +27,7 @@ FieldSeries small_field() {
 DqnConfig tiny() {
   DqnConfig c;
   c.total_steps = 3000;
+  c.restarts = 1;
   c.hidden = {16, 16};
   c.learning_starts = 200;
   c.replay = 2000;
@@ -177,4 +179,42 @@ TEST_CASE("n-step transitions sum discounted rewards and bootstrap with gamma^m,
   REQUIRE(got.size() == 1);
   CHECK(got[0].ret == 2.0);
   CHECK(got[0].disc == Approx(0.9));
+}
+
+TEST_CASE("restarts keep the best evaluation over all members and resume across a member boundary", "[dqn]") {
+  const FieldSeries f = small_field();
+  std::atomic<bool> stop{false};
+  DqnConfig c = tiny();
+  c.total_steps = 1500;
+  c.eval_every = 500;
+  c.eval_episodes = 3;
+  c.restarts = 3;
+  Trainer straight(c, EnvParams{}, {&f}, ObsScale{});
+  REQUIRE(straight.run(stop, 0, "", {}));
+  CHECK(straight.step() == 4500);
+  const TrainLog& L = straight.log();
+  REQUIRE(L.eval_return.size() == 9);  // three per member
+  CHECK(straight.best_eval_return() == *std::max_element(L.eval_return.begin(), L.eval_return.end()));
+  // The members differ (their own seeds), so the restarts are not three copies of one run.
+  size_t second = 0;
+  while (second < L.episode_end_step.size() && L.episode_end_step[second] <= 1500) ++second;
+  REQUIRE(second < L.episode_return.size());
+  CHECK(L.episode_return[0] != L.episode_return[second]);
+  write_weights_file("/tmp/adfield_test_dqn_r1.h5", straight.export_mlp(), WeightsMeta{}, "test");
+  // Stopped after the first member's checkpoint, then resumed: the same weights.
+  const std::string ckpt = "/tmp/adfield_test_dqn_rckpt.h5";
+  {
+    Trainer first(c, EnvParams{}, {&f}, ObsScale{});
+    std::atomic<bool> stop_after{false};
+    first.run(stop_after, 1700, ckpt, [&](const TrainProgress& p) {
+      if (p.step >= 1700) stop_after = true;
+    });
+  }
+  Trainer resumed(c, EnvParams{}, {&f}, ObsScale{});
+  resumed.load_checkpoint(ckpt);
+  CHECK(resumed.step() > 1500);
+  CHECK(resumed.step() < 4500);
+  REQUIRE(resumed.run(stop, 0, "", {}));
+  write_weights_file("/tmp/adfield_test_dqn_r2.h5", resumed.export_mlp(), WeightsMeta{}, "test");
+  CHECK(slurp("/tmp/adfield_test_dqn_r1.h5") == slurp("/tmp/adfield_test_dqn_r2.h5"));
 }

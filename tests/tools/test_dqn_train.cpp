@@ -19,7 +19,7 @@ std::string field(const std::string& name, const std::string& extra = "") {
     REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + name + ".toml --steps 60 " + extra + " -o " + path).status == 0);
   return path;
 }
-const std::string kTiny = " --steps 3000 --hidden 16,16 --seed 3 -q";
+const std::string kTiny = " --steps 3000 --restarts 1 --hidden 16,16 --seed 3 -q";
 }  // namespace
 
 TEST_CASE("dqn-train writes weights episode-run can use, reproducibly", "[tools][dqn]") {
@@ -48,7 +48,7 @@ TEST_CASE("dqn-train stops on Ctrl-C with a checkpoint and resumes it", "[tools]
   // Long enough to be interrupted (~4 s of training here); the checkpoint goes next to the output.
   // Not quiet: the "preset" line on stderr comes right after the Ctrl-C handler is installed.
   const std::string cmd = std::string(ADFIELD_BIN_DIR) + "/dqn-train -f " + f1 +
-                          " --steps 300000 --hidden 16,16 -o " + d + "/w.h5 2>" + d + "/err & echo $! > " + d + "/pid";
+                          " --steps 300000 --restarts 1 --hidden 16,16 -o " + d + "/w.h5 2>" + d + "/err & echo $! > " + d + "/pid";
   REQUIRE(std::system(cmd.c_str()) == 0);
   const auto started = [&] {
     std::ifstream err(d + "/err");
@@ -67,12 +67,12 @@ TEST_CASE("dqn-train stops on Ctrl-C with a checkpoint and resumes it", "[tools]
   CHECK(file_exists(d + "/w-ckpt.h5"));
   CHECK_FALSE(file_exists(d + "/w.h5"));
   // Resuming finishes the run with the same weights as one never interrupted.
-  const std::string opts = "-q -f " + f1 + " --steps 300000 --hidden 16,16";
+  const std::string opts = "-q -f " + f1 + " --steps 300000 --restarts 1 --hidden 16,16";
   REQUIRE(run_tool("dqn-train", opts + " --resume " + d + "/w-ckpt.h5 -o " + d + "/w.h5").status == 0);
   REQUIRE(run_tool("dqn-train", opts + " -o " + d + "/straight.h5").status == 0);
   CHECK(std::system(("cmp -s " + d + "/w.h5 " + d + "/straight.h5").c_str()) == 0);
   // A checkpoint of another configuration is refused.
-  const RunResult r = run_tool("dqn-train", "-q -f " + f1 + " --steps 50000 --hidden 16,16 --resume " + d +
+  const RunResult r = run_tool("dqn-train", "-q -f " + f1 + " --steps 50000 --restarts 1 --hidden 16,16 --resume " + d +
                                                 "/w-ckpt.h5 -o " + d + "/w3.h5");
   CHECK(r.status == 3);
   CHECK(r.stderr_text.find("different configuration") != std::string::npos);

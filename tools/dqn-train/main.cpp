@@ -82,6 +82,10 @@ int main(int argc, char** argv) {
   auto* o_reward_scale =
       app.add_option("--reward-scale", over.reward_scale, "rewards times this inside the learner")->group("hyper-parameters");
   auto* o_dueling = app.add_option("--dueling", over.dueling, "true | false: dueling head") ->group("hyper-parameters");
+  auto* o_restarts = app.add_option("--restarts", over.restarts,
+                                    "independent runs of --steps each (seeds seed, seed+1, ...); the best evaluated "
+                                    "network over all is kept")
+                        ->group("hyper-parameters");
   auto* o_nstep = app.add_option("--n-step", over.n_step, "n-step returns (1: the source's one-step target)")
                       ->group("hyper-parameters");
   auto* o_timeout = app.add_option("--timeout-bootstrap", over.timeout_bootstrap,
@@ -135,6 +139,7 @@ int main(int argc, char** argv) {
     if (o_clip->count()) cfg.grad_clip = over.grad_clip;
     if (o_timeout->count()) cfg.timeout_bootstrap = over.timeout_bootstrap;
     if (o_nstep->count()) cfg.n_step = over.n_step;
+    if (o_restarts->count()) cfg.restarts = over.restarts;
     if (o_dueling->count()) cfg.dueling = over.dueling;
     if (o_eval_every->count()) cfg.eval_every = over.eval_every;
     if (o_eval_eps->count()) cfg.eval_episodes = over.eval_episodes;
@@ -170,8 +175,10 @@ int main(int argc, char** argv) {
     }
     std::signal(SIGINT, on_interrupt);
     std::signal(SIGTERM, on_interrupt);
-    spdlog::info("preset {}: {} steps, hidden {}, {} field(s), {} thread(s)", cfg.preset, cfg.total_steps,
-                 hidden.empty() ? std::to_string(cfg.hidden.size()) + " layers" : hidden, fields.size(), cfg.threads);
+    std::string widths;
+    for (int w : cfg.hidden) widths += (widths.empty() ? "" : ",") + std::to_string(w);
+    spdlog::info("preset {}: {} x {} steps, hidden {}, {} field(s), {} thread(s)", cfg.preset, cfg.restarts,
+                 cfg.total_steps, widths, fields.size(), cfg.threads);
     const auto t0 = std::chrono::steady_clock::now();
     auto last = t0;
     const bool finished = trainer.run(g_stop, checkpoint_every, ckpt_path, [&](const TrainProgress& p) {

@@ -46,6 +46,10 @@ int main(int argc, char** argv) {
   std::string weights_path;
   app.add_option("--planner", planner, "lawnmower | gradient | random | dqn-only")->capture_default_str();
   app.add_option("--weights", weights_path, "weights file (dqn-train output) for --planner dqn-only");
+  bool unmasked = false;
+  app.add_flag("--dqn-unmasked", unmasked,
+               "dqn-only may pick a move that takes a robot off the grid (ending the episode with -R_max), as the "
+               "network alone would; by default it is greedy over the moves that stay inside, like the baselines");
   auto* o_start = app.add_option("--start", start_text, "start centre ROW,COL in cells");
   auto* o_starts = app.add_option("--starts", starts, "number of random starts (reproducible with --seed)");
   o_start->excludes(o_starts);
@@ -137,7 +141,7 @@ int main(int argc, char** argv) {
           const std::uint64_t s = derive_seed(seed, static_cast<std::uint64_t>(i));
           std::unique_ptr<Planner> pl;
           if (planner == "dqn-only")
-            pl = std::make_unique<DqnOnlyPlanner>(net);
+            pl = std::make_unique<DqnOnlyPlanner>(net, !unmasked);
           else
             pl = make_baseline_planner(planner, s);
           const EpisodeRecord rec = run_episode(field, p, *pl, cells[static_cast<size_t>(i)], s);
