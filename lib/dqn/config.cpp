@@ -75,7 +75,8 @@ std::string DqnConfig::to_toml() const {
   for (size_t i = 0; i < hidden.size(); ++i) s << (i ? ", " : "") << hidden[i];
   s << "]\ndropout = " << dropout << "\nreward_scale = " << reward_scale << "\ngrad_clip = " << grad_clip
     << "\ntimeout_bootstrap = " << (timeout_bootstrap ? "true" : "false")
-    << "\neval_every = " << eval_every << "\neval_episodes = " << eval_episodes << "\nthreads = " << threads << "\ngemm = \"" << gemm << "\""
+    << "\neval_every = " << eval_every << "\neval_episodes = " << eval_episodes
+    << "\neval_masked = " << (eval_masked ? "true" : "false") << "\nthreads = " << threads << "\ngemm = \"" << gemm << "\""
     << "\nseed = " << seed << "\n";
   return s.str();
 }

@@ -35,6 +35,7 @@ struct DqnConfig {
   bool timeout_bootstrap = true;
   int eval_every = 10000;           ///< steps between greedy evaluations; the best network is kept (0: keep the last)
   int eval_episodes = 100;          ///< evaluation episodes from fixed starts
+  bool eval_masked = true;          ///< evaluate greedy over the moves that stay inside, as dqn-only runs
   int threads = 2;                  ///< lanes of the learner (1 or 2 used; the results do not depend on it)
   std::string gemm = "onednn";      ///< onednn | aten: who multiplies the learner's matrices
   std::uint64_t seed = 3;

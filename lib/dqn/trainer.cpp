@@ -17,6 +17,7 @@
 #include "dqn/learner.hpp"
 #include "dqn/nstep.hpp"
 #include "io/h5.hpp"
+#include "planning/planner.hpp"
 
 extern "C" char* openblas_get_corename() __attribute__((weak));
 
@@ -127,7 +128,8 @@ struct Trainer::Impl {
   }
 
   /// Mean return of the greedy policy over eval_episodes from the same starts every time (an
-  /// environment of its own with a fixed seed), so evaluations compare.
+  /// environment of its own with a fixed seed), so evaluations compare. With eval_masked the
+  /// policy is deployed as episode-run deploys it: greedy over the moves that keep the robots in.
   double evaluate() {
     EnvParams whole = env_params;  // evaluations run whole episodes from k = 0, as episode-run does
     whole.steps = -1;
@@ -138,7 +140,17 @@ struct Trainer::Impl {
       Obs o = ev.reset();
       for (bool done = false; !done;) {
         const float x[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]), static_cast<float>(o[2])};
-        const StepResult r = ev.step(learner->greedy(x));
+        int a = 0;
+        if (cfg.eval_masked) {  // as episode-run's dqn-only: greedy over the moves that stay inside
+          const std::vector<float> q = learner->q_values(x, 1);
+          int best = -1;
+          for (int v : valid_actions(ev.grid(), env_params.formation, ev.centre()))
+            if (best < 0 || q[static_cast<size_t>(v)] > q[static_cast<size_t>(best)]) best = v;
+          a = best;
+        } else {
+          a = learner->greedy(x);
+        }
+        const StepResult r = ev.step(a);
         total += r.reward;
         done = r.done;
         o = r.obs;

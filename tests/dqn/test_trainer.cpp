@@ -218,3 +218,25 @@ TEST_CASE("restarts keep the best evaluation over all members and resume across 
   write_weights_file("/tmp/adfield_test_dqn_r2.h5", resumed.export_mlp(), WeightsMeta{}, "test");
   CHECK(slurp("/tmp/adfield_test_dqn_r1.h5") == slurp("/tmp/adfield_test_dqn_r2.h5"));
 }
+
+TEST_CASE("masked evaluations deploy the network as dqn-only does: no evaluation episode leaves", "[dqn]") {
+  const FieldSeries f = small_field();
+  std::atomic<bool> stop{false};
+  DqnConfig c = tiny();
+  c.total_steps = 2000;
+  c.eval_every = 500;
+  c.eval_episodes = 5;
+  for (const bool masked : {true, false}) {
+    c.eval_masked = masked;
+    Trainer t(c, EnvParams{}, {&f}, ObsScale{});
+    REQUIRE(t.run(stop, 0, "", {}));
+    const auto& r = t.log().eval_return;
+    REQUIRE(r.size() == 4);
+    // Every episode that reaches T_max earns +R_max (1000) and the field is non-negative.
+    const double worst = *std::min_element(r.begin(), r.end());
+    if (masked)
+      CHECK(worst >= 1000.0);
+    else
+      CHECK(worst < 1000.0);  // this tiny network walks off the grid from some start
+  }
+}

@@ -95,6 +95,10 @@ int main(int argc, char** argv) {
   auto* o_eval_every = app.add_option("--eval-every", over.eval_every,
                                       "steps between greedy evaluations; the best network is kept (0: keep the last)")
                            ->group("hyper-parameters");
+  auto* o_eval_masked = app.add_option("--eval-masked", over.eval_masked,
+                                       "true | false: evaluations pick the best move that stays inside, as "
+                                       "episode-run's dqn-only does")
+                           ->group("hyper-parameters");
   auto* o_eval_eps =
       app.add_option("--eval-episodes", over.eval_episodes, "episodes per greedy evaluation")->group("hyper-parameters");
   std::string obs_scale;
@@ -143,6 +147,7 @@ int main(int argc, char** argv) {
     if (o_dueling->count()) cfg.dueling = over.dueling;
     if (o_eval_every->count()) cfg.eval_every = over.eval_every;
     if (o_eval_eps->count()) cfg.eval_episodes = over.eval_episodes;
+    if (o_eval_masked->count()) cfg.eval_masked = over.eval_masked;
     cfg.validate();
     if (log_path.empty()) log_path = sibling(out_path, "-log.h5");
     if (ckpt_path.empty()) ckpt_path = sibling(out_path, "-ckpt.h5");
