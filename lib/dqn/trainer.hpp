@@ -1,6 +1,7 @@
 #pragma once
-// DQN training with LibTorch (the only translation unit of the project that includes torch).
-// The header is torch-free so the tool and the tests compile quickly.
+// DQN training: the environment loop, replay buffer, n-step transitions, target syncs, greedy
+// evaluations, restarts and checkpoints. The networks and their update are dqn/learner.hpp's
+// (LibTorch/oneDNN). The header is torch-free so the tool and the tests compile quickly.
 #include <atomic>
 #include <functional>
 #include <memory>
@@ -54,8 +55,9 @@ class Trainer {
   /// Mean return of the last n episodes (0 when none).
   double mean_return(int n = 100) const;
 
-  /// One full update (sample, target forward, loss, backward, Adam) on the current buffer, for
-  /// bench/dqn; fills the buffer with random transitions first when it is too small.
+  /// n times: one action-selection forward and one full update (sample, target forward, loss,
+  /// backward, Adam) on the current buffer, for bench/dqn; fills the buffer with random
+  /// transitions first when it is too small.
   void bench_updates(int n);
 
  private:
@@ -63,10 +65,11 @@ class Trainer {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Keeps freed tensor buffers in the heap instead of returning them to the kernel: glibc serves
-/// blocks over 128 KiB (one 64x512 float activation) with mmap, so every update otherwise pays
-/// page faults and zeroing for each activation and gradient (measured: ~40 % of the time in the
-/// kernel). Process-wide; call once before training.
+/// Keeps freed blocks in the heap instead of returning them to the kernel: glibc serves blocks
+/// over 128 KiB with mmap, so code that allocates and frees such blocks in a loop pays page faults
+/// and zeroing each time (measured with the earlier torch::nn learner: ~40 % of the time in the
+/// kernel). The learner now allocates nothing per update; this still covers the rest of the
+/// process (evaluation environments, ATen's temporaries with --gemm aten). Process-wide.
 void keep_freed_memory();
 
 /// The kernel set OpenBLAS runs ("" when libblas.so.3 is not OpenBLAS).
