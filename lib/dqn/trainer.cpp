@@ -330,7 +330,13 @@ void Trainer::save_checkpoint(const std::string& path) const {
 void Trainer::load_checkpoint(const std::string& path) {
   Impl& m = *impl_;
   io::InFile in(path, "adfield.checkpoint", 2);
-  if (in.attr_string("config") != m.cfg.to_toml())
+  // Everything but the lane count, which never changes the results.
+  const auto without_threads = [](std::string toml) {
+    const auto at = toml.find("\nthreads = ");
+    if (at != std::string::npos) toml.erase(at, toml.find('\n', at + 1) - at);
+    return toml;
+  };
+  if (without_threads(in.attr_string("config")) != without_threads(m.cfg.to_toml()))
     throw InputError(path + ": checkpoint was made with a different configuration (preset, hyper-parameters or seed)");
   if (in.attr_doubles("obs_scale") != std::vector<double>(m.scale.scale.begin(), m.scale.scale.end()))
     throw InputError(path + ": checkpoint was made with a different --obs-scale");

@@ -114,6 +114,10 @@ TEST_CASE("checkpoints of another configuration or corrupt ones are rejected", "
   CHECK_THROWS_WITH(x.load_checkpoint(ckpt), Catch::Contains("different --obs-scale"));
   Trainer same(tiny(), EnvParams{}, {&f}, ObsScale{});
   CHECK_NOTHROW(same.load_checkpoint(ckpt));
+  DqnConfig one_lane = tiny();  // the lane count never changes the results, so it may differ
+  one_lane.threads = 1;
+  Trainer lanes(one_lane, EnvParams{}, {&f}, ObsScale{});
+  CHECK_NOTHROW(lanes.load_checkpoint(ckpt));
   std::ofstream("/tmp/adfield_test_dqn_junk.h5") << "junk";
   CHECK_THROWS_AS(u.load_checkpoint("/tmp/adfield_test_dqn_junk.h5"), InputError);
 }
