@@ -334,37 +334,33 @@ void set_attr(H5::H5Object& obj, const std::string& name, const std::vector<doub
   make_attr(obj, name, H5::PredType::IEEE_F64LE, H5::DataSpace(1, &n)).write(H5::PredType::NATIVE_DOUBLE, value.data());
 }
 
-H5::DataSet write_doubles(H5::Group& g, const std::string& name, const double* data, const std::vector<hsize_t>& dims,
-                          const std::string& units) {
+namespace {
+// A numeric dataset of the given shape, stored as file_type, with a `units` attribute.
+H5::DataSet write_numeric(H5::Group& g, const std::string& name, const void* data, const std::vector<hsize_t>& dims,
+                          const std::string& units, const H5::PredType& file_type, const H5::PredType& mem_type) {
   H5::DataSpace space(static_cast<int>(dims.size()), dims.data());
-  H5::DataSet ds = g.createDataSet(name, H5::PredType::IEEE_F64LE, space, dataset_plist(dims));
+  H5::DataSet ds = g.createDataSet(name, file_type, space, dataset_plist(dims));
   hsize_t total = 1;
   for (hsize_t d : dims) total *= d;
-  if (total > 0) ds.write(data, H5::PredType::NATIVE_DOUBLE);
+  if (total > 0) ds.write(data, mem_type);
   set_attr(ds, "units", units);
   return ds;
+}
+}  // namespace
+
+H5::DataSet write_doubles(H5::Group& g, const std::string& name, const double* data, const std::vector<hsize_t>& dims,
+                          const std::string& units) {
+  return write_numeric(g, name, data, dims, units, H5::PredType::IEEE_F64LE, H5::PredType::NATIVE_DOUBLE);
 }
 
 H5::DataSet write_floats(H5::Group& g, const std::string& name, const float* data, const std::vector<hsize_t>& dims,
                          const std::string& units) {
-  H5::DataSpace space(static_cast<int>(dims.size()), dims.data());
-  H5::DataSet ds = g.createDataSet(name, H5::PredType::IEEE_F32LE, space, dataset_plist(dims));
-  hsize_t total = 1;
-  for (hsize_t d : dims) total *= d;
-  if (total > 0) ds.write(data, H5::PredType::NATIVE_FLOAT);
-  set_attr(ds, "units", units);
-  return ds;
+  return write_numeric(g, name, data, dims, units, H5::PredType::IEEE_F32LE, H5::PredType::NATIVE_FLOAT);
 }
 
 H5::DataSet write_ints(H5::Group& g, const std::string& name, const long long* data, const std::vector<hsize_t>& dims,
                        const std::string& units) {
-  H5::DataSpace space(static_cast<int>(dims.size()), dims.data());
-  H5::DataSet ds = g.createDataSet(name, H5::PredType::STD_I64LE, space, dataset_plist(dims));
-  hsize_t total = 1;
-  for (hsize_t d : dims) total *= d;
-  if (total > 0) ds.write(data, H5::PredType::NATIVE_LLONG);
-  set_attr(ds, "units", units);
-  return ds;
+  return write_numeric(g, name, data, dims, units, H5::PredType::STD_I64LE, H5::PredType::NATIVE_LLONG);
 }
 
 void write_bytes(H5::Group& g, const std::string& name, const std::string& bytes) {
