@@ -17,7 +17,7 @@
 #include "dqn/learner.hpp"
 #include "dqn/nstep.hpp"
 #include "io/h5.hpp"
-#include "planning/planner.hpp"
+#include "rl/dqn_planner.hpp"
 
 extern "C" char* openblas_get_corename() __attribute__((weak));
 
@@ -140,16 +140,9 @@ struct Trainer::Impl {
       Obs o = ev.reset();
       for (bool done = false; !done;) {
         const float x[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]), static_cast<float>(o[2])};
-        int a = 0;
-        if (cfg.eval_masked) {  // as episode-run's dqn-only: greedy over the moves that stay inside
-          const std::vector<float> q = learner->q_values(x, 1);
-          int best = -1;
-          for (int v : valid_actions(ev.grid(), env_params.formation, ev.centre()))
-            if (best < 0 || q[static_cast<size_t>(v)] > q[static_cast<size_t>(best)]) best = v;
-          a = best;
-        } else {
-          a = learner->greedy(x);
-        }
+        const int a = cfg.eval_masked  // as episode-run's dqn-only: greedy over the moves that stay inside
+                          ? best_inside(learner->q_values(x, 1).data(), ev.grid(), env_params.formation, ev.centre())
+                          : learner->greedy(x);
         const StepResult r = ev.step(a);
         total += r.reward;
         done = r.done;

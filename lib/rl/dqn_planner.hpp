@@ -9,20 +9,22 @@
 
 namespace adfield {
 
+/// The action with the largest of the nine q values among those that keep every robot on the grid
+/// (lowest index on ties): how dqn-only, and dqn-train's evaluations, deploy the network.
+inline int best_inside(const float* q, const Grid& g, const FormationParams& f, Cell centre) {
+  int best = -1;
+  for (int a : valid_actions(g, f, centre))
+    if (best < 0 || q[a] > q[best]) best = a;
+  return best;
+}
+
 class DqnOnlyPlanner : public Planner {
  public:
   explicit DqnOnlyPlanner(Mlp net, bool masked = true) : net_(std::move(net)), masked_(masked) {}
   int act(const PlannerInput& in) override {
-    const Eigen::VectorXf q = net_.q(make_obs(in.filter, net_.scale));
-    if (!masked_) {
-      Eigen::Index best = 0;
-      q.maxCoeff(&best);
-      return static_cast<int>(best);
-    }
-    int best = -1;
-    for (int a : valid_actions(in.grid, in.formation, in.centre))
-      if (best < 0 || q[a] > q[best]) best = a;
-    return best;
+    const Obs obs = make_obs(in.filter, net_.scale);
+    if (!masked_) return net_.greedy(obs);
+    return best_inside(net_.q(obs).data(), in.grid, in.formation, in.centre);
   }
   std::string name() const override { return "dqn-only"; }
 
