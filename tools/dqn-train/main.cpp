@@ -5,6 +5,7 @@
 #include <cmath>
 #include <chrono>
 #include <csignal>
+#include <functional>
 #include <sstream>
 
 #include "cli/tool.hpp"
@@ -37,6 +38,32 @@ std::vector<int> parse_widths(const std::string& text) {
   return w;
 }
 
+// Options that replace single values of the preset: each writes into its own DqnConfig, and
+// apply() copies the ones given on the command line into the preset's configuration.
+class Overrides {
+ public:
+  explicit Overrides(CLI::App& app) : app_(app) {}
+  Overrides(const Overrides&) = delete;
+  Overrides& operator=(const Overrides&) = delete;
+
+  template <typename T>
+  CLI::Option* add(const std::string& name, T DqnConfig::*field, const std::string& help) {
+    CLI::Option* o = app_.add_option(name, given_.*field, help)->group("hyper-parameters");
+    copy_.push_back([this, o, field](DqnConfig& c) {
+      if (o->count()) c.*field = given_.*field;
+    });
+    return o;
+  }
+  void apply(DqnConfig& c) const {
+    for (const auto& f : copy_) f(c);
+  }
+
+ private:
+  CLI::App& app_;
+  DqnConfig given_;
+  std::vector<std::function<void(DqnConfig&)>> copy_;
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -51,56 +78,42 @@ int main(int argc, char** argv) {
   std::string out_path, log_path, ckpt_path, resume_path, preset = "fast", hidden, loss;
   long long checkpoint_every = 0;
   bool quiet = false;
-  DqnConfig over;
   EnvParams env;
   app.add_option("-f,--field", field_paths, "field file(s) to train on; repeat for several")->required();
   app.add_option("-o,--out", out_path, "output weights file (.h5)")->required();
   app.add_option("--log", log_path, "training log (default: OUT-log.h5)");
   app.add_option("--preset", preset, "fast | thesis")->capture_default_str();
-  auto* o_steps = app.add_option("--steps", over.total_steps, "environment interactions")->group("hyper-parameters");
-  auto* o_lr = app.add_option("--lr", over.lr, "Adam learning rate")->group("hyper-parameters");
-  auto* o_gamma = app.add_option("--gamma", over.gamma, "discount")->group("hyper-parameters");
-  auto* o_batch = app.add_option("--batch", over.batch, "minibatch size")->group("hyper-parameters");
-  auto* o_replay = app.add_option("--replay", over.replay, "replay capacity")->group("hyper-parameters");
-  auto* o_sync = app.add_option("--target-sync", over.target_sync, "steps between target syncs")->group("hyper-parameters");
-  auto* o_eps_end = app.add_option("--eps-end", over.eps_end, "final epsilon")->group("hyper-parameters");
-  auto* o_eps_frac = app.add_option("--eps-fraction", over.eps_fraction, "fraction of the run over which epsilon falls")
-                         ->group("hyper-parameters");
+  Overrides over(app);
+  over.add("--steps", &DqnConfig::total_steps, "environment interactions");
+  over.add("--lr", &DqnConfig::lr, "Adam learning rate");
+  over.add("--gamma", &DqnConfig::gamma, "discount");
+  over.add("--batch", &DqnConfig::batch, "minibatch size");
+  over.add("--replay", &DqnConfig::replay, "replay capacity");
+  over.add("--target-sync", &DqnConfig::target_sync, "steps between target syncs");
+  over.add("--eps-end", &DqnConfig::eps_end, "final epsilon");
+  over.add("--eps-fraction", &DqnConfig::eps_fraction, "fraction of the run over which epsilon falls");
   app.add_option("--loss", loss, "mse | huber")->group("hyper-parameters");
-  auto* o_double = app.add_option("--double-dqn", over.double_dqn, "true | false")->group("hyper-parameters");
-  auto* o_train_every = app.add_option("--train-every", over.train_every, "steps per update")->group("hyper-parameters");
+  over.add("--double-dqn", &DqnConfig::double_dqn, "true | false");
+  over.add("--train-every", &DqnConfig::train_every, "steps per update");
   app.add_option("--hidden", hidden, "hidden widths, e.g. 512,512,512")->group("hyper-parameters");
-  auto* o_dropout = app.add_option("--dropout", over.dropout, "dropout rate in training")->group("hyper-parameters");
-  auto* o_threads =
-      app.add_option("--threads", over.threads, "learner lanes, 1 or 2 (default 2; the results do not depend on it)")
-          ->group("hyper-parameters");
-  std::string gemm;
-  app.add_option("--gemm", gemm, "onednn (default) | aten: who multiplies the learner's matrices")
-      ->check(CLI::IsMember({"onednn", "aten"}))
-      ->group("hyper-parameters");
-  auto* o_seed = app.add_option("--seed", over.seed, "seed")->group("hyper-parameters");
-  auto* o_reward_scale =
-      app.add_option("--reward-scale", over.reward_scale, "rewards times this inside the learner")->group("hyper-parameters");
-  auto* o_dueling = app.add_option("--dueling", over.dueling, "true | false: dueling head") ->group("hyper-parameters");
-  auto* o_restarts = app.add_option("--restarts", over.restarts,
-                                    "independent runs of --steps each (seeds seed, seed+1, ...); the best evaluated "
-                                    "network over all is kept")
-                        ->group("hyper-parameters");
-  auto* o_nstep = app.add_option("--n-step", over.n_step, "n-step returns (1: the source's one-step target)")
-                      ->group("hyper-parameters");
-  auto* o_timeout = app.add_option("--timeout-bootstrap", over.timeout_bootstrap,
-                                   "true | false: T_max is a time-out the learner bootstraps through (docs/dqn.md)")
-                        ->group("hyper-parameters");
-  auto* o_clip = app.add_option("--grad-clip", over.grad_clip, "max gradient norm (0: none)")->group("hyper-parameters");
-  auto* o_eval_every = app.add_option("--eval-every", over.eval_every,
-                                      "steps between greedy evaluations; the best network is kept (0: keep the last)")
-                           ->group("hyper-parameters");
-  auto* o_eval_masked = app.add_option("--eval-masked", over.eval_masked,
-                                       "true | false: evaluations pick the best move that stays inside, as "
-                                       "episode-run's dqn-only does")
-                           ->group("hyper-parameters");
-  auto* o_eval_eps =
-      app.add_option("--eval-episodes", over.eval_episodes, "episodes per greedy evaluation")->group("hyper-parameters");
+  over.add("--dropout", &DqnConfig::dropout, "dropout rate in training");
+  over.add("--threads", &DqnConfig::threads, "learner lanes, 1 or 2 (default 2; the results do not depend on it)");
+  over.add("--gemm", &DqnConfig::gemm, "onednn (default) | aten: who multiplies the learner's matrices")
+      ->check(CLI::IsMember({"onednn", "aten"}));
+  over.add("--seed", &DqnConfig::seed, "seed");
+  over.add("--reward-scale", &DqnConfig::reward_scale, "rewards times this inside the learner");
+  over.add("--dueling", &DqnConfig::dueling, "true | false: dueling head");
+  over.add("--restarts", &DqnConfig::restarts,
+           "independent runs of --steps each (seeds seed, seed+1, ...); the best evaluated network over all is kept");
+  over.add("--n-step", &DqnConfig::n_step, "n-step returns (1: the source's one-step target)");
+  over.add("--timeout-bootstrap", &DqnConfig::timeout_bootstrap,
+           "true | false: T_max is a time-out the learner bootstraps through (docs/dqn.md)");
+  over.add("--grad-clip", &DqnConfig::grad_clip, "max gradient norm (0: none)");
+  over.add("--eval-every", &DqnConfig::eval_every,
+           "steps between greedy evaluations; the best network is kept (0: keep the last)");
+  over.add("--eval-masked", &DqnConfig::eval_masked,
+           "true | false: evaluations pick the best move that stays inside, as episode-run's dqn-only does");
+  over.add("--eval-episodes", &DqnConfig::eval_episodes, "episodes per greedy evaluation");
   std::string obs_scale;
   app.add_option("--obs-scale", obs_scale,
                  "observation scale Z,GX,GY: the network sees these times [z_c, dz/dx, dz/dy] (default 0.1,1,1; stored "
@@ -123,31 +136,9 @@ int main(int argc, char** argv) {
   return cli::run(app, argc, argv, [&] {
     cli::setup_logging("dqn-train", quiet);
     DqnConfig cfg = DqnConfig::preset_named(preset);
-    if (o_steps->count()) cfg.total_steps = over.total_steps;
-    if (o_lr->count()) cfg.lr = over.lr;
-    if (o_gamma->count()) cfg.gamma = over.gamma;
-    if (o_batch->count()) cfg.batch = over.batch;
-    if (o_replay->count()) cfg.replay = over.replay;
-    if (o_sync->count()) cfg.target_sync = over.target_sync;
-    if (o_eps_end->count()) cfg.eps_end = over.eps_end;
-    if (o_eps_frac->count()) cfg.eps_fraction = over.eps_fraction;
+    over.apply(cfg);
     if (!loss.empty()) cfg.loss = loss;
-    if (o_double->count()) cfg.double_dqn = over.double_dqn;
-    if (o_train_every->count()) cfg.train_every = over.train_every;
     if (!hidden.empty()) cfg.hidden = parse_widths(hidden);
-    if (o_dropout->count()) cfg.dropout = over.dropout;
-    if (o_threads->count()) cfg.threads = over.threads;
-    if (!gemm.empty()) cfg.gemm = gemm;
-    if (o_seed->count()) cfg.seed = over.seed;
-    if (o_reward_scale->count()) cfg.reward_scale = over.reward_scale;
-    if (o_clip->count()) cfg.grad_clip = over.grad_clip;
-    if (o_timeout->count()) cfg.timeout_bootstrap = over.timeout_bootstrap;
-    if (o_nstep->count()) cfg.n_step = over.n_step;
-    if (o_restarts->count()) cfg.restarts = over.restarts;
-    if (o_dueling->count()) cfg.dueling = over.dueling;
-    if (o_eval_every->count()) cfg.eval_every = over.eval_every;
-    if (o_eval_eps->count()) cfg.eval_episodes = over.eval_episodes;
-    if (o_eval_masked->count()) cfg.eval_masked = over.eval_masked;
     cfg.validate();
     if (log_path.empty()) log_path = sibling(out_path, "-log.h5");
     if (ckpt_path.empty()) ckpt_path = sibling(out_path, "-ckpt.h5");
