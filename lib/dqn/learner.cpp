@@ -536,12 +536,11 @@ struct QLearner::Impl {
     return q;
   }
 
-  // Evaluation-mode forward of n rows of ex; returns the Q values [n][9].
-  const float* forward_eval(int n, bool target) {
-    const std::vector<float>& q = target ? tp : p;
+  // Evaluation-mode forward of the online network on n rows of ex; returns the Q values [n][9].
+  const float* forward_eval(int n) {
     const float* cur = ex.data();
     for (int l = 0; l < L; ++l) {
-      linear(q, l, cur, n, eact[static_cast<std::size_t>(l)].data());
+      linear(p, l, cur, n, eact[static_cast<std::size_t>(l)].data());
       cur = eact[static_cast<std::size_t>(l)].data();
     }
     return o.dueling ? dueling_q(cur, n, qev.data()) : cur;
@@ -565,11 +564,11 @@ std::size_t QLearner::bias_offset(int l) const { return impl_->boff.at(static_ca
 double QLearner::update(const Batch& b) { return impl_->update(b); }
 void QLearner::sync_target() { std::copy(impl_->p.begin(), impl_->p.end(), impl_->tp.begin()); }
 
-std::vector<float> QLearner::q_values(const float* x, int n, bool target) {
+std::vector<float> QLearner::q_values(const float* x, int n) {
   Impl& m = *impl_;
   m.size_eval(n);
   std::copy(x, x + 3 * n, m.ex.begin());
-  const float* q = m.forward_eval(n, target);
+  const float* q = m.forward_eval(n);
   return std::vector<float>(q, q + 9 * n);
 }
 
@@ -577,7 +576,7 @@ int QLearner::greedy(const float x[3]) {
   Impl& m = *impl_;
   m.size_eval(1);
   std::copy(x, x + 3, m.ex.begin());
-  const float* q = m.forward_eval(1, false);
+  const float* q = m.forward_eval(1);
   int best = 0;
   for (int k = 1; k < 9; ++k)
     if (q[k] > q[best]) best = k;

@@ -70,8 +70,8 @@ class QLearner {
   double update(const Batch& b);
   /// Greedy action of the online network in evaluation mode (lowest index on ties).
   int greedy(const float x[3]);
-  /// Q values of the online (or target) network in evaluation mode for n rows of x.
-  std::vector<float> q_values(const float* x, int n, bool target = false);
+  /// Q values of the online network in evaluation mode for n rows of x.
+  std::vector<float> q_values(const float* x, int n);
   void sync_target();
 
   // State, for checkpoints, export and tests. Parameters are flat (see weight_offset).
