@@ -131,8 +131,7 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
       rec.saved_frames.push_back(recon.estimate());
     }
 
-    const int h = p.formation.h_cells, n = p.formation.view_size();
-    rec.reward.push_back(k == 0 ? 0.0 : p.reward_a * z.block(centre.row - h, centre.col - h, n, n).sum());
+    rec.reward.push_back(k == 0 ? 0.0 : p.reward_a * view_sum(z, p.formation, centre));
     rec.centre.push_back(centre);
     rec.measurements.push_back(meas);
     rec.filter_state.push_back(kf.state());

@@ -54,11 +54,6 @@ FormationEnv::FormationEnv(std::vector<const FieldSeries*> fields, const EnvPara
     throw ParameterError("FormationEnv: the formation does not fit the grid");
 }
 
-double FormationEnv::view_sum(int k) const {
-  const int h = params_.formation.h_cells, n = params_.formation.view_size();
-  return field_->frame(k).block(centre_.row - h, centre_.col - h, n, n).sum();
-}
-
 Obs FormationEnv::observe() { return make_obs(kf_, scale_); }
 
 Obs FormationEnv::reset() {
@@ -89,7 +84,7 @@ StepResult FormationEnv::step(int action) {
   // The filter assumes no dynamics here (theta = 0, v = 0): nothing is identified during training.
   kf_.predict(Vec2(d.row, d.col) * grid().dx, field_->ts, 0.0, Vec2::Zero());
   kf_.update(p);
-  double reward = params_.reward_a * view_sum(k_);
+  double reward = params_.reward_a * view_sum(field_->frame(k_), params_.formation, centre_);
   const bool done = k_ >= T_;
   if (done) reward += params_.r_max;
   return StepResult{observe(), reward, done, false};

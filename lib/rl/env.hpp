@@ -63,7 +63,6 @@ class FormationEnv {
 
  private:
   Obs observe();
-  double view_sum(int k) const;
 
   std::vector<const FieldSeries*> fields_;
   EnvParams params_;

@@ -37,6 +37,12 @@ struct FormationParams {
 std::array<Cell, 4> robot_cells(const FormationParams& f, Cell centre);
 /// Robot offsets from the centre in length units, same order as robot_cells.
 std::array<Vec2, 4> robot_offsets(const FormationParams& f, double dx);
+/// Sum of a frame over the view scope of the formation centred at c (the training reward's sum).
+template <typename Frame2D>
+double view_sum(const Frame2D& z, const FormationParams& f, Cell c) {
+  const int h = f.h_cells, n = f.view_size();
+  return z.block(c.row - h, c.col - h, n, n).sum();
+}
 /// True when every robot is on the grid (0 <= row < rows, 0 <= col < cols).
 bool formation_inside(const Grid& g, const FormationParams& f, Cell centre);
 
