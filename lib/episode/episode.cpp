@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include "common/errors.hpp"
 
@@ -20,6 +21,11 @@ void EpisodeParams::validate(const char* where) const {
   if (identify_after < 1) throw ParameterError(std::string(where) + ": identify_after must be >= 1");
   if (refine_every < 1) throw ParameterError(std::string(where) + ": refine_every must be >= 1");
   if (save_every < 0) throw ParameterError(std::string(where) + ": save_every must be >= 0");
+  estimators.validate(where);
+  if (schedule.every < 1 || schedule.window < 2)
+    throw ParameterError(std::string(where) + ": identification schedule needs every >= 1 and window >= 2");
+  require_finite_nonnegative(where, "rerun_dv", rerun_dv);
+  require_finite_nonnegative(where, "rerun_dtheta", rerun_dtheta);
 }
 
 std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t index) {
@@ -51,6 +57,62 @@ void check_start(const Grid& g, const FormationParams& f, Cell start, const std:
                        ", cols " + std::to_string(h) + ".." + std::to_string(g.cols - 1 - h) + ")");
 }
 
+namespace {
+
+/// The estimates of one refresh: the window estimators over the planner's window.
+void identify_window(const Track& track, int k0, int k, const FieldSeries& field, const EpisodeParams& p,
+                     const std::vector<WindowEstimate>& so_far, std::vector<WindowEstimate>& out) {
+  const double ts = field.ts, dx = field.grid.dx;
+  out.push_back(estimate_eq21(track, k0, k, ts, p.estimators));
+  const WindowEstimate peak = estimate_peak(track, k0, k, ts, p.estimators);
+  out.push_back(peak);
+  // The search starts from the peak estimate when it passed its gate, and from the last accepted
+  // spacetime estimate (a neutral start is always tried too).
+  double guess_theta = NAN;
+  Vec2 guess_v = Vec2::Constant(NAN);
+  for (const auto& e : so_far)
+    if (e.method == Method::spacetime && e.accepted) guess_theta = e.theta, guess_v = e.v;
+  if (peak.accepted && peak.has_theta()) guess_theta = peak.theta, guess_v = peak.v;
+  out.push_back(estimate_spacetime(track, k0, k, ts, p.formation, dx, p.sigma, p.estimators, guess_theta, guess_v));
+}
+
+/// The RLS estimators at a refresh, as rows of the same table (gated on samples and bounds).
+void rls_rows(const Estimates& est, int k, const EpisodeParams& p, std::vector<WindowEstimate>& out) {
+  WindowEstimate j;
+  j.method = Method::rls_joint;
+  j.made_at = j.k1 = k;
+  j.theta = est.theta_joint;
+  j.v = est.v_joint;
+  j.samples = est.samples;
+  WindowEstimate s = j;
+  s.method = Method::rls_source;
+  s.theta = est.theta_source;
+  s.v = Vec2::Constant(NAN);
+  for (WindowEstimate* e : {&j, &s}) {
+    if (e->samples < p.identify_after)
+      e->reason = std::to_string(e->samples) + " samples at rest, need " + std::to_string(p.identify_after);
+    else if (within_bounds(*e, p.estimators))
+      e->accepted = true;
+  }
+  out.push_back(j);
+  out.push_back(s);
+}
+
+/// The latest accepted RLS row, or the median over accepted windows for the window estimators.
+Combined current(const std::vector<WindowEstimate>& all, Method m) {
+  if (m != Method::rls_joint && m != Method::rls_source) return combine(all, m);
+  Combined c;
+  for (const auto& e : all) {
+    if (e.method != m || !e.accepted) continue;
+    c.windows = 1;
+    if (e.has_theta()) c.has_theta = true, c.theta = e.theta;
+    if (e.has_v()) c.has_v = true, c.v = e.v;
+  }
+  return c;
+}
+
+}  // namespace
+
 EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Planner& planner, Cell start,
                           std::uint64_t seed) {
   p.validate("run_episode");
@@ -71,6 +133,7 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
   CooperativeKF kf(fp, p.formation, g.dx);
   Reconstruction recon(g, field.ts, p.formation);
   MeasurementHistory history;
+  Track track;
   Estimates est;
   est.theta_source = est.theta_joint = p.identifier.theta0;
 
@@ -81,6 +144,7 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
     theta_used = field.params.theta;
     v_used = field.params.v;
   }
+  const bool rls_joint = p.theta_estimator != Method::rls_source;
   for (int k = 0; k <= T; ++k) {
     const auto z = field.frame(k);
     auto t0 = Clock::now();
@@ -96,30 +160,46 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
     }
     history.measurements.push_back(meas);
     history.delta.push_back(delta);
-    // Identification is refreshed every refine_every steps from the whole history (fixed-point
-    // passes over the filter, identifier.hpp); between refreshes the estimates are held.
-    bool identified_now = false;
+    track.push(Vec2(centre.row, centre.col) * g.dx, meas, FilterSnapshot{kf.value(), kf.gradient(), kf.hessian()});
+    // The RLS estimators are refreshed every refine_every steps from the whole history
+    // (fixed-point passes over the filter, identifier.hpp).
+    const size_t before = rec.estimates.size();
     if (k > p.identifier.warmup && (k % p.refine_every == 0 || k == T)) {
-      const bool joint = p.theta_from == ThetaSource::joint;
       est = identify_history(history, fp, p.formation, g.dx, field.ts, p.identifier, theta_used, v_used,
-                             p.identify_after, joint);
-      if (rec.identified_at < 0 && est.samples >= p.identify_after) {
-        rec.identified_at = k;
-        identified_now = !p.known_params;
-      }
-      if (!p.known_params) {
-        const double theta_hat = joint ? est.theta_joint : est.theta_source;
-        theta_used = std::clamp(theta_hat, 0.0, p.identifier.theta_max);
-        if (rec.identified_at >= 0 && joint) v_used = est.v_joint;
-      }
+                             p.identify_after, rls_joint);
+      rls_rows(est, k, p, rec.estimates);
     }
     rec.seconds_filter += since(t0);
+    // The window estimators run when the planner offers a window (its identification phase, or
+    // the schedule for planners without one).
+    t0 = Clock::now();
+    const int k0 = planner.identify_window(k, p.schedule);
+    if (k0 >= 0 && k0 < k) identify_window(track, k0, k, field, p, rec.estimates, rec.estimates);
+    bool rerun = false;
+    if (rec.estimates.size() > before) {
+      const Combined cv = current(rec.estimates, p.v_estimator), ct = current(rec.estimates, p.theta_estimator);
+      const bool first = cv.has_v && rec.identified_at < 0;
+      if (first) rec.identified_at = k;
+      if (!p.known_params) {
+        const double theta_new = ct.has_theta ? std::clamp(ct.theta, 0.0, p.identifier.theta_max) : theta_used;
+        const Vec2 v_new = cv.has_v ? cv.v : v_used;
+        // Re-run from k = 0 at the first identification and whenever the parameters move materially.
+        rerun = first || (v_new - v_used).norm() > p.rerun_dv ||
+                std::abs(theta_new - theta_used) > p.rerun_dtheta * std::max(theta_used, 1e-9);
+        theta_used = theta_new;
+        v_used = v_new;
+      }
+    }
+    rec.seconds_identify += since(t0);
 
     t0 = Clock::now();
     const Frame patch = p.view_scope == ViewScopeMode::oracle ? view_scope_oracle(z, p.formation, centre)
                                                               : view_scope_estimate(kf, p.formation, g.dx);
     recon.advance(k, theta_used, v_used, centre, patch);
-    if (identified_now) recon.rerun(theta_used, v_used);  // item 6: replay from k = 0 with v_hat
+    if (rerun) {
+      recon.rerun(theta_used, v_used);  // item 6: replay from k = 0 with the new estimates
+      rec.reruns.push_back(k);
+    }
     rec.seconds_solver += since(t0);
 
     t0 = Clock::now();
@@ -144,6 +224,7 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
 
     if (k == T) {
       rec.action.push_back(-1);
+      rec.mode.push_back(-1);
       rec.end_reason = "t_max";
       rec.reward.back() += p.r_max;
       break;
@@ -152,6 +233,7 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
     const int a = planner.act(PlannerInput{k, centre, kf, g, p.formation});
     rec.seconds_planner += since(t0);
     rec.action.push_back(a);
+    rec.mode.push_back(static_cast<int>(planner.mode()));
     const Cell d = action_delta(a);
     const Cell next{centre.row + d.row, centre.col + d.col};
     if (!formation_inside(g, p.formation, next)) {
@@ -161,6 +243,7 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
     }
     centre = next;
   }
+  if (const PlannerLog* log = planner.log()) rec.planner_log = *log;
   for (double r : rec.reward) rec.episode_return += r;
   return rec;
 }

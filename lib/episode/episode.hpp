@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "estimation/estimators.hpp"
 #include "estimation/identifier.hpp"
 #include "estimation/kalman.hpp"
 #include "field/series.hpp"
@@ -13,21 +14,24 @@
 
 namespace adfield {
 
-/// Which estimate of theta drives the filter's prediction and the reconstruction.
-enum class ThetaSource { joint, source };
-
 struct EpisodeParams {
   FormationParams formation;
   FilterParams filter;
-  IdentifierParams identifier;
+  IdentifierParams identifier;                ///< the RLS estimators (rls-joint, rls-source)
+  EstimatorParams estimators;                 ///< the window estimators and their gates
+  IdentifySchedule schedule;                  ///< windows offered by planners without an identification phase
   double sigma = 0.1;                         ///< measurement noise std
   ViewScopeMode view_scope = ViewScopeMode::estimate;
-  ThetaSource theta_from = ThetaSource::joint;
+  /// Which estimator's accepted estimates drive the filter's prediction and the reconstruction.
+  Method v_estimator = Method::spacetime;
+  Method theta_estimator = Method::spacetime;
   /// Use the field file's true theta and v for prediction and reconstruction (an upper bound on
   /// what identification can give); the estimates are still computed and recorded.
   bool known_params = false;
-  int identify_after = 60;                    ///< joint-RLS samples (steps at rest) before v_hat counts as identified
-  int refine_every = 25;                      ///< steps between identification refreshes
+  int identify_after = 60;                    ///< rls-joint: samples (steps at rest) before its v passes the gate
+  int refine_every = 25;                      ///< steps between RLS refreshes
+  double rerun_dv = 0.05;                     ///< re-run the reconstruction from k = 0 when v_used moves by more (length/time)
+  double rerun_dtheta = 0.05;                 ///< ... or theta_used by more than this fraction
   int steps = -1;                             ///< T_max; -1: the field file's steps
   int save_every = 10;                        ///< keep every N-th reconstructed frame (0: none)
   double reward_a = 0.01;                     ///< the training reward, recorded for comparison:
@@ -43,6 +47,7 @@ struct EpisodeRecord {
   std::uint64_t seed = 0;
   std::vector<Cell> centre;
   std::vector<int> action;                     ///< action taken at k (-1 at the last step)
+  std::vector<int> mode;                       ///< planner Mode of the action at k (-1 at the last step)
   std::vector<std::array<double, 4>> measurements;
   std::vector<CooperativeKF::Vec> filter_state;   ///< [z_c, dz/dx, dz/dy, Hxx, Hxy, Hyy]
   std::vector<CooperativeKF::Vec> filter_var;     ///< diagonal of P
@@ -53,9 +58,12 @@ struct EpisodeRecord {
   double episode_return = 0.0;
   std::vector<int> saved_k;
   std::vector<Frame> saved_frames;
-  int identified_at = -1;                      ///< step at which v_hat was identified (-1: never)
+  int identified_at = -1;                      ///< first step at which v_used came from an accepted estimate (-1: never)
+  std::vector<WindowEstimate> estimates;       ///< every estimator's estimate at every refresh, with its verdict
+  std::vector<int> reruns;                     ///< steps at which the reconstruction was re-run from k = 0
+  PlannerLog planner_log;                      ///< detections and destinations (planners that make them)
   std::string end_reason;                      ///< "t_max" or "left_domain"
-  double seconds_solver = 0, seconds_filter = 0, seconds_error = 0, seconds_planner = 0;
+  double seconds_solver = 0, seconds_filter = 0, seconds_error = 0, seconds_planner = 0, seconds_identify = 0;
 
   int steps() const { return static_cast<int>(centre.size()); }
 };

@@ -9,7 +9,65 @@ namespace adfield {
 
 namespace {
 const char* view_scope_name(ViewScopeMode m) { return m == ViewScopeMode::oracle ? "oracle" : "estimate"; }
-const char* theta_from_name(ThetaSource s) { return s == ThetaSource::source ? "source" : "joint"; }
+
+/// The window estimates as a table of datasets ident_*, one row per estimate (docs/hdf5.md).
+void write_estimates(H5::Group& root, const std::vector<WindowEstimate>& es) {
+  const hsize_t n = es.size();
+  std::vector<long long> made(n), method(n), window(2 * n), samples(n), accepted(n);
+  std::vector<double> theta(n), v(2 * n), residual(n), v_std(n);
+  std::string reasons;
+  for (hsize_t i = 0; i < n; ++i) {
+    const WindowEstimate& e = es[i];
+    made[i] = e.made_at;
+    method[i] = static_cast<int>(e.method);
+    window[2 * i] = e.k0;
+    window[2 * i + 1] = e.k1;
+    samples[i] = e.samples;
+    accepted[i] = e.accepted ? 1 : 0;
+    theta[i] = e.theta;
+    v[2 * i] = e.v.x();
+    v[2 * i + 1] = e.v.y();
+    residual[i] = e.residual;
+    v_std[i] = e.v_std;
+    reasons += (i ? "\n" : "") + (e.accepted ? std::string("accepted") : e.reason);
+  }
+  io::write_ints(root, "ident_k", made.data(), {n}, "step");
+  H5::DataSet m = io::write_ints(root, "ident_method", method.data(), {n}, "estimator index");
+  io::set_attr(m, "names", method_names_attr());
+  io::write_ints(root, "ident_window", window.data(), {n, 2}, "step (first, last)");
+  io::write_doubles(root, "ident_theta", theta.data(), {n}, "length^2/time (NaN: not estimated)");
+  io::write_doubles(root, "ident_v", v.data(), {n, 2}, "length/time (NaN: not estimated)");
+  io::write_doubles(root, "ident_residual", residual.data(), {n}, "method's own (spacetime: concentration rms)");
+  io::write_doubles(root, "ident_v_std", v_std.data(), {n}, "length/time");
+  io::write_ints(root, "ident_samples", samples.data(), {n}, "steps");
+  H5::DataSet a = io::write_ints(root, "ident_accepted", accepted.data(), {n}, "1 passed the gate, 0 not");
+  io::set_attr(a, "reasons", reasons);
+}
+
+void write_planner_log(H5::Group& root, const PlannerLog& log) {
+  std::vector<long long> det(log.detections.begin(), log.detections.end());
+  io::write_ints(root, "detections", det.data(), {det.size()}, "step");
+  const hsize_t n = log.destinations.size();
+  std::vector<long long> k(n), chosen(2 * n), offsets(n + 1, 0), cand;
+  std::vector<double> weights;
+  for (hsize_t i = 0; i < n; ++i) {
+    const DestinationChoice& d = log.destinations[i];
+    k[i] = d.k;
+    chosen[2 * i] = d.chosen.row;
+    chosen[2 * i + 1] = d.chosen.col;
+    for (size_t j = 0; j < d.candidates.size(); ++j) {
+      cand.push_back(d.candidates[j].row);
+      cand.push_back(d.candidates[j].col);
+      weights.push_back(d.weights[j]);
+    }
+    offsets[i + 1] = static_cast<long long>(weights.size());
+  }
+  io::write_ints(root, "destination_k", k.data(), {n}, "step");
+  io::write_ints(root, "destination_cells", chosen.data(), {n, 2}, "cells (row, col)");
+  io::write_ints(root, "destination_offsets", offsets.data(), {n + 1}, "index into destination_candidates");
+  io::write_ints(root, "destination_candidates", cand.data(), {weights.size(), 2}, "cells (row, col)");
+  io::write_doubles(root, "destination_weights", weights.data(), {weights.size()}, "cells (eq. 22)");
+}
 }  // namespace
 
 void write_episode_file(const std::string& path, const EpisodeRecord& rec, const EpisodeParams& params,
@@ -32,7 +90,8 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   io::set_attr(root, "sigma", params.sigma);
   io::set_attr(root, "h_cells", params.formation.h_cells);
   io::set_attr(root, "view_scope", view_scope_name(params.view_scope));
-  io::set_attr(root, "theta_from", theta_from_name(params.theta_from));
+  io::set_attr(root, "v_estimator", method_name(params.v_estimator));
+  io::set_attr(root, "theta_estimator", method_name(params.theta_estimator));
   io::set_attr(root, "identify_after", params.identify_after);
   io::set_attr(root, "known_params", params.known_params ? 1 : 0);
   io::set_attr(root, "identified_at", rec.identified_at);
@@ -41,7 +100,7 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   io::set_attr(root, "return", rec.episode_return);
   io::set_attr(root, "options", meta.options);
 
-  std::vector<long long> k(K), centre(2 * K), robots(8 * K), action(K);
+  std::vector<long long> k(K), centre(2 * K), robots(8 * K), action(K), mode(K);
   std::vector<double> meas(4 * K), state(6 * K), var(6 * K), v_joint(2 * K), v_used(2 * K), e_norm(K);
   for (hsize_t i = 0; i < K; ++i) {
     k[i] = static_cast<long long>(i);
@@ -58,6 +117,7 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
       var[6 * i + j] = rec.filter_var[i](j);
     }
     action[i] = rec.action[i];
+    mode[i] = rec.mode[i];
     v_joint[2 * i] = rec.v_joint[i].x();
     v_joint[2 * i + 1] = rec.v_joint[i].y();
     v_used[2 * i] = rec.v_used[i].x();
@@ -69,6 +129,8 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   io::write_ints(root, "robot_cells", robots.data(), {K, 4, 2}, "cells (row, col)");
   H5::DataSet a = io::write_ints(root, "action", action.data(), {K}, "action index");
   io::set_attr(a, "names", "0 stay, 1 up, 2 down, 3 left, 4 right, 5 up_left, 6 up_right, 7 down_left, 8 down_right; -1 none");
+  H5::DataSet md = io::write_ints(root, "mode", mode.data(), {K}, "planner mode of the action at k");
+  io::set_attr(md, "names", std::string(kModeNames) + "; -1 none");
   io::write_doubles(root, "measurements", meas.data(), {K, 4}, "concentration");
   H5::DataSet s = io::write_doubles(root, "filter_state", state.data(), {K, 6},
                                     "concentration, concentration/length (x2), concentration/length^2 (x3)");
@@ -83,6 +145,10 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   io::write_doubles(root, "e_map_norm", e_norm.data(), {K}, "1");
   io::write_doubles(root, "reward", rec.reward.data(), {K}, "reward (a * sum_Gamma z; +-R_max at the end)");
   io::write_doubles(root, "field_mass", rec.field_mass.data(), {K}, "concentration (sum over cells)");
+  write_estimates(root, rec.estimates);
+  write_planner_log(root, rec.planner_log);
+  std::vector<long long> reruns(rec.reruns.begin(), rec.reruns.end());
+  io::write_ints(root, "reruns", reruns.data(), {reruns.size()}, "step");
   const hsize_t n = rec.saved_k.size();
   std::vector<long long> rk(rec.saved_k.begin(), rec.saved_k.end());
   io::write_ints(root, "recon_k", rk.data(), {n}, "step");

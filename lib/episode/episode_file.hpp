@@ -9,7 +9,7 @@
 namespace adfield {
 
 inline constexpr const char* kEpisodeSchema = "adfield.episode";
-inline constexpr int kEpisodeSchemaVersion = 1;
+inline constexpr int kEpisodeSchemaVersion = 2;
 
 /// What produced an episode, stored as root attributes.
 struct EpisodeMeta {

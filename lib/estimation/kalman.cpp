@@ -46,17 +46,18 @@ void CooperativeKF::init(const std::array<double, 4>& p) {
 }
 
 void CooperativeKF::predict(const Vec2& delta, double ts, double theta, const Vec2& v) {
-  // Over one step the centre moves by delta and the field evolves by ts (theta L - v.g):
-  //   z' = z + delta.g + 1/2 delta^T Hess delta + ts (theta (Hxx + Hyy) - v.g)
-  //   g' = g + Hess (delta - ts v)        (advection also shifts the gradient)
+  // Over one step the field is carried by ts v and diffuses: z(r, t + ts) = z(r - ts v, t) + ts theta L,
+  // so at the new centre, m = delta - ts v from the old centre in the carried frame:
+  //   z' = z + m.g + 1/2 m^T Hess m + ts theta (Hxx + Hyy)
+  //   g' = g + Hess m
   //   Hess' = Hess
   const Vec2 m = delta - ts * v;
   Mat F = Mat::Identity();
   F(0, 1) = m.x();
   F(0, 2) = m.y();
-  F(0, 3) = 0.5 * delta.x() * delta.x() + ts * theta;
-  F(0, 4) = delta.x() * delta.y();
-  F(0, 5) = 0.5 * delta.y() * delta.y() + ts * theta;
+  F(0, 3) = 0.5 * m.x() * m.x() + ts * theta;
+  F(0, 4) = m.x() * m.y();
+  F(0, 5) = 0.5 * m.y() * m.y() + ts * theta;
   F(1, 3) = m.x();
   F(1, 4) = m.y();
   F(2, 4) = m.x();

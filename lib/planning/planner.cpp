@@ -94,7 +94,7 @@ std::unique_ptr<Planner> make_baseline_planner(const std::string& name, std::uin
   if (name == "lawnmower") return std::make_unique<LawnmowerPlanner>();
   if (name == "gradient") return std::make_unique<GradientPlanner>();
   if (name == "random") return std::make_unique<RandomPlanner>(seed);
-  std::string known;
+  std::string known = "dqn, dqn-only";
   for (const auto& n : baseline_planner_names()) known += (known.empty() ? "" : ", ") + n;
   throw UsageError("--planner: unknown planner '" + name + "' (known: " + known + ")");
 }

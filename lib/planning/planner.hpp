@@ -20,12 +20,49 @@ struct PlannerInput {
   const FormationParams& formation;
 };
 
+/// What the planner is doing at a step (recorded per step in the episode file): following its
+/// controller (the DQN, or a baseline's own rule), letting it run while identifying, or moving
+/// straight to a destination.
+enum class Mode : int { control = 0, identify = 1, transit = 2 };
+inline constexpr const char* kModeNames = "0 control, 1 identify, 2 transit";
+
+/// When a planner without its own identification phase offers its track to the estimators: every
+/// `every` steps, the last `window` steps (the gates then decide what the trajectory allowed).
+struct IdentifySchedule {
+  int every = 25;
+  int window = 60;
+};
+
+/// A destination the planner chose, with every candidate it weighed (DESIGN item 4).
+struct DestinationChoice {
+  int k = 0;
+  Cell chosen;
+  std::vector<Cell> candidates;
+  std::vector<double> weights;
+};
+
+/// What a planner decided beyond its actions, for the episode file.
+struct PlannerLog {
+  std::vector<int> detections;  ///< steps at which the stationary-state detector fired
+  std::vector<DestinationChoice> destinations;
+};
+
 class Planner {
  public:
   virtual ~Planner() = default;
   /// The action for step k (0..8, see Action).
   virtual int act(const PlannerInput& in) = 0;
   virtual std::string name() const = 0;
+  /// The mode of the action act() returned last.
+  virtual Mode mode() const { return Mode::control; }
+  /// Called once per step k after the filter update, before act(): the first step of a window
+  /// [k0, k] over which the episode loop is to identify theta and v now, or -1 for none. The
+  /// default follows the schedule; a planner with its own identification phase overrides it.
+  virtual int identify_window(int k, const IdentifySchedule& s) {
+    return k + 1 >= s.window && k % s.every == 0 ? k + 1 - s.window : -1;
+  }
+  /// Detections and destinations, for planners that make them.
+  virtual const PlannerLog* log() const { return nullptr; }
 };
 
 /// Actions that keep every robot on the grid.

@@ -16,7 +16,10 @@ Cell blob1_centre(int k) {
 TEST_CASE("the source's RLS recovers theta on field-1 along a plume-following path", "[estimation][episode]") {
   const FieldSeries& f = field1();
   EpisodeParams p;  // default noise sigma = 0.1
-  p.theta_from = ThetaSource::source;
+  p.theta_estimator = Method::rls_source;
+  // The source's setting: eq. (8) for theta and no v in the filter (no estimate of v ever passes).
+  p.v_estimator = Method::rls_joint;
+  p.identify_after = 1 << 30;
   double sum = 0;
   const int seeds = 5;
   // Eq. (8) has no advection term, so it is unbiased only where v.grad z averages out: the
@@ -41,6 +44,7 @@ TEST_CASE("the source's RLS recovers theta on field-1 along a plume-following pa
 TEST_CASE("the joint RLS recovers theta and v on field-1 from a formation that holds still", "[estimation][episode]") {
   const FieldSeries& f = field1();
   EpisodeParams p;
+  p.v_estimator = p.theta_estimator = Method::rls_joint;
   // The formation waits on the plume's flank while it drifts past, then moves on: holding still
   // removes the Taylor error of moving between steps, and the passing plume varies grad z.
   const auto script = [](int k) {

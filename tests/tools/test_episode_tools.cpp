@@ -34,7 +34,7 @@ TEST_CASE("episode-run writes one reproducible episode file per start", "[tools]
     CHECK(s.field_name == "field-1");
     CHECK(s.steps == 61);
     CHECK(s.true_v.y() == -0.8);
-    io::InFile in(d + "/" + planner + "-002.h5", kEpisodeSchema);
+    io::InFile in(d + "/" + planner + "-002.h5", kEpisodeSchema, kEpisodeSchemaVersion);
     std::vector<hsize_t> dims;
     in.read_doubles("recon", dims, 3);
     CHECK(dims[0] == 4);  // k = 0, 20, 40, 60

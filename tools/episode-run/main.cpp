@@ -12,6 +12,7 @@
 #include "episode/episode_file.hpp"
 #include "io/field_file.hpp"
 #include "io/h5.hpp"
+#include "planning/full_planner.hpp"
 #include "rl/dqn_planner.hpp"
 
 using namespace adfield;
@@ -35,12 +36,15 @@ int main(int argc, char** argv) {
       "start (docs/hdf5.md). With --starts N, OUT.h5 becomes OUT-000.h5 ... OUT-<N-1>.h5."};
   cli::init_app(app, "episode-run");
   app.set_config("--config", "", "read options from a TOML/INI file (keys are the long option names)");
-  std::string field_path, out_path, start_text, planner = "lawnmower", view_scope = "estimate", theta_from = "joint";
+  std::string field_path, out_path, start_text, planner, view_scope = "estimate";
+  std::string v_estimator = method_name(Method::spacetime), theta_estimator = method_name(Method::spacetime);
+  std::string destination_rule = "source";
   int starts = 0, threads = 2;
   Grid weights_grid;
   std::uint64_t seed = 1;
   bool quiet = false;
   EpisodeParams p;
+  FullPlannerParams fp;
   app.add_option("-f,--field", field_path, "true field file (adfield-gen output)")->required();
   app.add_option("-o,--out", out_path, "output episode file (.h5)")->required();
   std::string weights_path;
@@ -60,14 +64,56 @@ int main(int argc, char** argv) {
   app.add_option("--view-scope", view_scope, "estimate (from the measurements and the filter) | oracle (true values)")
       ->capture_default_str()
       ->group("sensing");
-  app.add_option("--theta-from", theta_from, "joint ([theta,vx,vy] RLS) | source (thesis eq. 8 RLS)")
+  app.add_option("--estimator", v_estimator, "whose accepted v drives the filter and the reconstruction: spacetime | "
+                 "peak | eq21 | rls-joint")
+      ->capture_default_str()
+      ->group("estimation");
+  app.add_option("--theta-estimator", theta_estimator, "whose accepted theta: spacetime | peak | rls-joint | rls-source")
       ->capture_default_str()
       ->group("estimation");
   app.add_flag("--known-params", p.known_params, "use the field's true theta and v instead of the estimates")
       ->group("estimation");
-  app.add_option("--identify-after", p.identify_after, "joint-RLS updates before v counts as identified")
+  app.add_option("--fit-steps", p.estimators.fit_steps, "spacetime: steps fitted (the last of each window)")
+      ->capture_default_str()->group("estimation");
+  app.add_option("--fit-degree", p.estimators.degree, "spacetime: degree of the polynomial shape")
+      ->capture_default_str()->group("estimation");
+  app.add_option("--gate-min-samples", p.estimators.min_samples, "gate: usable steps in a window")
+      ->capture_default_str()->group("estimation");
+  app.add_option("--gate-max-v-std", p.estimators.max_v_std, "gate: standard error of v (peak, spacetime)")
+      ->capture_default_str()->group("estimation");
+  app.add_option("--gate-max-residual", p.estimators.max_residual, "gate: spacetime rms residual, in units of sigma")
+      ->capture_default_str()->group("estimation");
+  app.add_option("--gate-v-max", p.estimators.v_max, "gate: largest |v| accepted")->capture_default_str()->group("estimation");
+  app.add_option("--gate-theta-max", p.estimators.theta_max, "gate: largest theta accepted")
+      ->capture_default_str()->group("estimation");
+  app.add_option("--identify-every", p.schedule.every, "planners without an identification phase: steps between windows")
+      ->capture_default_str()->group("estimation");
+  app.add_option("--identify-window", p.schedule.window, "... and the window's length")
+      ->capture_default_str()->group("estimation");
+  app.add_option("--identify-after", p.identify_after, "rls-joint: samples at rest before its v passes the gate")
       ->capture_default_str()
       ->group("estimation");
+  app.add_option("--rerun-dv", p.rerun_dv, "re-run the reconstruction when v_used moves by more than this")
+      ->capture_default_str()->group("estimation");
+  app.add_option("--rerun-dtheta", p.rerun_dtheta, "... or theta_used by more than this fraction")
+      ->capture_default_str()->group("estimation");
+  app.add_option("--detector-window", fp.detector.window, "dqn: W, states in the detector's moving means")
+      ->capture_default_str()->group("dqn planner");
+  app.add_option("--detector-zmin", fp.detector.z_min, "dqn: stationary when the mean z >= this")
+      ->capture_default_str()->group("dqn planner");
+  app.add_option("--detector-eps", fp.detector.epsilon, "dqn: ... and both mean gradient components within +-this")
+      ->capture_default_str()->group("dqn planner");
+  app.add_option("--identify-steps", fp.identify_steps, "dqn: M, DQN steps after a detection before identifying")
+      ->capture_default_str()->group("dqn planner");
+  app.add_option("--destination-distance", fp.destination.distance_cells, "dqn: d, candidates' distance, cells")
+      ->capture_default_str()->group("dqn planner");
+  app.add_option("--destination-candidates", fp.destination.candidates, "dqn: directions tried")
+      ->capture_default_str()->group("dqn planner");
+  app.add_option("--destination-temperature", fp.destination.temperature, "dqn: draw with probability ~ exp(w / this)")
+      ->capture_default_str()->group("dqn planner");
+  app.add_option("--destination-rule", destination_rule,
+                 "dqn: source (the thesis' eq. 22) | toward (cosine towards the unvisited centroid)")
+      ->capture_default_str()->group("dqn planner");
   app.add_option("--save-every", p.save_every, "keep every N-th reconstructed frame (0: none)")
       ->capture_default_str()
       ->group("output");
@@ -81,14 +127,22 @@ int main(int argc, char** argv) {
       p.view_scope = ViewScopeMode::oracle;
     else if (view_scope != "estimate")
       throw UsageError("--view-scope: expected estimate or oracle (got '" + view_scope + "')");
-    if (theta_from == "source")
-      p.theta_from = ThetaSource::source;
-    else if (theta_from != "joint")
-      throw UsageError("--theta-from: expected joint or source (got '" + theta_from + "')");
+    p.v_estimator = parse_method("--estimator", v_estimator);
+    p.theta_estimator = parse_method("--theta-estimator", theta_estimator);
+    if (p.v_estimator == Method::rls_source)
+      throw UsageError("--estimator: rls-source estimates theta only (use it with --theta-estimator)");
+    if (p.theta_estimator == Method::eq21)
+      throw UsageError("--theta-estimator: eq21 estimates v only (the source takes theta from rls-source)");
+    if (destination_rule == "toward")
+      fp.destination.rule = DestinationRule::toward;
+    else if (destination_rule != "source")
+      throw UsageError("--destination-rule: expected source or toward (got '" + destination_rule + "')");
+    if (planner.empty()) planner = weights_path.empty() ? "lawnmower" : "dqn";
+    const bool uses_net = planner == "dqn" || planner == "dqn-only";
     if (threads < 1) throw UsageError("--threads: must be >= 1");
     Mlp net;
-    if (planner == "dqn-only") {
-      if (weights_path.empty()) throw UsageError("--planner dqn-only needs --weights FILE");
+    if (uses_net) {
+      if (weights_path.empty()) throw UsageError("--planner " + planner + " needs --weights FILE");
       WeightsMeta wmeta;
       net = read_weights_file(weights_path, &wmeta);
       weights_grid = wmeta.grid;
@@ -96,11 +150,12 @@ int main(int argc, char** argv) {
       make_baseline_planner(planner, 0);  // rejects an unknown name before any work
     }
     p.validate("episode-run");
+    if (planner == "dqn") fp.validate("episode-run");
     if (!o_start->count() && !o_starts->count()) throw UsageError("give --start ROW,COL or --starts N");
     if (o_starts->count() && starts < 1) throw UsageError("--starts: must be >= 1");
 
     const io::FieldFile field = io::read_field_file(field_path);
-    if (planner == "dqn-only" && !weights_grid.same_as(field.grid))
+    if (uses_net && !weights_grid.same_as(field.grid))
       throw InputError(weights_path + ": trained on a " + std::to_string(weights_grid.rows) + "x" +
                        std::to_string(weights_grid.cols) + " grid (dx " + fmt_num(weights_grid.dx) + "), " + field_path +
                        " is " + std::to_string(field.grid.rows) + "x" + std::to_string(field.grid.cols) + " (dx " +
@@ -117,6 +172,18 @@ int main(int argc, char** argv) {
     }
     if (p.steps > field.steps)
       throw ParameterError("--steps " + std::to_string(p.steps) + " exceeds the field file's " + std::to_string(field.steps));
+    const int t_max = p.steps < 0 ? field.steps : p.steps;
+    if (planner == "dqn") {
+      if (fp.detector.window > t_max)
+        throw ParameterError("--detector-window " + std::to_string(fp.detector.window) + " exceeds T_max " + std::to_string(t_max));
+      if (fp.identify_steps > t_max)
+        throw ParameterError("--identify-steps " + std::to_string(fp.identify_steps) + " exceeds T_max " + std::to_string(t_max));
+      const int reach = std::max(field.grid.rows, field.grid.cols);
+      if (fp.destination.distance_cells >= reach)
+        throw ParameterError("--destination-distance " + std::to_string(fp.destination.distance_cells) +
+                             " cells does not fit the " + std::to_string(field.grid.rows) + "x" +
+                             std::to_string(field.grid.cols) + " grid");
+    }
     // Fail on an unwritable destination before running anything.
     io::check_output_path(cells.size() == 1 ? out_path : numbered(out_path, 0));
 
@@ -140,7 +207,9 @@ int main(int argc, char** argv) {
         try {
           const std::uint64_t s = derive_seed(seed, static_cast<std::uint64_t>(i));
           std::unique_ptr<Planner> pl;
-          if (planner == "dqn-only")
+          if (planner == "dqn")
+            pl = std::make_unique<FullPlanner>(std::make_unique<DqnOnlyPlanner>(net, !unmasked), fp, s, "dqn");
+          else if (planner == "dqn-only")
             pl = std::make_unique<DqnOnlyPlanner>(net, !unmasked);
           else
             pl = make_baseline_planner(planner, s);

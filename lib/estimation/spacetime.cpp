@@ -1,0 +1,231 @@
+// The moving-frame space-time fit (estimators.hpp). For a polynomial F the heat semigroup is a
+// finite sum, exp(k lap) F = sum_n k^n / n! lap^n F, so z(r, tau) = exp(theta tau lap) F(r - r0 - v tau)
+// solves dz/dt = theta lap z - v.grad z exactly; z is linear in F's coefficients and nonlinear
+// in (theta, v) only.
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "common/errors.hpp"
+#include "estimation/estimators.hpp"
+
+namespace adfield {
+
+namespace {
+
+struct Term {
+  double coef;
+  int a, b;
+};
+
+/// For each monomial x^a y^b (a + b <= degree): lap^n of it, n = 0, 1, ..., as lists of terms.
+struct HeatBasis {
+  std::vector<std::array<int, 2>> monomials;
+  std::vector<std::vector<std::vector<Term>>> lap_powers;  // [monomial][n] -> terms
+
+  explicit HeatBasis(int degree) {
+    for (int d = 0; d <= degree; ++d)
+      for (int a = d; a >= 0; --a) monomials.push_back({a, d - a});
+    for (const auto& m : monomials) {
+      std::vector<std::vector<Term>> powers{{Term{1.0, m[0], m[1]}}};
+      while (true) {
+        std::vector<Term> next;
+        for (const Term& t : powers.back()) {
+          if (t.a >= 2) next.push_back(Term{t.coef * t.a * (t.a - 1), t.a - 2, t.b});
+          if (t.b >= 2) next.push_back(Term{t.coef * t.b * (t.b - 1), t.a, t.b - 2});
+        }
+        if (next.empty()) break;
+        powers.push_back(std::move(next));
+      }
+      lap_powers.push_back(std::move(powers));
+    }
+  }
+  int size() const { return static_cast<int>(monomials.size()); }
+};
+
+const HeatBasis& basis(int degree) {
+  static const std::array<HeatBasis, 7> b = {HeatBasis(0), HeatBasis(1), HeatBasis(2), HeatBasis(3),
+                                             HeatBasis(4), HeatBasis(5), HeatBasis(6)};
+  return b[static_cast<size_t>(degree)];
+}
+
+/// The measurements of a window as points in space and time, centred for conditioning.
+struct Samples {
+  std::vector<Vec2> r;      // robot positions relative to the window's mean centre, length
+  std::vector<double> tau;  // time relative to the window's middle
+  Eigen::VectorXd y;
+};
+
+Samples gather(const Track& t, int k0, int k1, double ts, const FormationParams& f, double dx) {
+  const auto off = robot_offsets(f, dx);
+  Vec2 mean = Vec2::Zero();
+  for (int k = k0; k <= k1; ++k) mean += t.centre[static_cast<size_t>(k)] / (k1 - k0 + 1);
+  Samples s;
+  const int n = 4 * (k1 - k0 + 1);
+  s.y.resize(n);
+  int row = 0;
+  for (int k = k0; k <= k1; ++k)
+    for (int i = 0; i < 4; ++i) {
+      s.r.push_back(t.centre[static_cast<size_t>(k)] + off[static_cast<size_t>(i)] - mean);
+      s.tau.push_back((k - 0.5 * (k0 + k1)) * ts);
+      s.y(row++) = t.measurements[static_cast<size_t>(k)][static_cast<size_t>(i)];
+    }
+  return s;
+}
+
+/// Residual vector of the best F at (theta, v).
+Eigen::VectorXd residuals(const Samples& s, const HeatBasis& hb, double scale, double theta, const Vec2& v) {
+  const int n = static_cast<int>(s.r.size()), m = hb.size();
+  Eigen::MatrixXd A(n, m);
+  const double inv = 1.0 / scale;
+  std::array<double, 8> px{}, py{};
+  for (int i = 0; i < n; ++i) {
+    const Vec2 u = (s.r[static_cast<size_t>(i)] - v * s.tau[static_cast<size_t>(i)]) * inv;
+    const double kappa = theta * s.tau[static_cast<size_t>(i)] * inv * inv;
+    px[0] = py[0] = 1.0;
+    for (int d = 1; d < 8; ++d) px[static_cast<size_t>(d)] = px[static_cast<size_t>(d - 1)] * u.x(),
+                                py[static_cast<size_t>(d)] = py[static_cast<size_t>(d - 1)] * u.y();
+    for (int j = 0; j < m; ++j) {
+      double val = 0, kn = 1.0;  // kappa^n / n!
+      const auto& powers = hb.lap_powers[static_cast<size_t>(j)];
+      for (size_t p = 0; p < powers.size(); ++p) {
+        double term = 0;
+        for (const Term& t : powers[p]) term += t.coef * px[static_cast<size_t>(t.a)] * py[static_cast<size_t>(t.b)];
+        val += kn * term;
+        kn *= kappa / static_cast<double>(p + 1);
+      }
+      A(i, j) = val;
+    }
+  }
+  Eigen::MatrixXd AtA = A.transpose() * A;
+  AtA.diagonal().array() += 1e-12 * AtA.diagonal().mean();
+  const Eigen::VectorXd c = AtA.ldlt().solve(A.transpose() * s.y);
+  return s.y - A * c;
+}
+
+/// Nelder-Mead minimisation of f over 3 parameters.
+template <typename F>
+Eigen::Vector3d nelder_mead(F f, const Eigen::Vector3d& x0, const Eigen::Vector3d& step, int max_evals, double& fbest) {
+  std::array<Eigen::Vector3d, 4> x;
+  std::array<double, 4> fx{};
+  x[0] = x0;
+  for (int i = 0; i < 3; ++i) {
+    x[static_cast<size_t>(i + 1)] = x0;
+    x[static_cast<size_t>(i + 1)](i) += step(i);
+  }
+  for (size_t i = 0; i < 4; ++i) fx[i] = f(x[i]);
+  int evals = 4;
+  while (evals < max_evals) {
+    std::array<size_t, 4> o{0, 1, 2, 3};
+    std::sort(o.begin(), o.end(), [&](size_t a, size_t b) { return fx[a] < fx[b]; });
+    const size_t best = o[0], worst = o[3], second = o[2];
+    if (std::abs(fx[worst] - fx[best]) <= 1e-10 * (std::abs(fx[best]) + 1e-12) &&
+        (x[worst] - x[best]).cwiseAbs().maxCoeff() < 1e-5)
+      break;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (size_t i = 0; i < 4; ++i)
+      if (i != worst) c += x[i] / 3.0;
+    const Eigen::Vector3d xr = c + (c - x[worst]);
+    const double fr = f(xr);
+    ++evals;
+    if (fr < fx[best]) {
+      const Eigen::Vector3d xe = c + 2.0 * (c - x[worst]);
+      const double fe = f(xe);
+      ++evals;
+      if (fe < fr) x[worst] = xe, fx[worst] = fe;
+      else x[worst] = xr, fx[worst] = fr;
+    } else if (fr < fx[second]) {
+      x[worst] = xr, fx[worst] = fr;
+    } else {
+      const Eigen::Vector3d xc = fr < fx[worst] ? Eigen::Vector3d(c + 0.5 * (xr - c)) : Eigen::Vector3d(c + 0.5 * (x[worst] - c));
+      const double fc = f(xc);
+      ++evals;
+      if (fc < std::min(fr, fx[worst])) {
+        x[worst] = xc, fx[worst] = fc;
+      } else {
+        for (size_t i = 0; i < 4; ++i)
+          if (i != best) x[i] = x[best] + 0.5 * (x[i] - x[best]), fx[i] = f(x[i]), ++evals;
+      }
+    }
+  }
+  size_t b = 0;
+  for (size_t i = 1; i < 4; ++i)
+    if (fx[i] < fx[b]) b = i;
+  fbest = fx[b];
+  return x[b];
+}
+
+}  // namespace
+
+double spacetime_rss(const Track& t, int k0, int k1, double ts, const FormationParams& f, double dx,
+                     const EstimatorParams& p, double theta, const Vec2& v) {
+  const Samples s = gather(t, k0, k1, ts, f, dx);
+  return residuals(s, basis(p.degree), p.length_scale, theta, v).squaredNorm();
+}
+
+WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, const FormationParams& f, double dx,
+                                  double sigma, const EstimatorParams& p, double guess_theta, const Vec2& guess_v) {
+  check_window(t, k0, k1, "estimate_spacetime");
+  WindowEstimate e;
+  e.method = Method::spacetime;
+  e.made_at = k1;
+  e.k1 = k1;
+  e.k0 = std::max(k0, k1 - p.fit_steps + 1);
+  e.samples = e.k1 - e.k0 + 1;
+  const HeatBasis& hb = basis(p.degree);
+  if (e.samples < p.min_samples) {
+    e.reason = "window of " + std::to_string(e.samples) + " steps, need " + std::to_string(p.min_samples);
+    return e;
+  }
+  const Samples s = gather(t, e.k0, e.k1, ts, f, dx);
+  const int n = static_cast<int>(s.r.size());
+  const double big = 1e30;
+  auto cost = [&](const Eigen::Vector3d& x) {
+    if (x(0) < 0.0 || x(0) > 2.0 * p.theta_max || x.tail<2>().norm() > 2.0 * p.v_max) return big;
+    return residuals(s, hb, p.length_scale, x(0), x.tail<2>()).squaredNorm();
+  };
+  // Several starts: the caller's guess and a neutral one; the best after refinement wins.
+  std::vector<Eigen::Vector3d> starts = {Eigen::Vector3d(0.5, 0.0, 0.0)};
+  if (std::isfinite(guess_theta) && guess_v.allFinite())
+    starts.push_back(Eigen::Vector3d(std::clamp(guess_theta, 0.05, p.theta_max), guess_v.x(), guess_v.y()));
+  double fbest = big;
+  Eigen::Vector3d xbest = starts[0];
+  for (const auto& x0 : starts) {
+    double fx = big;
+    Eigen::Vector3d x = nelder_mead(cost, x0, Eigen::Vector3d(0.3, 0.3, 0.3), 250, fx);
+    x = nelder_mead(cost, x, Eigen::Vector3d(0.05, 0.05, 0.05), 150, fx);  // restart: NM can stall
+    if (fx < fbest) fbest = fx, xbest = x;
+  }
+  e.theta = xbest(0);
+  e.v = xbest.tail<2>();
+  const int dof = n - hb.size() - 3;
+  e.residual = std::sqrt(fbest / std::max(dof, 1));
+  // Standard errors from the Gauss-Newton approximation J^T J / s^2, J by central differences of
+  // the projected residual vector.
+  Eigen::MatrixXd J(n, 3);
+  for (int j = 0; j < 3; ++j) {
+    const double h = 1e-4;
+    Eigen::Vector3d xp = xbest, xm = xbest;
+    xp(j) += h;
+    xm(j) = std::max(0.0, xm(j) - h);
+    J.col(j) = (residuals(s, hb, p.length_scale, xp(0), xp.tail<2>()) -
+                residuals(s, hb, p.length_scale, xm(0), xm.tail<2>())) /
+               (xp(j) - xm(j));
+  }
+  const Eigen::Matrix3d JtJ = J.transpose() * J;
+  const Eigen::Matrix3d cov = e.residual * e.residual * JtJ.ldlt().solve(Eigen::Matrix3d::Identity());
+  e.v_std = std::sqrt(std::max(cov(1, 1), cov(2, 2)));
+  if (!std::isfinite(e.v_std)) e.v_std = INFINITY;
+  const double max_res = std::max(p.max_residual * sigma, p.residual_floor);
+  if (!(e.residual <= max_res))
+    e.reason = "rms residual " + fmt_num(e.residual) + " above " + fmt_num(max_res);
+  else if (!(e.v_std <= p.max_v_std))
+    e.reason = "standard error of v " + fmt_num(e.v_std) + " above " + fmt_num(p.max_v_std);
+  else if (within_bounds(e, p))
+    e.accepted = true;
+  return e;
+}
+
+}  // namespace adfield

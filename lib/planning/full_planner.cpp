@@ -1,0 +1,61 @@
+#include "planning/full_planner.hpp"
+
+#include <string>
+
+#include "common/errors.hpp"
+
+namespace adfield {
+
+void FullPlannerParams::validate(const char* where) const {
+  detector.validate(where);
+  destination.validate(where);
+  if (identify_steps < 1)
+    throw ParameterError(std::string(where) + ": identification steps M must be >= 1 (got " + std::to_string(identify_steps) + ")");
+}
+
+FullPlanner::FullPlanner(std::unique_ptr<Planner> controller, const FullPlannerParams& p, std::uint64_t seed,
+                         std::string name)
+    : controller_(std::move(controller)), p_(p), rng_(seed), name_(std::move(name)), detector_(p.detector) {
+  p.validate("FullPlanner");
+}
+
+int FullPlanner::identify_window(int k, const IdentifySchedule&) {
+  if (mode_ != Mode::identify || k - detected_at_ < p_.identify_steps) return -1;
+  choose_next_ = true;  // act(k) picks the destination
+  return detected_at_;
+}
+
+int FullPlanner::control(const PlannerInput& in) {
+  if (detector_.add(in.filter.value(), in.filter.gradient()) && mode_ == Mode::control) {
+    mode_ = Mode::identify;
+    detected_at_ = in.k;
+    log_.detections.push_back(in.k);
+  }
+  return controller_->act(in);
+}
+
+int FullPlanner::act(const PlannerInput& in) {
+  if (!visited_) visited_ = std::make_unique<VisitedMap>(in.grid);
+  visited_->mark(in.formation, in.centre);
+  if (choose_next_) {
+    choose_next_ = false;
+    DestinationChoice d;
+    if (choose_destination(in.grid, in.formation, *visited_, in.centre, p_.destination, rng_, d)) {
+      d.k = in.k;
+      destination_ = d.chosen;
+      log_.destinations.push_back(std::move(d));
+      mode_ = Mode::transit;
+    } else {
+      mode_ = Mode::control;  // nothing left unvisited at distance d: keep following the plume
+    }
+    detector_.reset();
+  }
+  if (mode_ == Mode::transit) {
+    if (in.centre != destination_) return step_towards(in.centre, destination_);
+    mode_ = Mode::control;
+    detector_.reset();
+  }
+  return control(in);
+}
+
+}  // namespace adfield
