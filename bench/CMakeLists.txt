@@ -1,7 +1,7 @@
 add_executable(bench-field field/bench_field.cpp)
 target_link_libraries(bench-field PRIVATE adfield::field)
 add_executable(bench-episode episode/bench_episode.cpp)
-target_link_libraries(bench-episode PRIVATE adfield::episode)
+target_link_libraries(bench-episode PRIVATE adfield::episode adfield::rl)
 if(ADFIELD_WITH_TORCH)
   add_executable(bench-dqn dqn/bench_dqn.cpp)
   target_link_libraries(bench-dqn PRIVATE adfield::dqn)

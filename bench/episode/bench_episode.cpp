@@ -1,64 +1,88 @@
-// bench/episode: 30 lawnmower episodes on field-1 (300 steps, reconstruction included), one
-// thread, in one command. Prints the wall time per episode and how it splits between the solver
-// (reconstruction), the filter and identification, the mapping error, and I/O (reading the
-// field file once, writing 30 episode files). Baseline: the target, 30 episodes < 1 s.
+// bench/episode: 30 episodes on field-1 (300 steps, reconstruction and identification included),
+// one thread, in one command: the lawnmower baseline, and with a weights file the full algorithm
+// (--planner dqn: DQN, detector, identification windows, destinations, re-runs). Prints the wall
+// time and how it splits between the solver (reconstruction and its re-runs), the filter and the
+// RLS refreshes, the window estimators, the mapping error, the planner, and writing the files.
+// Targets: 30 lawnmower episodes < 1 s; 30 dqn episodes < 2 s.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <memory>
 #include <string>
 #include <unistd.h>
 
 #include "episode/episode.hpp"
 #include "episode/episode_file.hpp"
 #include "io/field_file.hpp"
+#include "planning/full_planner.hpp"
+#include "rl/dqn_planner.hpp"
 
 using namespace adfield;
 using Clock = std::chrono::steady_clock;
 
-int main(int argc, char** argv) {
-  if (argc < 2) {
-    std::fprintf(stderr, "usage: bench-episode FIELD-1.h5 [EPISODES]\n");
-    return 2;
-  }
-  const int n = argc > 2 ? std::atoi(argv[2]) : 30;
-  const auto t_read = Clock::now();
-  const io::FieldFile field = io::read_field_file(argv[1]);
-  const double read_s = std::chrono::duration<double>(Clock::now() - t_read).count();
+namespace {
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+void bench(const char* label, const io::FieldFile& field, int n, double target_s,
+           const std::function<std::unique_ptr<Planner>(std::uint64_t)>& make) {
   EpisodeParams p;
   p.save_every = 50;
   EpisodeMeta meta;
-  meta.field_path = argv[1];
   meta.field_name = field.name;
-  meta.field_id = io::field_id(field);
   meta.field_params = field.params;
   meta.grid = field.grid;
   meta.ts = field.ts;
   const auto starts = random_starts(field.grid, p.formation, n, 1);
-  double solver = 0, filter = 0, error = 0, planner = 0, write = 0;
+  double solver = 0, filter = 0, identify = 0, error = 0, planner = 0, write = 0;
   std::vector<double> per_episode;
   const std::string dir = "/tmp/adfield-bench-episode-" + std::to_string(getpid());
   std::system(("mkdir -p " + dir).c_str());
   const auto t0 = Clock::now();
+  int reruns = 0;
   for (int i = 0; i < n; ++i) {
     const auto te = Clock::now();
-    LawnmowerPlanner lm;
-    const EpisodeRecord r = run_episode(field, p, lm, starts[static_cast<size_t>(i)], derive_seed(1, i));
+    const std::uint64_t seed = derive_seed(1, static_cast<std::uint64_t>(i));
+    auto pl = make(seed);
+    const EpisodeRecord r = run_episode(field, p, *pl, starts[static_cast<size_t>(i)], seed);
     const auto tw = Clock::now();
     write_episode_file(dir + "/ep-" + std::to_string(i) + ".h5", r, p, meta);
-    write += std::chrono::duration<double>(Clock::now() - tw).count();
-    per_episode.push_back(std::chrono::duration<double>(Clock::now() - te).count());
-    solver += r.seconds_solver, filter += r.seconds_filter, error += r.seconds_error, planner += r.seconds_planner;
+    write += since(tw);
+    per_episode.push_back(since(te));
+    solver += r.seconds_solver, filter += r.seconds_filter, identify += r.seconds_identify;
+    error += r.seconds_error, planner += r.seconds_planner;
+    reruns += static_cast<int>(r.reruns.size());
   }
-  const double total = std::chrono::duration<double>(Clock::now() - t0).count();
+  const double total = since(t0);
   std::system(("rm -rf " + dir).c_str());
   std::sort(per_episode.begin(), per_episode.end());
-  std::printf("%d lawnmower episodes on %s, 300 steps each, one thread\n", n, field.name.c_str());
-  std::printf("  total %.3f s (+ %.3f s reading the field file once); median %.2f ms per episode\n", total, read_s,
-              1e3 * per_episode[per_episode.size() / 2]);
-  std::printf("  split: solver %.1f %%, filter+identification %.1f %%, mapping error %.1f %%, planner %.1f %%, "
-              "writing files %.1f %%\n",
-              100 * solver / total, 100 * filter / total, 100 * error / total, 100 * planner / total, 100 * write / total);
-  std::printf("  target 30 episodes < 1 s: %s (ratio target/actual %.2f)\n", total * 30.0 / n < 1.0 ? "met" : "missed",
-              1.0 / (total * 30.0 / n));
+  std::printf("%d %s episodes on %s, 300 steps each, one thread (%d reconstruction re-runs in all)\n", n, label,
+              field.name.c_str(), reruns);
+  std::printf("  total %.3f s; median %.2f ms per episode\n", total, 1e3 * per_episode[per_episode.size() / 2]);
+  std::printf("  split: solver %.1f %%, filter+RLS %.1f %%, window estimators %.1f %%, mapping error %.1f %%, "
+              "planner %.1f %%, writing files %.1f %%\n",
+              100 * solver / total, 100 * filter / total, 100 * identify / total, 100 * error / total,
+              100 * planner / total, 100 * write / total);
+  const double scaled = total * 30.0 / n;
+  std::printf("  target 30 episodes < %.0f s: %s (ratio target/actual %.2f)\n", target_s,
+              scaled < target_s ? "met" : "missed", target_s / scaled);
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: bench-episode FIELD-1.h5 [WEIGHTS.h5] [EPISODES]\n");
+    return 2;
+  }
+  const int n = argc > 3 ? std::atoi(argv[3]) : 30;
+  const auto t_read = Clock::now();
+  const io::FieldFile field = io::read_field_file(argv[1]);
+  std::printf("reading the field file once: %.3f s\n", since(t_read));
+  bench("lawnmower", field, n, 1.0, [](std::uint64_t) { return std::make_unique<LawnmowerPlanner>(); });
+  if (argc > 2) {
+    const Mlp net = read_weights_file(argv[2]);
+    bench("dqn (full algorithm)", field, n, 2.0, [&](std::uint64_t seed) {
+      return std::make_unique<FullPlanner>(std::make_unique<DqnOnlyPlanner>(net), FullPlannerParams{}, seed, "dqn");
+    });
+  }
   return 0;
 }

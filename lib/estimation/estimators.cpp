@@ -93,6 +93,7 @@ void EstimatorParams::validate(const char* where) const {
   require_finite_nonnegative(where, "peak_min_curvature", peak_min_curvature);
   require_finite_positive(where, "peak_max_offset", peak_max_offset);
   require_finite_positive(where, "eq21_max_gradient", eq21_max_gradient);
+  require_finite(where, "eq21_min_value", eq21_min_value);
 }
 
 WindowEstimate estimate_eq21(const Track& t, int k0, int k1, double ts, const EstimatorParams& p) {
@@ -103,11 +104,16 @@ WindowEstimate estimate_eq21(const Track& t, int k0, int k1, double ts, const Es
   e.samples = k1 - k0;
   // Eq. (21): the formation follows the plume, so its displacement over M steps is v M ts.
   e.v = (t.centre[static_cast<size_t>(k1)] - t.centre[static_cast<size_t>(k0)]) / ((k1 - k0) * ts);
-  double g = 0;
-  for (int k = k0; k <= k1; ++k) g += t.filter[static_cast<size_t>(k)].g.norm() / (k1 - k0 + 1);
-  e.residual = g;  // the evidence that the formation sat on the peak: mean |grad z|
+  double g = 0, z = 0;
+  for (int k = k0; k <= k1; ++k) {
+    g += t.filter[static_cast<size_t>(k)].g.norm() / (k1 - k0 + 1);
+    z += t.filter[static_cast<size_t>(k)].z / (k1 - k0 + 1);
+  }
+  e.residual = g;  // the evidence that the formation sat on the peak: mean |grad z| (and mean z)
   if (e.samples < p.min_samples)
     e.reason = "window of " + std::to_string(e.samples) + " steps, need " + std::to_string(p.min_samples);
+  else if (z < p.eq21_min_value)
+    e.reason = "mean z " + fmt_num(z) + " below " + fmt_num(p.eq21_min_value) + ": not on a peak";
   else if (g > p.eq21_max_gradient)
     e.reason = "mean |grad z| " + fmt_num(g) + " above " + fmt_num(p.eq21_max_gradient) + ": not on the peak";
   else if (within_bounds(e, p))

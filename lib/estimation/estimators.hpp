@@ -30,8 +30,8 @@ Method parse_method(const std::string& option, const std::string& name);
 std::string method_names_attr();
 
 struct EstimatorParams {
-  int fit_steps = 60;               ///< spacetime: the last fit_steps steps of a window are fitted
-  int degree = 4;                   ///< spacetime: degree of F (2..6)
+  int fit_steps = 90;               ///< spacetime: the fit covers the last fit_steps steps up to the window's end
+  int degree = 5;                   ///< spacetime: degree of F (2..6)
   double length_scale = 8.0;        ///< spacetime: coordinates are divided by this (conditioning), length
   // The gate (every estimator; each applies the checks its evidence allows).
   int min_samples = 30;             ///< usable steps in the window
@@ -44,6 +44,7 @@ struct EstimatorParams {
   double peak_min_curvature = 0.02; ///< peak: smallest eigenvalue of -H, concentration / length^2
   double peak_max_offset = 6.0;     ///< peak: |H^-1 grad z| at most this, length (the peak near the formation)
   double eq21_max_gradient = 0.6;   ///< eq21: mean |grad z| over the window at most this (on the peak)
+  double eq21_min_value = 13.0;     ///< eq21: ... and mean z at least this (the detector's z_min)
 
   void validate(const char* where) const;
 };

@@ -122,7 +122,7 @@ Eigen::Vector3d nelder_mead(F f, const Eigen::Vector3d& x0, const Eigen::Vector3
     std::sort(o.begin(), o.end(), [&](size_t a, size_t b) { return fx[a] < fx[b]; });
     const size_t best = o[0], worst = o[3], second = o[2];
     if (std::abs(fx[worst] - fx[best]) <= 1e-10 * (std::abs(fx[best]) + 1e-12) &&
-        (x[worst] - x[best]).cwiseAbs().maxCoeff() < 1e-5)
+        (x[worst] - x[best]).cwiseAbs().maxCoeff() < 1e-4)
       break;
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
     for (size_t i = 0; i < 4; ++i)
@@ -172,7 +172,7 @@ WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, con
   e.method = Method::spacetime;
   e.made_at = k1;
   e.k1 = k1;
-  e.k0 = std::max(k0, k1 - p.fit_steps + 1);
+  e.k0 = std::max(0, k1 - p.fit_steps + 1);  // the last fit_steps steps, reaching before k0 if need be
   e.samples = e.k1 - e.k0 + 1;
   const HeatBasis& hb = basis(p.degree);
   if (e.samples < p.min_samples) {
@@ -186,17 +186,46 @@ WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, con
     if (x(0) < 0.0 || x(0) > 2.0 * p.theta_max || x.tail<2>().norm() > 2.0 * p.v_max) return big;
     return residuals(s, hb, p.length_scale, x(0), x.tail<2>()).squaredNorm();
   };
-  // Several starts: the caller's guess and a neutral one; the best after refinement wins.
-  std::vector<Eigen::Vector3d> starts = {Eigen::Vector3d(0.5, 0.0, 0.0)};
-  if (std::isfinite(guess_theta) && guess_v.allFinite())
-    starts.push_back(Eigen::Vector3d(std::clamp(guess_theta, 0.05, p.theta_max), guess_v.x(), guess_v.y()));
+  // The search: Levenberg-Marquardt on the projected residual (Jacobian by forward differences)
+  // from the caller's guess; without one, a short Nelder-Mead search from a neutral point first.
+  auto resid = [&](const Eigen::Vector3d& x) { return residuals(s, hb, p.length_scale, x(0), x.tail<2>()); };
+  Eigen::Vector3d xbest(0.5, 0.0, 0.0);
   double fbest = big;
-  Eigen::Vector3d xbest = starts[0];
-  for (const auto& x0 : starts) {
-    double fx = big;
-    Eigen::Vector3d x = nelder_mead(cost, x0, Eigen::Vector3d(0.3, 0.3, 0.3), 250, fx);
-    x = nelder_mead(cost, x, Eigen::Vector3d(0.05, 0.05, 0.05), 150, fx);  // restart: NM can stall
-    if (fx < fbest) fbest = fx, xbest = x;
+  if (std::isfinite(guess_theta) && guess_v.allFinite())
+    xbest = Eigen::Vector3d(std::clamp(guess_theta, 0.05, p.theta_max), guess_v.x(), guess_v.y());
+  else
+    xbest = nelder_mead(cost, xbest, Eigen::Vector3d(0.3, 0.3, 0.3), 40, fbest);
+  Eigen::VectorXd r = resid(xbest);
+  fbest = cost(xbest);
+  double lambda = 1e-3;
+  for (int it = 0; it < 30 && fbest < big; ++it) {
+    Eigen::MatrixXd J(n, 3);
+    for (int j = 0; j < 3; ++j) {
+      Eigen::Vector3d xp = xbest;
+      const double h = 1e-6 * std::max(1.0, std::abs(xp(j)));
+      xp(j) += h;
+      J.col(j) = (resid(xp) - r) / h;
+    }
+    const Eigen::Matrix3d JtJ = J.transpose() * J;
+    const Eigen::Vector3d g = J.transpose() * r;
+    bool improved = false;
+    for (int tries = 0; tries < 10 && !improved; ++tries) {
+      Eigen::Matrix3d A = JtJ;
+      A.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-12);
+      const Eigen::Vector3d step = A.ldlt().solve(-g);
+      const Eigen::Vector3d xn = xbest + step;
+      const double fn = cost(xn);
+      if (fn < fbest) {
+        const double rel = (fbest - fn) / fbest;
+        xbest = xn, fbest = fn, r = resid(xn);
+        lambda = std::max(lambda * 0.3, 1e-9);
+        improved = true;
+        if (rel < 1e-10 || step.cwiseAbs().maxCoeff() < 1e-7) it = 30;
+      } else {
+        lambda *= 10.0;
+      }
+    }
+    if (!improved) break;
   }
   e.theta = xbest(0);
   e.v = xbest.tail<2>();

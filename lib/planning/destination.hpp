@@ -20,7 +20,7 @@ struct DestinationParams {
   int distance_cells = 35;   ///< d
   int candidates = 72;       ///< directions tried, evenly spaced over the circle
   double temperature = 1.0;  ///< cells; exp(w / temperature)
-  DestinationRule rule = DestinationRule::source;
+  DestinationRule rule = DestinationRule::toward;
 
   void validate(const char* where) const;
 };

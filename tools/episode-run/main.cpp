@@ -38,7 +38,7 @@ int main(int argc, char** argv) {
   app.set_config("--config", "", "read options from a TOML/INI file (keys are the long option names)");
   std::string field_path, out_path, start_text, planner, view_scope = "estimate";
   std::string v_estimator = method_name(Method::spacetime), theta_estimator = method_name(Method::spacetime);
-  std::string destination_rule = "source";
+  std::string destination_rule = "toward";
   int starts = 0, threads = 2;
   Grid weights_grid;
   std::uint64_t seed = 1;

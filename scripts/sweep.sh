@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The quality sweep: every planner from 30 random starts (seed 1) on each of the five fields,
+# evaluated with recon-eval. Fields 1-3 use the fast model trained on that field, the test fields
+# the model trained on field-3 (as in the source). Extra episode-run options (e.g. --known-params)
+# go after the output directory.
+#   scripts/sweep.sh OUT_DIR [episode-run options...]
+set -euo pipefail
+out=${1:?usage: scripts/sweep.sh OUT_DIR [episode-run options...]}
+shift
+BIN=${BIN:-build/tools}
+DATA=${DATA:-data}
+STARTS=${STARTS:-30}
+SEED=${SEED:-1}
+PLANNERS=${PLANNERS:-"dqn dqn-only lawnmower gradient random"}
+FIELDS=${FIELDS:-"field-1 field-2 field-3 test-field-1 test-field-2"}
+for f in $FIELDS; do
+  case $f in
+    field-1|field-2|field-3) w=$DATA/dqn/fast-$f.h5 ;;
+    *) w=$DATA/dqn/fast-field-3.h5 ;;
+  esac
+  for p in $PLANNERS; do
+    d=$out/$f/$p
+    rm -rf "$d" && mkdir -p "$d"
+    "$BIN/episode-run" -q -f "$DATA/fields/$f.h5" --planner "$p" --weights "$w" --starts "$STARTS" --seed "$SEED" \
+      --save-every 300 -o "$d/ep.h5" "$@"
+  done
+  "$BIN/recon-eval" -q $(for p in $PLANNERS; do echo "$out/$f/$p/ep-*.h5"; done) | tee "$out/$f/summary.txt"
+done
