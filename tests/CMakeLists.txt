@@ -13,7 +13,8 @@ endfunction()
 adfield_test(test_field SOURCES field/test_solver.cpp field/test_initial.cpp field/test_config.cpp
              LIBS adfield::field)
 adfield_test(test_sensing SOURCES sensing/test_formation.cpp LIBS adfield::sensing)
-adfield_test(test_estimation SOURCES estimation/test_kalman.cpp estimation/test_rls.cpp LIBS adfield::estimation)
+adfield_test(test_estimation SOURCES estimation/test_kalman.cpp estimation/test_rls.cpp estimation/test_estimators.cpp
+             LIBS adfield::estimation)
 adfield_test(test_recon SOURCES recon/test_reconstruction.cpp LIBS adfield::recon)
 adfield_test(test_episode SOURCES episode/test_identification.cpp episode/test_episode.cpp LIBS adfield::episode)
 adfield_test(test_rl SOURCES rl/test_env.cpp LIBS adfield::rl)

@@ -98,19 +98,6 @@ void rls_rows(const Estimates& est, int k, const EpisodeParams& p, std::vector<W
   out.push_back(s);
 }
 
-/// The latest accepted RLS row, or the median over accepted windows for the window estimators.
-Combined current(const std::vector<WindowEstimate>& all, Method m) {
-  if (m != Method::rls_joint && m != Method::rls_source) return combine(all, m);
-  Combined c;
-  for (const auto& e : all) {
-    if (e.method != m || !e.accepted) continue;
-    c.windows = 1;
-    if (e.has_theta()) c.has_theta = true, c.theta = e.theta;
-    if (e.has_v()) c.has_v = true, c.v = e.v;
-  }
-  return c;
-}
-
 }  // namespace
 
 EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Planner& planner, Cell start,
@@ -177,7 +164,7 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
     if (k0 >= 0 && k0 < k) identify_window(track, k0, k, field, p, rec.estimates, rec.estimates);
     bool rerun = false;
     if (rec.estimates.size() > before) {
-      const Combined cv = current(rec.estimates, p.v_estimator), ct = current(rec.estimates, p.theta_estimator);
+      const Combined cv = combine_final(rec.estimates, p.v_estimator), ct = combine_final(rec.estimates, p.theta_estimator);
       const bool first = cv.has_v && rec.identified_at < 0;
       if (first) rec.identified_at = k;
       if (!p.known_params) {
@@ -243,6 +230,7 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
     }
     centre = next;
   }
+  rec.final_frame = recon.estimate();
   if (const PlannerLog* log = planner.log()) rec.planner_log = *log;
   for (double r : rec.reward) rec.episode_return += r;
   return rec;

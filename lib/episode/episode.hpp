@@ -58,6 +58,7 @@ struct EpisodeRecord {
   double episode_return = 0.0;
   std::vector<int> saved_k;
   std::vector<Frame> saved_frames;
+  Frame final_frame;                           ///< the reconstruction at the last step
   int identified_at = -1;                      ///< first step at which v_used came from an accepted estimate (-1: never)
   std::vector<WindowEstimate> estimates;       ///< every estimator's estimate at every refresh, with its verdict
   std::vector<int> reruns;                     ///< steps at which the reconstruction was re-run from k = 0

@@ -146,6 +146,11 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   io::write_doubles(root, "reward", rec.reward.data(), {K}, "reward (a * sum_Gamma z; +-R_max at the end)");
   io::write_doubles(root, "field_mass", rec.field_mass.data(), {K}, "concentration (sum over cells)");
   write_estimates(root, rec.estimates);
+  // The reconstruction at the last step, always (recon-eval's forecast starts from it).
+  H5::DataSet fin = io::write_doubles(root, "recon_final", rec.final_frame.data(),
+                                      {static_cast<hsize_t>(meta.grid.rows), static_cast<hsize_t>(meta.grid.cols)},
+                                      "concentration");
+  io::set_attr(fin, "k", static_cast<long long>(K) - 1);
   write_planner_log(root, rec.planner_log);
   std::vector<long long> reruns(rec.reruns.begin(), rec.reruns.end());
   io::write_ints(root, "reruns", reruns.data(), {reruns.size()}, "step");
@@ -195,7 +200,55 @@ EpisodeSummary read_episode_summary(const std::string& path) {
   s.v_used = Vec2(vu[vu.size() - 2], vu.back());
   for (double e : s.e_map)
     if (!std::isfinite(e)) throw InputError(path + ": 'e_map' holds NaN or Inf");
+  s.field_mass = in.read_doubles("field_mass", dims, 1);
+  if (s.field_mass.size() != s.e_map.size()) throw InputError(path + ": 'field_mass' and 'e_map' differ in length");
+  s.rows = static_cast<int>(in.attr_int("rows"));
+  s.cols = static_cast<int>(in.attr_int("cols"));
+  s.dx = in.attr_double("dx");
+  s.ts = in.attr_double("ts");
+  if (in.has_attr("known_params")) s.known_params = in.attr_int("known_params") != 0;
+  if (in.has_attr("v_estimator")) {  // schema version 2: the estimates and the final reconstruction
+    s.v_estimator = parse_method(path + ": attribute 'v_estimator'", in.attr_string("v_estimator"));
+    s.theta_estimator = parse_method(path + ": attribute 'theta_estimator'", in.attr_string("theta_estimator"));
+    const auto made = in.read_ints("ident_k", dims, 1);
+    const auto method = in.read_ints("ident_method", dims, 1);
+    const auto window = in.read_ints("ident_window", dims);
+    const auto theta = in.read_doubles("ident_theta", dims, 1);
+    const auto v = in.read_doubles("ident_v", dims);
+    const auto accepted = in.read_ints("ident_accepted", dims, 1);
+    const size_t n = made.size();
+    if (method.size() != n || theta.size() != n || accepted.size() != n || v.size() != 2 * n || window.size() != 2 * n)
+      throw InputError(path + ": the ident_* datasets differ in length");
+    for (size_t i = 0; i < n; ++i) {
+      if (method[i] < 0 || method[i] >= kNumMethods) throw InputError(path + ": 'ident_method' holds an unknown index");
+      WindowEstimate e;
+      e.method = static_cast<Method>(method[i]);
+      e.made_at = static_cast<int>(made[i]);
+      e.k0 = static_cast<int>(window[2 * i]);
+      e.k1 = static_cast<int>(window[2 * i + 1]);
+      e.theta = theta[i];
+      e.v = Vec2(v[2 * i], v[2 * i + 1]);
+      e.accepted = accepted[i] != 0;
+      s.estimates.push_back(e);
+    }
+    s.has_recon_final = in.has_dataset("recon_final");
+  }
   return s;
+}
+
+Frame read_final_reconstruction(const std::string& path) {
+  io::InFile in(path, kEpisodeSchema, kEpisodeSchemaVersion);
+  if (!in.has_dataset("recon_final"))
+    throw InputError(path + ": no dataset 'recon_final' (an episode file of schema version 1: run episode-run again)");
+  std::vector<hsize_t> dims;
+  const std::vector<double> z = in.read_doubles("recon_final", dims, 2);
+  const long long rows = in.attr_int("rows"), cols = in.attr_int("cols");
+  if (static_cast<long long>(dims[0]) != rows || static_cast<long long>(dims[1]) != cols)
+    throw InputError(path + ": 'recon_final' is " + std::to_string(dims[0]) + "x" + std::to_string(dims[1]) +
+                     ", the grid " + std::to_string(rows) + "x" + std::to_string(cols));
+  Frame f(rows, cols);
+  std::copy(z.begin(), z.end(), f.data());
+  return f;
 }
 
 }  // namespace adfield

@@ -38,9 +38,19 @@ struct EpisodeSummary {
   Vec2 v_joint = Vec2::Zero(), v_used = Vec2::Zero();
   int identified_at = -1;
   double episode_return = 0;
+  std::vector<double> field_mass;  ///< sum |z(k)| of the true field
+  int rows = 0, cols = 0;
+  double dx = 0, ts = 0;
+  bool known_params = false;
+  // Schema version 2 (empty / defaults for version 1 files):
+  Method v_estimator = Method::spacetime, theta_estimator = Method::spacetime;
+  std::vector<WindowEstimate> estimates;  ///< method, made_at, window, theta, v, accepted
+  bool has_recon_final = false;
 };
 
-/// Reads and checks an episode file; InputError names the file and the problem.
+/// Reads and checks an episode file (versions 1 and 2); InputError names the file and the problem.
 EpisodeSummary read_episode_summary(const std::string& path);
+/// The reconstruction at the episode's last step (dataset recon_final, version 2).
+Frame read_final_reconstruction(const std::string& path);
 
 }  // namespace adfield

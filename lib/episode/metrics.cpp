@@ -1,9 +1,11 @@
 #include "episode/metrics.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "common/errors.hpp"
+#include "field/solver.hpp"
 #include "io/h5.hpp"
 
 namespace adfield {
@@ -44,7 +46,79 @@ void check_same_field(const std::vector<EpisodeSummary>& eps, bool allow_mixed) 
                        eps.front().path + " (pass --allow-mixed to aggregate them anyway)");
 }
 
-void write_metrics_h5(const std::string& path, const Aggregate& a, const std::vector<EpisodeSummary>& eps) {
+namespace {
+double quantile(std::vector<double> x, double q) {
+  if (x.empty()) return NAN;
+  std::sort(x.begin(), x.end());
+  const double pos = q * static_cast<double>(x.size() - 1);
+  const size_t i = static_cast<size_t>(pos);
+  const double f = pos - static_cast<double>(i);
+  return i + 1 < x.size() ? x[i] * (1 - f) + x[i + 1] * f : x[i];
+}
+}  // namespace
+
+IdentScore ident_score(const EpisodeSummary& e, Method v_method, Method theta_method) {
+  IdentScore s;
+  const Combined cv = combine_final(e.estimates, v_method), ct = combine_final(e.estimates, theta_method);
+  s.identified = cv.has_v;
+  s.v_err = ((cv.has_v ? cv.v : Vec2::Zero()) - e.true_v).norm();
+  s.theta_err = std::abs((ct.has_theta ? ct.theta : 0.0) - e.true_theta) / std::max(e.true_theta, 1e-12);
+  for (const auto& w : e.estimates)
+    if (w.method == v_method && w.accepted && w.has_v()) {
+      s.first_k = w.made_at;
+      break;
+    }
+  return s;
+}
+
+IdentStats ident_stats(const std::vector<IdentScore>& s, double v_tol, double theta_tol) {
+  IdentStats st;
+  st.n = static_cast<int>(s.size());
+  if (s.empty()) return st;
+  std::vector<double> v, th, first;
+  for (const auto& x : s) {
+    v.push_back(x.v_err);
+    th.push_back(x.theta_err);
+    st.identified += x.identified ? 1.0 / st.n : 0.0;
+    st.v_within += x.v_err <= v_tol ? 1.0 / st.n : 0.0;
+    st.theta_within += x.theta_err <= theta_tol ? 1.0 / st.n : 0.0;
+    if (x.first_k >= 0) first.push_back(x.first_k);
+  }
+  st.v_med = quantile(v, 0.5);
+  st.v_p90 = quantile(v, 0.9);
+  st.theta_med = quantile(th, 0.5);
+  st.theta_p90 = quantile(th, 0.9);
+  st.first_k_med = first.empty() ? -1 : quantile(first, 0.5);
+  return st;
+}
+
+double forecast_error(const EpisodeSummary& e, const Frame& z_hat_T, const FieldSeries& truth, int horizon) {
+  const int T = e.steps - 1;
+  const std::string what = e.path + ": the truth '" + truth.name + "' ";
+  if (truth.grid.rows != e.rows || truth.grid.cols != e.cols || truth.grid.dx != e.dx || truth.ts != e.ts ||
+      truth.params.theta != e.true_theta || truth.params.v != e.true_v)
+    throw InputError(what + "has another grid, ts, theta or v than the episode's field");
+  if (truth.steps < T + horizon)
+    throw InputError(what + "has " + std::to_string(truth.steps) + " steps, the forecast needs T + horizon = " +
+                     std::to_string(T + horizon) + " (adfield-gen --steps)");
+  for (int k : {0, T}) {
+    const double m = truth.frame(k).abs().sum(), want = e.field_mass[static_cast<size_t>(k)];
+    if (std::abs(m - want) > 1e-9 * std::max(1.0, want))
+      throw InputError(what + "does not continue the episode's field (sum |z| at step " + std::to_string(k) +
+                       " is " + fmt_num(m) + ", the episode recorded " + fmt_num(want) + ")");
+  }
+  Frame z = z_hat_T;
+  if (horizon > 0) {
+    Solver solver(truth.grid, FieldParams{std::clamp(e.theta_used, 0.0, 1e6), e.v_used}, truth.ts);
+    for (int k = 0; k < horizon; ++k) solver.step(z);
+  }
+  const auto zt = truth.frame(T + horizon);
+  const double mass = zt.abs().sum();
+  return mass > 0 ? (zt - z).abs().sum() / mass : 0.0;
+}
+
+void write_metrics_h5(const std::string& path, const Aggregate& a, const std::vector<EpisodeSummary>& eps,
+                      const EpisodeScores& scores) {
   io::OutFile out(path, "adfield.metrics", 1, "recon-eval");
   H5::Group& root = out.root();
   const hsize_t K = a.count.size();
@@ -63,6 +137,29 @@ void write_metrics_h5(const std::string& path, const Aggregate& a, const std::ve
   io::write_doubles(root, "e_map_norm_mean", a.norm_mean.data(), {K}, "1");
   io::write_doubles(root, "e_map_norm_min", a.norm_min.data(), {K}, "1");
   io::write_doubles(root, "e_map_norm_max", a.norm_max.data(), {K}, "1");
+  io::set_attr(root, "options", scores.options);
+  std::string ids;
+  for (const auto& e : eps) ids += (ids.empty() ? "" : "\n") + e.field_id;
+  io::set_attr(root, "field_ids", ids);
+  const hsize_t ne = eps.size();
+  std::vector<double> final_norm(ne), v_err(ne), th_err(ne), fc(ne, NAN);
+  std::vector<long long> first(ne), identified(ne);
+  for (hsize_t i = 0; i < ne; ++i) {
+    final_norm[i] = eps[i].e_map_norm.back();
+    const IdentScore& s = scores.ident.at(i);
+    v_err[i] = s.v_err;
+    th_err[i] = s.theta_err;
+    first[i] = s.first_k;
+    identified[i] = s.identified ? 1 : 0;
+    if (i < scores.forecast.size()) fc[i] = scores.forecast[i];
+  }
+  io::write_doubles(root, "final_e_map_norm", final_norm.data(), {ne}, "1 (per file, in the order of 'files')");
+  io::write_ints(root, "identified", identified.data(), {ne}, "1: an accepted v (per file)");
+  io::write_doubles(root, "v_err", v_err.data(), {ne}, "length/time (per file)");
+  io::write_doubles(root, "theta_err", th_err.data(), {ne}, "1, relative (per file)");
+  io::write_ints(root, "first_identified_k", first.data(), {ne}, "step (-1: never)");
+  H5::DataSet f = io::write_doubles(root, "forecast_err", fc.data(), {ne}, "1, sum|z - z_forecast| / sum|z| (NaN: not computed)");
+  io::set_attr(f, "horizon", scores.horizon);
   out.commit();
 }
 

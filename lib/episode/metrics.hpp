@@ -18,8 +18,42 @@ Aggregate aggregate(const std::vector<EpisodeSummary>& eps);
 /// Throws InputError naming two files of different true fields, unless allow_mixed.
 void check_same_field(const std::vector<EpisodeSummary>& eps, bool allow_mixed);
 
+/// How well one episode identified theta and v with a method pair: its final combined estimate
+/// (estimators.hpp) against the true parameters. An episode that never passed the gate counts
+/// with what the reconstruction then uses: v = 0 and theta = 0.
+struct IdentScore {
+  bool identified = false;  ///< an accepted v
+  double v_err = 0;         ///< |v_hat - v|
+  double theta_err = 0;     ///< |theta_hat - theta| / theta
+  int first_k = -1;         ///< step of the first accepted v (-1: never)
+};
+IdentScore ident_score(const EpisodeSummary& e, Method v_method, Method theta_method);
+
+/// Medians, 90th percentiles and shares over episodes.
+struct IdentStats {
+  int n = 0;
+  double identified = 0, v_med = 0, v_p90 = 0, v_within = 0, theta_med = 0, theta_p90 = 0, theta_within = 0;
+  double first_k_med = -1;  ///< median over the identified episodes (-1: none)
+};
+IdentStats ident_stats(const std::vector<IdentScore>& s, double v_tol = 0.05, double theta_tol = 0.10);
+
+/// The forecast error: z_hat_T (the reconstruction at the episode's last step T) propagated
+/// `horizon` steps with the theta and v the episode used at T, against the truth at T + horizon:
+/// sum |z - z_forecast| / sum |z| at T + horizon. The truth must continue the episode's field
+/// (same grid, ts, theta, v and sum|z(k)| at k = 0 and T; InputError otherwise).
+double forecast_error(const EpisodeSummary& e, const Frame& z_hat_T, const FieldSeries& truth, int horizon);
+
 /// Writes the aggregate as HDF5 (schema "adfield.metrics") and/or CSV, atomically.
-void write_metrics_h5(const std::string& path, const Aggregate& a, const std::vector<EpisodeSummary>& eps);
+/// Per episode (same order): scores with the episode's own estimators and forecast errors (NaN
+/// when not computed); the file also records the options and the inputs' field ids.
+struct EpisodeScores {
+  std::vector<IdentScore> ident;
+  std::vector<double> forecast;
+  int horizon = 0;
+  std::string options;
+};
+void write_metrics_h5(const std::string& path, const Aggregate& a, const std::vector<EpisodeSummary>& eps,
+                      const EpisodeScores& scores);
 void write_metrics_csv(const std::string& path, const Aggregate& a);
 
 }  // namespace adfield

@@ -176,4 +176,16 @@ Combined combine(const std::vector<WindowEstimate>& estimates, Method m) {
   return c;
 }
 
+Combined combine_final(const std::vector<WindowEstimate>& estimates, Method m) {
+  if (m != Method::rls_joint && m != Method::rls_source) return combine(estimates, m);
+  Combined c;
+  for (const auto& e : estimates) {
+    if (e.method != m || !e.accepted) continue;
+    c.windows = 1;
+    if (e.has_theta()) c.has_theta = true, c.theta = e.theta;
+    if (e.has_v()) c.has_v = true, c.v = e.v;
+  }
+  return c;
+}
+
 }  // namespace adfield

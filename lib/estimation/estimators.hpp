@@ -92,5 +92,8 @@ struct Combined {
   int windows = 0;
 };
 Combined combine(const std::vector<WindowEstimate>& estimates, Method m);
+/// What the episode uses from method m: combine() for the window estimators; for the RLS ones,
+/// whose latest estimate already uses every sample, the latest accepted one.
+Combined combine_final(const std::vector<WindowEstimate>& estimates, Method m);
 
 }  // namespace adfield

@@ -1,4 +1,4 @@
-// recon-eval: mapping and parameter errors of episode files, aggregated over starts.
+// recon-eval: mapping, identification and forecast errors of episode files, aggregated over starts.
 #include <spdlog/spdlog.h>
 
 #include <cmath>
@@ -8,33 +8,56 @@
 #include "cli/tool.hpp"
 #include "common/errors.hpp"
 #include "episode/metrics.hpp"
+#include "io/field_file.hpp"
 #include "io/h5.hpp"
 
 using namespace adfield;
 
+namespace {
+
+void print_ident_header(const char* first) {
+  std::printf("%-22s %4s %6s %9s %9s %8s %10s %10s %8s %8s\n", first, "n", "ident", "v_err_med", "v_err_p90",
+              "v<=0.05", "th_err_med", "th_err_p90", "th<=10%", "first_k");
+}
+
+void print_ident_row(const std::string& label, const IdentStats& s) {
+  std::printf("%-22s %4d %6.2f %9.4f %9.4f %8.2f %10.4f %10.4f %8.2f %8.0f\n", label.c_str(), s.n, s.identified,
+              s.v_med, s.v_p90, s.v_within, s.theta_med, s.theta_p90, s.theta_within, s.first_k_med);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{
       "Read episode files (episode-run output) and print one row per file: planner, field, start, steps, final\n"
-      "mapping error e_M and e_M / sum|z|, and the errors of the identified theta and v. Then a summary per planner,\n"
-      "and the mean / min / max of e_M(k) over the files to HDF5 and CSV. Thresholds turn it into a regression check\n"
-      "(exit 6 when exceeded)."};
+      "mapping error e_M and e_M / sum|z|, and the errors of the theta and v used. Then per planner: the mapping\n"
+      "error, the identification scores of the episodes' own estimators (--by-estimator: of every estimator), and\n"
+      "with --truth the forecast error. The k-wise mean / min / max of e_M(k) go to HDF5 and CSV. Thresholds turn\n"
+      "it into a regression check (exit 6 when exceeded)."};
   cli::init_app(app, "recon-eval");
   app.set_config("--config", "", "read options from a TOML/INI file (keys are the long option names)");
   std::vector<std::string> files;
-  std::string out_h5, out_csv;
-  bool allow_mixed = false, quiet = false;
+  std::string out_h5, out_csv, truth_path;
+  bool allow_mixed = false, quiet = false, by_estimator = false;
   double max_final = -1, max_final_norm = -1;
+  int horizon = 100;
   app.add_option("episodes", files, "episode files")->required();
-  app.add_option("--out-h5", out_h5, "write the k-wise aggregate as HDF5 (schema adfield.metrics)");
+  app.add_option("--out-h5", out_h5, "write the k-wise aggregate and per-file scores as HDF5 (schema adfield.metrics)");
   app.add_option("--out-csv", out_csv, "write the k-wise aggregate as CSV");
   app.add_flag("--allow-mixed", allow_mixed, "aggregate episodes of different true fields");
+  app.add_flag("--by-estimator", by_estimator, "identification scores of every estimator, not only the one used");
+  app.add_option("--truth", truth_path,
+                 "field file continuing the episodes' field past T (adfield-gen with more --steps): prints the forecast "
+                 "error, the reconstruction at T propagated --horizon steps with the theta and v used, against it");
+  app.add_option("--horizon", horizon, "forecast horizon, steps")->capture_default_str();
   app.add_option("--max-final-error", max_final, "exit 6 when the mean final e_M exceeds this")->group("regression");
   app.add_option("--max-final-error-norm", max_final_norm, "exit 6 when the mean final e_M / sum|z| exceeds this")
       ->group("regression");
-  app.add_flag("-q,--quiet", quiet, "print only the summary");
+  app.add_flag("-q,--quiet", quiet, "print only the summaries");
 
   return cli::run(app, argc, argv, [&] {
     cli::setup_logging("recon-eval", quiet);
+    if (horizon < 0) throw UsageError("--horizon: must be >= 0 (got " + std::to_string(horizon) + ")");
     std::vector<EpisodeSummary> eps;
     for (const auto& f : files) eps.push_back(read_episode_summary(f));
     check_same_field(eps, allow_mixed);
@@ -42,17 +65,28 @@ int main(int argc, char** argv) {
     if (!out_h5.empty()) io::check_output_path(out_h5);
     if (!out_csv.empty()) io::check_output_path(out_csv);
     const Aggregate agg = aggregate(eps);
+    EpisodeScores scores;
+    scores.horizon = horizon;
+    for (int i = 0; i < argc; ++i) scores.options += (i ? " " : "") + std::string(argv[i]);
+    for (const auto& e : eps) scores.ident.push_back(ident_score(e, e.v_estimator, e.theta_estimator));
+    if (!truth_path.empty()) {
+      const io::FieldFile truth = io::read_field_file(truth_path);
+      for (const auto& e : eps) scores.forecast.push_back(forecast_error(e, read_final_reconstruction(e.path), truth, horizon));
+    }
 
     if (!quiet)
       std::printf("%-40s %-10s %-13s %-9s %5s %11s %8s %8s %8s %16s %7s\n", "file", "planner", "field", "start", "steps",
                   "final_e_M", "e_M/sum", "theta", "theta_e", "v", "v_err");
     struct Sum {
       int n = 0;
-      double e = 0, en = 0, te = 0, ve = 0, ret = 0;
+      double e = 0, en = 0, te = 0, ve = 0, ret = 0, fc = 0;
+      std::vector<IdentScore> ident;
+      std::vector<const EpisodeSummary*> eps;
     };
     std::map<std::string, Sum> by_planner;
     double mean_final = 0, mean_norm = 0;
-    for (const auto& e : eps) {
+    for (size_t i = 0; i < eps.size(); ++i) {
+      const EpisodeSummary& e = eps[i];
       const double th_err = std::abs(e.theta_used - e.true_theta) / std::max(e.true_theta, 1e-12);
       const double v_err = (e.v_used - e.true_v).norm();
       if (!quiet) {
@@ -70,15 +104,37 @@ int main(int argc, char** argv) {
       s.te += th_err;
       s.ve += v_err;
       s.ret += e.episode_return;
+      if (!scores.forecast.empty()) s.fc += scores.forecast[i];
+      s.ident.push_back(scores.ident[i]);
+      s.eps.push_back(&e);
       mean_final += e.e_map.back() / eps.size();
       mean_norm += e.e_map_norm.back() / eps.size();
     }
-    std::printf("%-10s %4s %14s %14s %14s %12s %12s\n", "planner", "n", "mean_final_e_M", "mean_e_M/sum",
-                "mean_theta_err", "mean_v_err", "mean_return");
-    for (const auto& [name, s] : by_planner)
-      std::printf("%-10s %4d %14.2f %14.4f %14.4f %12.4f %12.1f\n", name.c_str(), s.n, s.e / s.n, s.en / s.n,
-                  s.te / s.n, s.ve / s.n, s.ret / s.n);
-    if (!out_h5.empty()) write_metrics_h5(out_h5, agg, eps);
+    std::printf("%-10s %4s %14s %14s %14s %12s %12s%s\n", "planner", "n", "mean_final_e_M", "mean_e_M/sum",
+                "mean_theta_err", "mean_v_err", "mean_return", scores.forecast.empty() ? "" : "  mean_forecast_err");
+    for (const auto& [name, s] : by_planner) {
+      std::printf("%-10s %4d %14.2f %14.4f %14.4f %12.4f %12.1f", name.c_str(), s.n, s.e / s.n, s.en / s.n, s.te / s.n,
+                  s.ve / s.n, s.ret / s.n);
+      if (!scores.forecast.empty()) std::printf("  %17.4f", s.fc / s.n);
+      std::printf("\n");
+    }
+    std::printf("identification (each episode's final estimate; never identified counts as v = 0, theta = 0; first_k:"
+                " median step of the first accepted v)\n");
+    print_ident_header("planner");
+    for (const auto& [name, s] : by_planner) print_ident_row(name, ident_stats(s.ident));
+    if (by_estimator) {
+      print_ident_header("planner / estimator");
+      for (const auto& [name, s] : by_planner)
+        for (int m = 0; m < kNumMethods; ++m) {
+          const Method vm = static_cast<Method>(m);
+          // eq21 has no theta: the source pairs it with its eq. (8) RLS; rls-source has no v.
+          const Method tm = vm == Method::eq21 ? Method::rls_source : vm;
+          std::vector<IdentScore> sc;
+          for (const EpisodeSummary* e : s.eps) sc.push_back(ident_score(*e, vm, tm));
+          print_ident_row(name + " / " + method_name(vm), ident_stats(sc));
+        }
+    }
+    if (!out_h5.empty()) write_metrics_h5(out_h5, agg, eps, scores);
     if (!out_csv.empty()) write_metrics_csv(out_csv, agg);
     int status = 0;
     if (max_final >= 0 && mean_final > max_final) {
