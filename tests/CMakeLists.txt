@@ -15,6 +15,7 @@ adfield_test(test_field SOURCES field/test_solver.cpp field/test_initial.cpp fie
 adfield_test(test_sensing SOURCES sensing/test_formation.cpp LIBS adfield::sensing)
 adfield_test(test_estimation SOURCES estimation/test_kalman.cpp estimation/test_rls.cpp estimation/test_estimators.cpp
              LIBS adfield::estimation)
+adfield_test(test_planning SOURCES planning/test_planning.cpp LIBS adfield::planning)
 adfield_test(test_recon SOURCES recon/test_reconstruction.cpp LIBS adfield::recon)
 adfield_test(test_episode SOURCES episode/test_identification.cpp episode/test_episode.cpp LIBS adfield::episode)
 adfield_test(test_rl SOURCES rl/test_env.cpp LIBS adfield::rl)
@@ -24,7 +25,8 @@ if(ADFIELD_WITH_TORCH)
   target_include_directories(test_dqn SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 endif()
 adfield_test(test_io SOURCES io/test_h5.cpp LIBS adfield::io)
-adfield_test(test_tools SOURCES tools/test_adfield_gen.cpp tools/test_episode_tools.cpp tools/run.cpp LIBS adfield::episode)
+adfield_test(test_tools SOURCES tools/test_adfield_gen.cpp tools/test_episode_tools.cpp tools/test_episode_dqn.cpp tools/run.cpp
+             LIBS adfield::episode adfield::rl)
 add_dependencies(test_tools adfield-gen episode-run recon-eval)
 if(ADFIELD_WITH_TORCH)
   adfield_test(test_tools_dqn SOURCES tools/test_dqn_train.cpp tools/run.cpp LIBS adfield::rl)

@@ -1,8 +1,10 @@
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
 
 #include "episode/episode.hpp"
 #include "fixtures.hpp"
+#include "planning/full_planner.hpp"
 
 using namespace adfield;
 
@@ -60,5 +62,34 @@ TEST_CASE("the joint RLS recovers theta and v on field-1 from a formation that h
     CHECK(r.theta_joint.back() == Approx(1.0).epsilon(0.2));
     CHECK((v - Vec2(0.6, -0.8)).norm() < 0.3);
     CHECK(r.identified_at > 0);
+  }
+}
+
+TEST_CASE("the full loop identifies v and theta on field-1 and re-runs the reconstruction", "[estimation][episode]") {
+  const FieldSeries& f = field1();
+  EpisodeParams p;  // the defaults: spacetime for v and theta
+  for (std::uint64_t seed : {11, 12}) {
+    FullPlanner full(std::make_unique<GradientPlanner>(), FullPlannerParams{}, seed, "full-gradient");
+    GradientPlanner greedy;
+    const Cell start{60, 30};
+    const EpisodeRecord r = run_episode(f, p, full, start, seed);
+    const EpisodeRecord g = run_episode(f, p, greedy, start, seed);
+    INFO("seed " << seed << " v " << r.v_used.back().transpose() << " theta " << r.theta_used.back());
+    REQUIRE(r.end_reason == "t_max");
+    REQUIRE(r.identified_at > 0);
+    // The identification issue's targets, per episode: |dv| <= 0.05, theta within 10 %.
+    CHECK((r.v_used.back() - f.params.v).norm() < 0.05);
+    CHECK(r.theta_used.back() == Approx(f.params.theta).epsilon(0.10));
+    CHECK(r.reruns.front() == r.identified_at);
+    CHECK(r.planner_log.detections.size() >= 1);
+    CHECK(r.planner_log.destinations.size() >= 1);
+    for (int m : {0, 1, 2}) CHECK(std::count(r.mode.begin(), r.mode.end(), m) > 0);
+    // Every refresh records every window estimator, with a verdict.
+    int spacetime = 0;
+    for (const auto& e : r.estimates) spacetime += e.method == Method::spacetime;
+    CHECK(spacetime >= 1);
+    CHECK(spacetime <= static_cast<int>(r.planner_log.detections.size()));
+    // Exploring after identifying maps more of the field than climbing alone.
+    CHECK(r.e_map.back() < g.e_map.back());
   }
 }
