@@ -11,6 +11,7 @@ void DetectorParams::validate(const char* where) const {
   if (window < 1) throw ParameterError(std::string(where) + ": detector window W must be >= 1 (got " + std::to_string(window) + ")");
   require_finite(where, "z_min", z_min);
   require_finite_nonnegative(where, "epsilon", epsilon);
+  require_finite(where, "z_lost", z_lost);
 }
 
 StationaryDetector::StationaryDetector(const DetectorParams& p) : p_(p) { p.validate("StationaryDetector"); }
@@ -26,6 +27,10 @@ bool StationaryDetector::add(double z, const Vec2& g) {
   if (static_cast<int>(buf_.size()) < p_.window) return false;
   const Eigen::Vector3d mean = sum_ / p_.window;
   return mean(0) >= p_.z_min && std::abs(mean(1)) <= p_.epsilon && std::abs(mean(2)) <= p_.epsilon;
+}
+
+bool StationaryDetector::lost() const {
+  return static_cast<int>(buf_.size()) == p_.window && sum_(0) / p_.window < p_.z_lost;
 }
 
 void StationaryDetector::reset() {

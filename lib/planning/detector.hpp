@@ -12,6 +12,9 @@ struct DetectorParams {
   int window = 30;        ///< W, states
   double z_min = 13.0;    ///< concentration
   double epsilon = 0.3;   ///< concentration / length
+  /// Beyond the source: lost when the mean z over a full window stays below this (no plume in
+  /// view, nothing for the controller to climb); the full planner then searches elsewhere.
+  double z_lost = 1.0;
 
   void validate(const char* where) const;
 };
@@ -21,6 +24,8 @@ class StationaryDetector {
   explicit StationaryDetector(const DetectorParams& p);
   /// Adds one state; true when the last W states are stationary.
   bool add(double z, const Vec2& g);
+  /// True when the last W states (a full window) have mean z below z_lost.
+  bool lost() const;
   void reset();
 
  private:

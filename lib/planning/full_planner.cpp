@@ -19,7 +19,10 @@ FullPlanner::FullPlanner(std::unique_ptr<Planner> controller, const FullPlannerP
   p.validate("FullPlanner");
 }
 
-int FullPlanner::identify_window(int k, const IdentifySchedule&) {
+int FullPlanner::identify_window(int k, const IdentifySchedule& s) {
+  // Until the detector first fires (a plume too weak for z_min, or a controller that never
+  // settles) the schedule's windows are offered like a baseline's: the gates decide.
+  if (log_.detections.empty()) return Planner::identify_window(k, s);
   if (mode_ != Mode::identify || k - detected_at_ < p_.identify_steps) return -1;
   choose_next_ = true;  // act(k) picks the destination
   return detected_at_;
@@ -30,6 +33,8 @@ int FullPlanner::control(const PlannerInput& in) {
     mode_ = Mode::identify;
     detected_at_ = in.k;
     log_.detections.push_back(in.k);
+  } else if (mode_ == Mode::control && detector_.lost()) {
+    choose_next_ = true;  // nothing in view to climb: search elsewhere from the next step
   }
   return controller_->act(in);
 }

@@ -4,7 +4,8 @@
 // follows the plume (the identification phase: the planner then hands the episode loop the
 // window to identify theta and v from); a destination is chosen (destination.hpp) and reached by
 // straight moves while measuring; then the controller again with fresh detector buffers. A later
-// detection starts the cycle again.
+// detection starts the cycle again. Before the first detection the schedule's windows are offered,
+// as by a planner without an identification phase.
 #include <cstdint>
 #include <memory>
 #include <random>

@@ -103,6 +103,9 @@ int main(int argc, char** argv) {
       ->capture_default_str()->group("dqn planner");
   app.add_option("--detector-eps", fp.detector.epsilon, "dqn: ... and both mean gradient components within +-this")
       ->capture_default_str()->group("dqn planner");
+  app.add_option("--detector-zlost", fp.detector.z_lost,
+                 "dqn: when the mean z over W states stays below this, search elsewhere (a destination)")
+      ->capture_default_str()->group("dqn planner");
   app.add_option("--identify-steps", fp.identify_steps, "dqn: M, DQN steps after a detection before identifying")
       ->capture_default_str()->group("dqn planner");
   app.add_option("--destination-distance", fp.destination.distance_cells, "dqn: d, candidates' distance, cells")
