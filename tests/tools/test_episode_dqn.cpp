@@ -62,6 +62,13 @@ TEST_CASE("episode-run --planner dqn runs the full loop and records it", "[tools
   REQUIRE(std::rename((d + "/ep.h5").c_str(), (d + "/first.h5").c_str()) == 0);
   REQUIRE(run_tool("episode-run", cmd).status == 0);
   CHECK(std::system(("cmp -s " + d + "/first.h5 " + d + "/ep.h5").c_str()) == 0);
+  // The source's destination rule is another choice: other destinations.
+  REQUIRE(run_tool("episode-run", cmd + " --destination-rule source").status == 0);
+  {
+    io::InFile a(d + "/first.h5", kEpisodeSchema, kEpisodeSchemaVersion), b(d + "/ep.h5", kEpisodeSchema, kEpisodeSchemaVersion);
+    CHECK(a.read_ints("destination_cells", dims) != b.read_ints("destination_cells", dims));
+  }
+  REQUIRE(run_tool("episode-run", cmd).status == 0);
   // recon-eval: identification table, per-estimator table, and the forecast against a longer truth.
   const std::string longer = d + "/field-1-long.h5";
   REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-1.toml --steps 260 -o " + longer).status == 0);

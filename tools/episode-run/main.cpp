@@ -138,7 +138,9 @@ int main(int argc, char** argv) {
       throw UsageError("--theta-estimator: eq21 estimates v only (the source takes theta from rls-source)");
     if (destination_rule == "toward")
       fp.destination.rule = DestinationRule::toward;
-    else if (destination_rule != "source")
+    else if (destination_rule == "source")
+      fp.destination.rule = DestinationRule::source;
+    else
       throw UsageError("--destination-rule: expected source or toward (got '" + destination_rule + "')");
     if (planner.empty()) planner = weights_path.empty() ? "lawnmower" : "dqn";
     const bool uses_net = planner == "dqn" || planner == "dqn-only";
