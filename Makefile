@@ -9,7 +9,7 @@ DATA    ?= data
 FIELDS  := field-1 field-2 field-3 test-field-1 test-field-2
 SEED    ?= 1
 
-.PHONY: all setup build test test-asan test-slow demo fields train episodes bench bench-field bench-episode bench-dqn clean
+.PHONY: all setup build test test-asan test-slow demo fields train episodes sweep models bench bench-field bench-episode bench-dqn clean
 
 all: build
 
@@ -35,12 +35,12 @@ test-asan: setup
 	cmake --build $(ASAN) -j $(JOBS)
 	cd $(ASAN) && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j $(JOBS)
 
-PLANNERS := lawnmower gradient random dqn-only
+PLANNERS := dqn dqn-only lawnmower gradient random
 STARTS  ?= 30
 
 # The main job on built-in defaults: the five fields and their pictures; the DQN trained on
-# field-1 with the fast preset; the DQN and the baseline planners from 30 random starts of
-# field-1, evaluated, with figures; all under data/.
+# field-1 with the fast preset; the full algorithm (dqn), dqn-only and the baseline planners from
+# 30 random starts of field-1, evaluated, with figures; all under data/.
 demo: fields train episodes
 
 train: build fields
@@ -63,6 +63,19 @@ episodes: build fields train
 	@$(BIN)/recon-eval -q $(foreach p,$(PLANNERS),$(DATA)/episodes/$(p)/ep-*.h5) | tee $(DATA)/episodes/summary.txt
 	@echo "episodes: $(DATA)/episodes/ (episode files, metrics, errors.png, summary.txt)"
 
+# The quality sweep behind docs/estimation.md: fast models for fields 1-3, every planner from 30
+# starts on each of the five fields (the test fields with the field-3 model), with the
+# identification each trajectory allows and with the true parameters; summaries under data/sweep/.
+models: build fields
+	@for f in field-1 field-2 field-3; do \
+	  test -f $(DATA)/dqn/fast-$$f.h5 || $(BIN)/dqn-train -q -f $(DATA)/fields/$$f.h5 --preset fast -o $(DATA)/dqn/fast-$$f.h5 || exit 1; \
+	done
+
+sweep: build fields models
+	BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) bash scripts/sweep.sh $(DATA)/sweep/identified
+	BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) bash scripts/sweep.sh $(DATA)/sweep/known-params --known-params
+	@echo "sweep: summaries in $(DATA)/sweep/*/*/summary.txt"
+
 fields: build
 	@mkdir -p $(DATA)/fields
 	@for f in $(FIELDS); do \
@@ -76,10 +89,8 @@ bench: bench-field bench-episode bench-dqn
 bench-dqn: build
 	$(PYTHON) bench/dqn/compare.py $(BUILD)/bench/bench-dqn
 
-bench-episode: build
-	$(BUILD)/bench/bench-episode $(DATA)/fields/field-1.h5 || \
-	  (mkdir -p $(DATA)/fields && $(BIN)/adfield-gen -q -c configs/field-1.toml -o $(DATA)/fields/field-1.h5 && \
-	   $(BUILD)/bench/bench-episode $(DATA)/fields/field-1.h5)
+bench-episode: build fields train
+	$(BUILD)/bench/bench-episode $(DATA)/fields/field-1.h5 $(DATA)/dqn/fast.h5
 
 bench-field: build
 	$(PYTHON) bench/field/compare.py $(BUILD)/bench/bench-field
