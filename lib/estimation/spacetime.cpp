@@ -238,7 +238,7 @@ WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, con
     const double h = 1e-4;
     Eigen::Vector3d xp = xbest, xm = xbest;
     xp(j) += h;
-    xm(j) = std::max(0.0, xm(j) - h);
+    xm(j) = j == 0 ? std::max(0.0, xm(j) - h) : xm(j) - h;  // theta stays >= 0
     J.col(j) = (residuals(s, hb, p.length_scale, xp(0), xp.tail<2>()) -
                 residuals(s, hb, p.length_scale, xm(0), xm.tail<2>())) /
                (xp(j) - xm(j));

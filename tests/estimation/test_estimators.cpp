@@ -179,3 +179,24 @@ TEST_CASE("combined estimates are the median over accepted windows", "[estimatio
   es[0].method = es[1].method = Method::rls_joint;
   CHECK(combine_final(es, Method::rls_joint).v.x() == Approx(0.62));
 }
+
+TEST_CASE("the spacetime fit's standard error of v matches its scatter over noise draws", "[estimation]") {
+  // Where the model is exact, the Gauss-Newton standard error should describe the estimate's
+  // spread over independent noise draws (a second, Monte-Carlo, estimate of the same quantity).
+  const QuarticPlume z{1.0, Vec2(0.6, -0.8), Vec2(30, 40)};
+  const EstimatorParams p;
+  double sq = 0, std_sum = 0;
+  const int draws = 24;
+  for (int s = 0; s < draws; ++s) {
+    const Track t = record(z, 90, z.r0, z.v, 0.3, 100 + s);
+    const WindowEstimate e = estimate_spacetime(t, 0, 89, kTs, kF, kDx, 0.3, p, 1.0, z.v);
+    sq += (e.v - z.v).squaredNorm() / 2;  // per component
+    std_sum += e.v_std;
+  }
+  const double scatter = std::sqrt(sq / draws), claimed = std_sum / draws;
+  INFO("rms error per component " << scatter << ", mean standard error (larger component) " << claimed);
+  // v_std reports the larger component's error, so it may exceed the per-component rms; a factor
+  // of two either way still catches a Jacobian that is off by an order (24 draws: ~15 % sampling error).
+  CHECK(claimed > 0.5 * scatter);
+  CHECK(claimed < 2.0 * scatter);
+}
