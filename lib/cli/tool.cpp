@@ -14,9 +14,12 @@ namespace adfield::cli {
 void init_app(CLI::App& app, const std::string& tool) {
   app.name(tool);
   app.set_version_flag("--version", tool + " " + adfield::version());
+  // A key of a --config file that names no option is an error, not silently ignored.
+  app.allow_config_extras(CLI::config_extras_mode::error);
   app.footer(
       "Exit status: 0 success, 1 internal failure, 2 bad command line, 3 bad input file, 4 invalid parameter, "
-      "5 output not writable, 6 regression threshold exceeded (recon-eval), 130 interrupted.");
+      "5 output not writable or too large, 6 regression threshold exceeded (recon-eval), 130 interrupted (SIGINT), "
+      "143 terminated (SIGTERM).");
 }
 
 void setup_logging(const std::string& tool, bool quiet) {
@@ -36,6 +39,17 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) 
     return app.exit(e);
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
+  } catch (const CLI::FileError& e) {  // a --config file that does not exist: a bad input file
+    std::cerr << tool << ": " << e.what() << "\n";
+    return static_cast<int>(ExitCode::input);
+  } catch (const CLI::ConfigError& e) {
+    std::string what = e.what();
+    const std::string extras = "INI was not able to parse ";
+    if (what.rfind(extras, 0) == 0) what = "unknown key '" + what.substr(extras.size()) + "' (keys are the long option names)";
+    const CLI::Option* cfg = app.get_config_ptr();
+    const std::string file = cfg && cfg->count() ? cfg->as<std::string>() : "--config";
+    std::cerr << tool << ": " << file << ": " << what << "\n";
+    return static_cast<int>(ExitCode::input);
   } catch (const CLI::ParseError& e) {
     std::string what = e.what();
     std::cerr << tool << ": " << what << " (see " << tool << " --help)\n";

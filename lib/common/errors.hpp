@@ -13,9 +13,10 @@ enum class ExitCode : int {
   usage = 2,          ///< bad command line: unknown option, missing argument
   input = 3,          ///< an input file is missing, unreadable, corrupt or of the wrong schema
   parameter = 4,      ///< a parameter value is invalid (NaN, negative, out of the domain, ...)
-  output = 5,         ///< an output could not be written
+  output = 5,         ///< an output could not be written, or would exceed the free space
   regression = 6,     ///< recon-eval: a regression threshold was exceeded
-  interrupted = 130,  ///< stopped by SIGINT/SIGTERM
+  interrupted = 130,  ///< stopped by SIGINT (128 + 2)
+  terminated = 143,   ///< stopped by SIGTERM (128 + 15)
 };
 
 class Error : public std::runtime_error {

@@ -4,6 +4,8 @@
 // checkpointed, so a resumed run continues the same schedule.
 #include "dqn/trainer.hpp"
 
+#include <cstdio>
+
 #include <malloc.h>
 
 #include <chrono>
@@ -284,6 +286,24 @@ bool Trainer::run(const std::atomic<bool>& stop, long long checkpoint_every, con
   return true;
 }
 
+namespace {
+/// What the training fields were, by content: name, grid, parameters and an FNV-1a hash of every
+/// value, one line per field (a checkpoint resumes only on the same fields).
+std::string fields_fingerprint(const std::vector<const FieldSeries*>& fields) {
+  std::string out;
+  for (const FieldSeries* f : fields) {
+    std::uint64_t h = 1469598103934665603ULL;
+    const auto* bytes = reinterpret_cast<const unsigned char*>(f->z.data());
+    for (size_t i = 0; i < f->z.size() * sizeof(double); ++i) h = (h ^ bytes[i]) * 1099511628211ULL;
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+    out += f->name + " " + std::to_string(f->grid.rows) + "x" + std::to_string(f->grid.cols) + " steps " +
+           std::to_string(f->steps) + " " + hex + "\n";
+  }
+  return out;
+}
+}  // namespace
+
 void Trainer::save_checkpoint(const std::string& path) const {
   const Impl& m = *impl_;
   io::OutFile out(path, "adfield.checkpoint", 2, "dqn-train");
@@ -291,6 +311,7 @@ void Trainer::save_checkpoint(const std::string& path) const {
   io::set_attr(root, "config", m.cfg.to_toml());
   io::set_attr(root, "obs_scale", std::vector<double>(m.scale.scale.begin(), m.scale.scale.end()));
   io::set_attr(root, "environment", m.env_params.describe());
+  io::set_attr(root, "fields", fields_fingerprint(m.fields));
   io::set_attr(root, "step", m.step);
   io::set_attr(root, "member", static_cast<long long>(m.member));
   io::set_attr(root, "episodes", m.episodes);
@@ -333,6 +354,8 @@ void Trainer::load_checkpoint(const std::string& path) {
     throw InputError(path + ": checkpoint was made with a different configuration (preset, hyper-parameters or seed)");
   if (in.attr_doubles("obs_scale") != std::vector<double>(m.scale.scale.begin(), m.scale.scale.end()))
     throw InputError(path + ": checkpoint was made with a different --obs-scale");
+  if (!in.has_attr("fields") || in.attr_string("fields") != fields_fingerprint(m.fields))
+    throw InputError(path + ": checkpoint was made on other fields (or records none): resume with the same -f files");
   if (in.attr_string("environment") != m.env_params.describe())
     throw InputError(path + ": checkpoint was made with different environment settings (" +
                      in.attr_string("environment") + ")");

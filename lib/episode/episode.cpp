@@ -38,7 +38,8 @@ std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t index) {
 std::vector<Cell> random_starts(const Grid& grid, const FormationParams& f, int n, std::uint64_t seed) {
   const int h = f.h_cells;
   if (grid.rows < 2 * h + 1 || grid.cols < 2 * h + 1)
-    throw ParameterError("random_starts: the formation (" + std::to_string(2 * h + 1) + " cells) does not fit the grid");
+    throw ParameterError("--h: the formation (" + std::to_string(2 * h + 1) + " cells wide) does not fit the " +
+                         std::to_string(grid.rows) + "x" + std::to_string(grid.cols) + " grid");
   std::mt19937_64 rng(seed);
   std::uniform_int_distribution<int> row(h, grid.rows - 1 - h), col(h, grid.cols - 1 - h);
   std::vector<Cell> out;

@@ -50,14 +50,15 @@ const toml::table* get_table(const std::string& path, const toml::table& t, cons
 
 }  // namespace
 
-void FieldConfig::validate() const {
-  grid.validate("field config");
-  params.validate("field config");
-  require_finite_positive("field config", "ts", ts);
-  if (steps < 0) throw ParameterError("field config: steps must be >= 0 (got " + std::to_string(steps) + ")");
+void FieldConfig::validate(const std::string& where_s) const {
+  const char* where = where_s.c_str();
+  grid.validate(where);
+  params.validate(where);
+  require_finite_positive(where, "ts", ts);
+  if (steps < 0) throw ParameterError(where_s + ": steps must be >= 0 (got " + std::to_string(steps) + ")");
   if (blobs.empty() && initial.empty())
-    throw ParameterError("field config: no initial condition: give at least one [[blob]] or --initial FILE:DATASET");
-  for (const Blob& b : blobs) b.validate("field config");
+    throw ParameterError(where_s + ": no initial condition: give at least one [[blob]] or --initial FILE:DATASET");
+  for (const Blob& b : blobs) b.validate(where);
 }
 
 FieldConfig load_field_config(const std::string& path) {

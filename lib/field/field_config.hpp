@@ -18,7 +18,8 @@ struct FieldConfig {
   std::string initial;       ///< [initial] source = "FILE:DATASET"; replaces the blobs when set
 
   /// Throws ParameterError naming the first invalid value.
-  void validate() const;
+  /// Throws ParameterError "<where>: ..."; where names the config file or "options".
+  void validate(const std::string& where = "options") const;
 };
 
 /// Parses a TOML file; unknown keys, wrong types and syntax errors throw InputError naming the

@@ -1,6 +1,7 @@
 #include "io/h5.hpp"
 
 #include <hdf5.h>
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -43,10 +44,10 @@ extern "C" void on_signal(int sig) {
   _exit(128 + sig);
 }
 
-struct Quiet {
-  Quiet() { H5::Exception::dontPrint(); }
-};
-const Quiet g_quiet;
+// HDF5's own error stack goes to stderr unless switched off, and (the library being built
+// thread-safe) the switch is per thread: every file operation switches it off for its thread, so
+// a tool's one-line message is all that is printed, from the main thread or a worker's.
+void quiet_hdf5() { H5::Exception::dontPrint(); }
 
 std::string h5msg(const H5::Exception& e) {
   std::string m = e.getDetailMsg();
@@ -68,7 +69,13 @@ H5::DSetCreatPropList dataset_plist(const std::vector<hsize_t>& dims) {
   if (dims.empty() || total < 512) return plist;
   std::vector<hsize_t> chunk = dims;
   if (dims.size() == 3) {
-    chunk[0] = 1;  // one frame per chunk: f["z"][k] reads one chunk
+    // One frame per chunk (f["z"][k] reads one chunk) while a frame holds at most 2^20 values
+    // (8 MiB); larger frames are split into bands of whole rows (or of columns, for rows of more
+    // than 2^20), so compression keeps working and HDF5's 4 GiB chunk limit is never reached.
+    constexpr hsize_t kMax = hsize_t(1) << 20;
+    chunk[0] = 1;
+    chunk[1] = std::max<hsize_t>(1, std::min<hsize_t>(dims[1], kMax / std::max<hsize_t>(dims[2], 1)));
+    chunk[2] = std::min<hsize_t>(dims[2], kMax);
   } else {
     // Chunks of at most ~64k elements along the first axis.
     hsize_t row = total / dims[0];
@@ -100,13 +107,24 @@ void install_interrupt_cleanup() {
 std::string check_output_path(const std::string& path) {
   const std::string dir = dirname_of(path);
   struct stat st {};
-  if (stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
-    throw OutputError(path + ": output directory '" + dir + "' does not exist");
+  if (stat(dir.c_str(), &st) != 0) throw OutputError(path + ": output directory '" + dir + "' does not exist");
+  if (!S_ISDIR(st.st_mode)) throw OutputError(path + ": '" + dir + "' is not a directory");
   if (access(dir.c_str(), W_OK) != 0) throw OutputError(path + ": output directory '" + dir + "' is not writable");
   const auto slash = path.find_last_of('/');
   const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
   if (base.empty()) throw OutputError(path + ": output path names a directory, not a file");
-  return (slash == std::string::npos ? std::string() : dir + "/") + "." + base + ".tmp-" + std::to_string(getpid());
+  if (stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) throw OutputError(path + ": is a directory");
+  const std::string tmp =
+      (slash == std::string::npos ? std::string() : dir + "/") + "." + base + ".tmp-" + std::to_string(getpid());
+  // Permission bits say little to root or on a read-only or special file system: create the
+  // temporary file once and remove it, so an unwritable output fails before any work.
+  const int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0644);
+  if (fd < 0 && errno != EEXIST) throw OutputError(path + ": cannot create a file in '" + dir + "' (" + std::strerror(errno) + ")");
+  if (fd >= 0) {
+    close(fd);
+    unlink(tmp.c_str());
+  }
+  return tmp;
 }
 
 void write_text_atomic(const std::string& path, const std::string& text) {
@@ -131,6 +149,7 @@ void write_text_atomic(const std::string& path, const std::string& text) {
 
 OutFile::OutFile(const std::string& path, const std::string& schema, int schema_version, const std::string& tool)
     : path_(path), tmp_(check_output_path(path)) {
+  quiet_hdf5();
   try {
     H5::FileCreatPropList fcpl;
     H5Pset_obj_track_times(fcpl.getId(), 0);
@@ -176,6 +195,7 @@ void OutFile::commit() {
 // InFile
 
 InFile::InFile(const std::string& path, const std::string& schema, int max_version) : path_(path) {
+  quiet_hdf5();
   struct stat st {};
   if (stat(path.c_str(), &st) != 0) throw InputError(path + ": " + std::strerror(errno));
   if (S_ISDIR(st.st_mode)) throw InputError(path + ": is a directory, not an HDF5 file");

@@ -51,7 +51,9 @@ FormationEnv::FormationEnv(std::vector<const FieldSeries*> fields, const EnvPara
                        ") have different grids; train on fields of one grid");
   const Grid& g = grid();
   if (g.rows < 2 * params.formation.h_cells + 1 || g.cols < 2 * params.formation.h_cells + 1)
-    throw ParameterError("FormationEnv: the formation does not fit the grid");
+    throw ParameterError("--h: the formation (" + std::to_string(params.formation.view_size()) +
+                         " cells wide) does not fit the " + std::to_string(fields_.front()->grid.rows) + "x" +
+                         std::to_string(fields_.front()->grid.cols) + " grid");
 }
 
 Obs FormationEnv::observe() { return make_obs(kf_, scale_); }

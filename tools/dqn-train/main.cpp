@@ -11,6 +11,7 @@
 #include "cli/tool.hpp"
 #include "common/errors.hpp"
 #include "dqn/trainer.hpp"
+#include "io/budget.hpp"
 #include "io/field_file.hpp"
 #include "io/h5.hpp"
 
@@ -19,7 +20,9 @@ using namespace adfield;
 namespace {
 
 std::atomic<bool> g_stop{false};
-extern "C" void on_interrupt(int) {
+std::atomic<int> g_signal{0};
+extern "C" void on_interrupt(int sig) {
+  g_signal = sig;
   g_stop = true;
   std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends at once
 }
@@ -71,7 +74,7 @@ int main(int argc, char** argv) {
       "Train the DQN controller: input [z_c, dz/dx, dz/dy] from the cooperative filter, 9 actions, reward\n"
       "a * sum over the view scope of z, -R_max when a robot would leave, +R_max at T_max (DESIGN \"Training\").\n"
       "Presets: 'thesis' (the source's hyper-parameters, 4M steps) and 'fast' (the default). Options after\n"
-      "--preset override single values. Ctrl-C writes a checkpoint and exits 130; --resume continues it."};
+      "--preset override single values. Ctrl-C (SIGTERM) writes a checkpoint and exits 130 (143); --resume continues it."};
   cli::init_app(app, "dqn-train");
   app.set_config("--config", "", "read options from a TOML/INI file (keys are the long option names)");
   std::vector<std::string> field_paths;
@@ -100,7 +103,7 @@ int main(int argc, char** argv) {
   over.add("--threads", &DqnConfig::threads, "learner lanes, 1 or 2 (default 2; the results do not depend on it)");
   over.add("--gemm", &DqnConfig::gemm, "onednn (default) | aten: who multiplies the learner's matrices")
       ->check(CLI::IsMember({"onednn", "aten"}));
-  over.add("--seed", &DqnConfig::seed, "seed");
+  over.add("--seed", &DqnConfig::seed, "seed (>= 0)")->check(CLI::NonNegativeNumber);
   over.add("--reward-scale", &DqnConfig::reward_scale, "rewards times this inside the learner");
   over.add("--dueling", &DqnConfig::dueling, "true | false: dueling head");
   over.add("--restarts", &DqnConfig::restarts,
@@ -132,6 +135,10 @@ int main(int argc, char** argv) {
   app.add_option("--checkpoint", ckpt_path, "checkpoint file (default: OUT-ckpt.h5)")->group("checkpoints");
   app.add_option("--resume", resume_path, "continue from a checkpoint of the same configuration")->group("checkpoints");
   app.add_flag("-q,--quiet", quiet, "no progress messages");
+  double max_memory = io::kDefaultMaxMemoryGiB;
+  app.add_option("--max-memory-gib", max_memory, "refuse a run whose fields and replay need more memory than this")
+      ->capture_default_str()
+      ->group("limits");
 
   return cli::run(app, argc, argv, [&] {
     cli::setup_logging("dqn-train", quiet);
@@ -145,6 +152,9 @@ int main(int argc, char** argv) {
     for (const auto& p : {out_path, log_path, ckpt_path}) io::check_output_path(p);
 
     std::vector<io::FieldFile> files;
+    double need = 40.0 * static_cast<double>(cfg.replay);  // replay: two observations, action, reward, done
+    for (const auto& p : field_paths) need += io::field_file_shape(p).bytes();
+    io::check_memory(need, max_memory, "training on " + std::to_string(field_paths.size()) + " field(s)");
     for (const auto& p : field_paths) files.push_back(io::read_field_file(p));
     std::vector<const FieldSeries*> fields;
     std::string names;
@@ -153,6 +163,10 @@ int main(int argc, char** argv) {
       names += (names.empty() ? "" : "\n") + f.name + " " + f.path;
     }
     keep_freed_memory();
+    for (const auto& f : files)
+      if (episode_steps > f.steps)
+        throw ParameterError("--episode-steps " + std::to_string(episode_steps) + " exceeds the " +
+                             std::to_string(f.steps) + " steps of " + f.path);
     if (episode_steps > 0) {
       env.steps = episode_steps;
       env.random_start_frame = true;
@@ -164,6 +178,7 @@ int main(int argc, char** argv) {
         throw UsageError("--obs-scale: '" + obs_scale + "' is not three positive scales like 0.1,1,1");
       for (int i = 0; i < 3; ++i) scale.scale[static_cast<size_t>(i)] = static_cast<float>(v[static_cast<size_t>(i)]);
     }
+    env.validate("options");
     Trainer trainer(cfg, env, fields, scale);
     if (!resume_path.empty()) {
       trainer.load_checkpoint(resume_path);
@@ -190,7 +205,8 @@ int main(int argc, char** argv) {
       trainer.save_checkpoint(ckpt_path);
       spdlog::warn("interrupted at step {}: checkpoint {} (continue with --resume {})", trainer.step(), ckpt_path,
                    ckpt_path);
-      return static_cast<int>(ExitCode::interrupted);
+      // 128 + the signal, as every tool: 130 for SIGINT, 143 for SIGTERM.
+      return g_signal == SIGTERM ? static_cast<int>(ExitCode::terminated) : static_cast<int>(ExitCode::interrupted);
     }
     WeightsMeta meta;
     meta.preset = cfg.preset;

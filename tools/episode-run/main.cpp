@@ -10,6 +10,7 @@
 #include "common/errors.hpp"
 #include "episode/episode.hpp"
 #include "episode/episode_file.hpp"
+#include "io/budget.hpp"
 #include "io/field_file.hpp"
 #include "io/h5.hpp"
 #include "planning/full_planner.hpp"
@@ -57,8 +58,10 @@ int main(int argc, char** argv) {
   auto* o_start = app.add_option("--start", start_text, "start centre ROW,COL in cells");
   auto* o_starts = app.add_option("--starts", starts, "number of random starts (reproducible with --seed)");
   o_start->excludes(o_starts);
-  app.add_option("--seed", seed, "seed for starts, noise and the random planner")->capture_default_str();
-  app.add_option("--steps", p.steps, "T_max (default: the field file's steps)");
+  app.add_option("--seed", seed, "seed (>= 0) for starts, noise, the random planner and destinations")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--steps", p.steps, "T_max, >= 1 (default: the field file's steps)")->check(CLI::PositiveNumber);
   app.add_option("--sigma", p.sigma, "measurement noise std")->capture_default_str()->group("sensing");
   app.add_option("--h", p.formation.h_cells, "formation half side, cells")->capture_default_str()->group("sensing");
   app.add_option("--view-scope", view_scope, "estimate (from the measurements and the filter) | oracle (true values)")
@@ -122,6 +125,13 @@ int main(int argc, char** argv) {
       ->group("output");
   app.add_option("--threads", threads, "episodes run in parallel")->capture_default_str();
   app.add_flag("-q,--quiet", quiet, "no progress messages");
+  double max_memory = io::kDefaultMaxMemoryGiB, max_output = io::kDefaultMaxOutputGiB;
+  app.add_option("--max-memory-gib", max_memory, "refuse a run that needs more memory than this")
+      ->capture_default_str()
+      ->group("limits");
+  app.add_option("--max-output-gib", max_output, "refuse a run that would write more than this (before compression)")
+      ->capture_default_str()
+      ->group("limits");
 
   return cli::run(app, argc, argv, [&] {
     cli::setup_logging("episode-run", quiet);
@@ -154,11 +164,21 @@ int main(int argc, char** argv) {
     } else {
       make_baseline_planner(planner, 0);  // rejects an unknown name before any work
     }
-    p.validate("episode-run");
-    if (planner == "dqn") fp.validate("episode-run");
+    p.validate("options");
+    if (planner == "dqn") fp.validate("options");
     if (!o_start->count() && !o_starts->count()) throw UsageError("give --start ROW,COL or --starts N");
     if (o_starts->count() && starts < 1) throw UsageError("--starts: must be >= 1");
 
+    // The field is read whole; each running episode keeps a few frames and its saved ones.
+    const io::FieldShape shape = io::field_file_shape(field_path);
+    const int t_shape = p.steps < 0 ? static_cast<int>(shape.steps) : p.steps;
+    const double saved = (p.save_every > 0 ? t_shape / p.save_every + 2.0 : 0.0) + 1.0;  // + recon_final
+    const int n_episodes = o_starts->count() ? starts : 1;
+    io::check_memory(shape.bytes() + std::min(threads, n_episodes) * (saved + 6.0) * shape.frame_bytes(), max_memory,
+                     field_path + " (" + std::to_string(shape.rows) + "x" + std::to_string(shape.cols) + ", " +
+                         std::to_string(shape.steps + 1) + " frames)");
+    io::check_output_size(out_path, n_episodes * saved * shape.frame_bytes(), max_output,
+                          std::to_string(n_episodes) + " episode files of " + fmt_num(saved) + " frames");
     const io::FieldFile field = io::read_field_file(field_path);
     if (uses_net && !weights_grid.same_as(field.grid))
       throw InputError(weights_path + ": trained on a " + std::to_string(weights_grid.rows) + "x" +

@@ -8,6 +8,7 @@
 #include "cli/tool.hpp"
 #include "common/errors.hpp"
 #include "episode/metrics.hpp"
+#include "io/budget.hpp"
 #include "io/field_file.hpp"
 #include "io/h5.hpp"
 
@@ -54,10 +55,19 @@ int main(int argc, char** argv) {
   app.add_option("--max-final-error-norm", max_final_norm, "exit 6 when the mean final e_M / sum|z| exceeds this")
       ->group("regression");
   app.add_flag("-q,--quiet", quiet, "print only the summaries");
+  double max_memory = io::kDefaultMaxMemoryGiB;
+  app.add_option("--max-memory-gib", max_memory, "refuse a --truth file that needs more memory than this")
+      ->capture_default_str()
+      ->group("limits");
 
   return cli::run(app, argc, argv, [&] {
     cli::setup_logging("recon-eval", quiet);
     if (horizon < 0) throw UsageError("--horizon: must be >= 0 (got " + std::to_string(horizon) + ")");
+    // A threshold that is NaN would switch the regression check off without a word.
+    for (const auto& [name, value] : {std::pair<const char*, double>{"--max-final-error", max_final},
+                                      {"--max-final-error-norm", max_final_norm}})
+      if (std::isnan(value) || value == INFINITY)
+        throw ParameterError(std::string(name) + ": must be a finite number (got " + fmt_num(value) + ")");
     std::vector<EpisodeSummary> eps;
     for (const auto& f : files) eps.push_back(read_episode_summary(f));
     check_same_field(eps, allow_mixed);
@@ -70,6 +80,7 @@ int main(int argc, char** argv) {
     for (int i = 0; i < argc; ++i) scores.options += (i ? " " : "") + std::string(argv[i]);
     for (const auto& e : eps) scores.ident.push_back(ident_score(e, e.v_estimator, e.theta_estimator));
     if (!truth_path.empty()) {
+      io::check_memory(io::field_file_shape(truth_path).bytes(), max_memory, truth_path);
       const io::FieldFile truth = io::read_field_file(truth_path);
       for (const auto& e : eps) scores.forecast.push_back(forecast_error(e, read_final_reconstruction(e.path), truth, horizon));
     }
