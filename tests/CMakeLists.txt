@@ -25,7 +25,8 @@ if(ADFIELD_WITH_TORCH)
   target_include_directories(test_dqn SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 endif()
 adfield_test(test_io SOURCES io/test_h5.cpp LIBS adfield::io)
-adfield_test(test_tools SOURCES tools/test_adfield_gen.cpp tools/test_episode_tools.cpp tools/test_episode_dqn.cpp tools/run.cpp
+adfield_test(test_tools SOURCES tools/test_adfield_gen.cpp tools/test_episode_tools.cpp tools/test_episode_dqn.cpp
+             tools/test_bad_inputs.cpp tools/run.cpp
              LIBS adfield::episode adfield::rl)
 add_dependencies(test_tools adfield-gen episode-run recon-eval)
 if(ADFIELD_WITH_TORCH)

@@ -35,6 +35,7 @@ void check_memory(double bytes, double limit_gib, const std::string& what) {
 
 void check_output_size(const std::string& path, double bytes, double limit_gib, const std::string& what) {
   check_limit(limit_gib, "--max-output-gib");
+  check_output_path(path);  // an output that cannot be created at all says so first
   if (bytes > limit_gib * kGiB)
     throw ParameterError(path + ": " + what + " would write up to " + gib(bytes) + ", above the limit of " +
                          gib(limit_gib * kGiB) + " (raise it with --max-output-gib)");

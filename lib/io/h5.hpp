@@ -86,7 +86,8 @@ void set_attr(H5::H5Object& obj, const std::string& name, int value);
 void set_attr(H5::H5Object& obj, const std::string& name, const std::vector<double>& value);
 
 /// Writes a dataset of doubles with the given shape and a `units` attribute. Datasets of rank 3
-/// are chunked one frame per chunk; everything larger than a few KiB is gzip-compressed.
+/// are chunked one frame per chunk (bands of rows for frames of more than 2^20 values); everything
+/// larger than a few KiB is gzip-compressed.
 H5::DataSet write_doubles(H5::Group& g, const std::string& name, const double* data, const std::vector<hsize_t>& dims,
                           const std::string& units);
 /// The same in single precision (network parameters, replay buffers).

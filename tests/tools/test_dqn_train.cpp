@@ -99,3 +99,60 @@ TEST_CASE("dqn-train and episode-run reject bad input with one line and no outpu
   const RunResult nodir = run_tool("dqn-train", "-f " + f1 + kTiny + " -o " + d + "/no/dir/w.h5");
   CHECK(nodir.status == 5);
 }
+
+TEST_CASE("dqn-train: the bad-input corpus", "[tools][dqn]") {
+  const std::string d = fresh_dir("dqn_corpus");
+  const std::string f1 = field("field-1"), f2 = field("field-2");
+  std::ofstream(d + "/unknown.toml") << "lrr = 0.1\n";
+  std::ofstream(d + "/empty.h5").flush();
+  // A checkpoint made on field-1, to be resumed on field-2 (same grid, same options).
+  REQUIRE(run_tool("dqn-train", "-f " + f1 + kTiny + " --checkpoint-every 1000 -o " + d + "/w.h5").status == 0);
+  REQUIRE(file_exists(d + "/w-ckpt.h5"));
+  const BadInput cases[] = {
+      {"dqn-train", "-f " + d + "/none.h5" + kTiny, 3, "none.h5"},
+      {"dqn-train", "-f " + d + "/empty.h5" + kTiny, 3, "empty.h5"},
+      {"dqn-train", "-f " + f1 + kTiny + " --threads 3", 4, "--threads must be 1 or 2"},
+      {"dqn-train", "-f " + f1 + kTiny + " --episode-steps 1000", 4, "--episode-steps 1000 exceeds the 60 steps"},
+      {"dqn-train", "-f " + f1 + kTiny + " --seed -1", 2, "--seed"},
+      {"dqn-train", "-f " + f1 + kTiny + " --lr nan", 4, "--lr"},
+      {"dqn-train", "-f " + f1 + kTiny + " --sigma -1", 4, "options: sigma"},
+      {"dqn-train", "-f " + f1 + kTiny + " --config " + d + "/unknown.toml", 3, "unknown key 'lrr'"},
+      {"dqn-train", "-f " + f1 + kTiny + " --config " + d + "/none.toml", 3, "none.toml"},
+      {"dqn-train", "-f " + f2 + kTiny + " --resume " + d + "/w-ckpt.h5", 3, "other fields"},
+      {"dqn-train", "-f " + f1 + kTiny + " --max-memory-gib 0.00001", 4, "--max-memory-gib"},
+  };
+  for (const BadInput& c : cases) check_rejected(c, d + "/out.h5");
+  // An unwritable log is found before training, not after it.
+  const RunResult log = run_tool("dqn-train", "-f " + f1 + kTiny + " --log /proc/adfield-log.h5 -o " + d + "/w2.h5");
+  CHECK(log.status == 5);
+  CHECK(log.stderr_text.find("/proc/adfield-log.h5") != std::string::npos);
+  CHECK_FALSE(file_exists(d + "/w2.h5"));
+}
+
+TEST_CASE("dqn-train exits 143 on SIGTERM, as every tool", "[tools][dqn]") {
+  const std::string d = fresh_dir("dqn_term");
+  const std::string f1 = field("field-1");
+  // The shell waits for dqn-train and records its exit status; dqn-train's own pid goes to pid.
+  const std::string cmd = "sh -c '" + std::string(ADFIELD_BIN_DIR) + "/dqn-train -f " + f1 +
+                          " --steps 300000 --restarts 1 --hidden 16,16 -o " + d + "/w.h5 2>" + d + "/err & echo $! > " +
+                          d + "/pid; wait $!; echo $? > " + d + "/status' &";
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  const auto started = [&] {
+    std::ifstream err(d + "/err");
+    return std::string(std::istreambuf_iterator<char>(err), {}).find("preset") != std::string::npos;
+  };
+  for (int i = 0; i < 300 && !started(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  REQUIRE(started());
+  std::ifstream pidf(d + "/pid");
+  int pid = 0;
+  pidf >> pid;
+  REQUIRE(pid > 0);
+  kill(pid, SIGTERM);
+  for (int i = 0; i < 100 && !file_exists(d + "/status"); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  std::ifstream st(d + "/status");
+  int status = -1;
+  st >> status;
+  CHECK(status == 143);
+  CHECK(file_exists(d + "/w-ckpt.h5"));
+  CHECK_FALSE(file_exists(d + "/w.h5"));
+}
