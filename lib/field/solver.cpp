@@ -39,10 +39,10 @@ Solver::Solver(const Grid& grid, const FieldParams& params, double ts, int max_s
   const double dt_max = kSafety * stable_dt(grid, params);
   const double n = std::ceil(ts / dt_max);
   if (!(n <= max_substeps))
-    throw ParameterError("Solver: theta=" + fmt_num(params.theta) + ", |v|=" + fmt_num(params.v.norm()) +
-                         ", dx=" + fmt_num(grid.dx) + " would need " + fmt_num(n) +
-                         " sub-steps per step of ts=" + fmt_num(ts) + " (limit " + std::to_string(max_substeps) +
-                         ")");
+    throw ParameterError("theta, v, dx, ts: theta=" + fmt_num(params.theta) + ", |v|=" + fmt_num(params.v.norm()) +
+                         ", dx=" + fmt_num(grid.dx) + " would need " + fmt_num(n) + " sub-steps per step of ts=" +
+                         fmt_num(ts) + " (limit " + std::to_string(max_substeps) +
+                         "): lower theta, |v| or ts, or use coarser cells");
   substeps_ = std::max(1, static_cast<int>(n));
   dt_ = ts / substeps_;
 
