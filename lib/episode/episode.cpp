@@ -62,19 +62,20 @@ namespace {
 
 /// The estimates of one refresh: the window estimators over the planner's window.
 void identify_window(const Track& track, int k0, int k, const FieldSeries& field, const EpisodeParams& p,
-                     const std::vector<WindowEstimate>& so_far, std::vector<WindowEstimate>& out) {
+                     std::vector<WindowEstimate>& estimates) {
   const double ts = field.ts, dx = field.grid.dx;
-  out.push_back(estimate_eq21(track, k0, k, ts, p.estimators));
-  const WindowEstimate peak = estimate_peak(track, k0, k, ts, p.estimators);
-  out.push_back(peak);
-  // The search starts from the peak estimate when it passed its gate, and from the last accepted
-  // spacetime estimate (a neutral start is always tried too).
   double guess_theta = NAN;
   Vec2 guess_v = Vec2::Constant(NAN);
-  for (const auto& e : so_far)
+  for (const auto& e : estimates)
     if (e.method == Method::spacetime && e.accepted) guess_theta = e.theta, guess_v = e.v;
+  estimates.push_back(estimate_eq21(track, k0, k, ts, p.estimators));
+  const WindowEstimate peak = estimate_peak(track, k0, k, ts, p.estimators);
+  estimates.push_back(peak);
+  // The spacetime search starts from the peak estimate when it passed its gate, else from the
+  // last accepted spacetime estimate, else from a neutral point (estimate_spacetime).
   if (peak.accepted && peak.has_theta()) guess_theta = peak.theta, guess_v = peak.v;
-  out.push_back(estimate_spacetime(track, k0, k, ts, p.formation, dx, p.sigma, p.estimators, guess_theta, guess_v));
+  estimates.push_back(
+      estimate_spacetime(track, k0, k, ts, p.formation, dx, p.sigma, p.estimators, guess_theta, guess_v));
 }
 
 /// The RLS estimators at a refresh, as rows of the same table (gated on samples and bounds).
@@ -162,7 +163,7 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
     // the schedule for planners without one).
     t0 = Clock::now();
     const int k0 = planner.identify_window(k, p.schedule);
-    if (k0 >= 0 && k0 < k) identify_window(track, k0, k, field, p, rec.estimates, rec.estimates);
+    if (k0 >= 0 && k0 < k) identify_window(track, k0, k, field, p, rec.estimates);
     bool rerun = false;
     if (rec.estimates.size() > before) {
       const Combined cv = combine_final(rec.estimates, p.v_estimator), ct = combine_final(rec.estimates, p.theta_estimator);
