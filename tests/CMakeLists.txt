@@ -1,9 +1,14 @@
 include(Catch)
 
+# Catch2's main is compiled once for every test executable (it is the slowest file to build,
+# the more so under the sanitizers).
+add_library(adfield_catch_main OBJECT main.cpp)
+target_link_libraries(adfield_catch_main PRIVATE Catch2::Catch2 adfield::options)
+
 # One executable per module, mirroring lib/; tags per module, [slow] on anything over a second.
 function(adfield_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
-  add_executable(${name} main.cpp ${T_SOURCES})
+  add_executable(${name} $<TARGET_OBJECTS:adfield_catch_main> ${T_SOURCES})
   target_link_libraries(${name} PRIVATE Catch2::Catch2 ${T_LIBS})
   target_compile_definitions(${name} PRIVATE ADFIELD_BIN_DIR="$<TARGET_FILE_DIR:adfield-gen>"
                                                ADFIELD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
