@@ -18,6 +18,7 @@ inline void check_rejected(const BadInput& c, const std::string& out) {
   INFO(c.tool << " " << c.args << " -> " << r.stderr_text);
   CHECK(r.status == c.status);
   CHECK(r.stderr_text.rfind(c.tool + ": ", 0) == 0);
+  CHECK(r.stderr_text.rfind(c.tool + ": " + c.tool + ": ", 0) != 0);  // the tool's name once
   CHECK(r.stderr_text.find(c.says) != std::string::npos);
   CHECK(std::count(r.stderr_text.begin(), r.stderr_text.end(), '\n') == 1);
   CHECK_FALSE(file_exists(out));

@@ -120,6 +120,7 @@ TEST_CASE("dqn-train: the bad-input corpus", "[tools][dqn]") {
       {"dqn-train", "-f " + f1 + kTiny + " --config " + d + "/none.toml", 3, "none.toml"},
       {"dqn-train", "-f " + f2 + kTiny + " --resume " + d + "/w-ckpt.h5", 3, "other fields"},
       {"dqn-train", "-f " + f1 + kTiny + " --max-memory-gib 0.00001", 4, "--max-memory-gib"},
+      {"dqn-train", "-f " + f1 + kTiny + " --replay 100000000 --max-output-gib 1", 4, "--max-output-gib"},
   };
   for (const BadInput& c : cases) check_rejected(c, d + "/out.h5");
   // An unwritable log is found before training, not after it.
