@@ -66,6 +66,17 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) 
   }
 }
 
+void add_limit_options(CLI::App& app, Limits& limits, const std::string& memory, const std::string& output) {
+  app.add_option("--max-memory-gib", limits.max_memory_gib, "refuse a run whose " + memory + " need more memory than this")
+      ->capture_default_str()
+      ->group("limits");
+  if (output.empty()) return;
+  app.add_option("--max-output-gib", limits.max_output_gib,
+                 "refuse a run that would write more than this to " + output + " (before compression)")
+      ->capture_default_str()
+      ->group("limits");
+}
+
 std::vector<double> parse_numbers(const std::string& option, const std::string& text, const std::string& expected) {
   std::vector<double> v;
   std::stringstream s(text);

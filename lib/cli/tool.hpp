@@ -18,6 +18,15 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
 /// Routes spdlog to stderr with the pattern "tool: message"; quiet raises the level to warn.
 void setup_logging(const std::string& tool, bool quiet);
 
+/// What a run may take before it is refused (io/budget.hpp; docs/cli.md "Limits").
+struct Limits {
+  double max_memory_gib = 8.0;
+  double max_output_gib = 8.0;
+};
+/// Adds --max-memory-gib (what: what the memory holds) and, when output is non-empty,
+/// --max-output-gib (output: what is written), in the option group "limits".
+void add_limit_options(CLI::App& app, Limits& limits, const std::string& memory, const std::string& output);
+
 /// Parses comma-separated numbers "A,B,..."; throws UsageError "<option>: '<text>' is not
 /// <expected>" on anything else.
 std::vector<double> parse_numbers(const std::string& option, const std::string& text, const std::string& expected);

@@ -5,11 +5,6 @@
 
 namespace adfield::io {
 
-/// Default limits, GiB; every tool that reads or writes frames has --max-memory-gib and
-/// --max-output-gib to raise them on purpose.
-inline constexpr double kDefaultMaxMemoryGiB = 8.0;
-inline constexpr double kDefaultMaxOutputGiB = 8.0;
-
 /// Throws ParameterError "<what>: needs N GiB of memory, above the limit of L GiB (raise it with
 /// --max-memory-gib)" when bytes exceed limit_gib (what names the file or options responsible),
 /// and ParameterError for a limit that is not a finite positive number.

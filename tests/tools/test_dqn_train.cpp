@@ -20,6 +20,17 @@ std::string field(const std::string& name, const std::string& extra = "") {
   return path;
 }
 const std::string kTiny = " --steps 3000 --restarts 1 --hidden 16,16 --seed 3 -q";
+
+// Waits (up to 6 s) for dqn-train's "preset" line on stderr, which follows the installation of
+// its signal handlers.
+bool wait_for_start(const std::string& err_path) {
+  const auto started = [&] {
+    std::ifstream err(err_path);
+    return std::string(std::istreambuf_iterator<char>(err), {}).find("preset") != std::string::npos;
+  };
+  for (int i = 0; i < 300 && !started(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  return started();
+}
 }  // namespace
 
 TEST_CASE("dqn-train writes weights episode-run can use, reproducibly", "[tools][dqn]") {
@@ -50,12 +61,7 @@ TEST_CASE("dqn-train stops on Ctrl-C with a checkpoint and resumes it", "[tools]
   const std::string cmd = std::string(ADFIELD_BIN_DIR) + "/dqn-train -f " + f1 +
                           " --steps 300000 --restarts 1 --hidden 16,16 -o " + d + "/w.h5 2>" + d + "/err & echo $! > " + d + "/pid";
   REQUIRE(std::system(cmd.c_str()) == 0);
-  const auto started = [&] {
-    std::ifstream err(d + "/err");
-    return std::string(std::istreambuf_iterator<char>(err), {}).find("preset") != std::string::npos;
-  };
-  for (int i = 0; i < 300 && !started(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  REQUIRE(started());
+  REQUIRE(wait_for_start(d + "/err"));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   std::ifstream pidf(d + "/pid");
   int pid = 0;
@@ -138,12 +144,7 @@ TEST_CASE("dqn-train exits 143 on SIGTERM, as every tool", "[tools][dqn]") {
                           " --steps 300000 --restarts 1 --hidden 16,16 -o " + d + "/w.h5 2>" + d + "/err & echo $! > " +
                           d + "/pid; wait $!; echo $? > " + d + "/status' &";
   REQUIRE(std::system(cmd.c_str()) == 0);
-  const auto started = [&] {
-    std::ifstream err(d + "/err");
-    return std::string(std::istreambuf_iterator<char>(err), {}).find("preset") != std::string::npos;
-  };
-  for (int i = 0; i < 300 && !started(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  REQUIRE(started());
+  REQUIRE(wait_for_start(d + "/err"));
   std::ifstream pidf(d + "/pid");
   int pid = 0;
   pidf >> pid;

@@ -43,13 +43,8 @@ int main(int argc, char** argv) {
   app.add_option("-c,--config", config_path, "field config (TOML: name, [grid], [time], [physics], [[blob]], [initial])");
   app.add_option("-o,--out", out_path, "output field file (.h5)")->required();
   app.add_flag("-q,--quiet", quiet, "no progress messages");
-  double max_memory = io::kDefaultMaxMemoryGiB, max_output = io::kDefaultMaxOutputGiB;
-  app.add_option("--max-memory-gib", max_memory, "refuse a run that needs more memory than this")
-      ->capture_default_str()
-      ->group("limits");
-  app.add_option("--max-output-gib", max_output, "refuse a run that would write more than this (before compression)")
-      ->capture_default_str()
-      ->group("limits");
+  cli::Limits limits;
+  cli::add_limit_options(app, limits, "solver frames", "the field file");
   auto* o_name = app.add_option("--name", over.name, "field name stored in the file")->group("general");
   auto* o_rows = app.add_option("--rows", over.grid.rows, "[grid] rows (cells)")->group("grid");
   auto* o_cols = app.add_option("--cols", over.grid.cols, "[grid] cols (cells)")->group("grid");
@@ -89,8 +84,8 @@ int main(int argc, char** argv) {
     // every frame (an upper bound: compression usually shrinks it).
     const double frame = 8.0 * cfg.grid.rows * static_cast<double>(cfg.grid.cols);
     const std::string grid = std::to_string(cfg.grid.rows) + "x" + std::to_string(cfg.grid.cols);
-    io::check_memory(6.0 * frame, max_memory, "--rows, --cols: a " + grid + " grid");
-    io::check_output_size(out_path, frame * (cfg.steps + 1.0), max_output,
+    io::check_memory(6.0 * frame, limits.max_memory_gib, "--rows, --cols: a " + grid + " grid");
+    io::check_output_size(out_path, frame * (cfg.steps + 1.0), limits.max_output_gib,
                           std::to_string(cfg.steps + 1) + " frames of " + grid + " (--steps, --rows, --cols)");
 
     Frame z0;

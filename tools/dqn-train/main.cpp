@@ -135,13 +135,8 @@ int main(int argc, char** argv) {
   app.add_option("--checkpoint", ckpt_path, "checkpoint file (default: OUT-ckpt.h5)")->group("checkpoints");
   app.add_option("--resume", resume_path, "continue from a checkpoint of the same configuration")->group("checkpoints");
   app.add_flag("-q,--quiet", quiet, "no progress messages");
-  double max_memory = io::kDefaultMaxMemoryGiB, max_output = io::kDefaultMaxOutputGiB;
-  app.add_option("--max-memory-gib", max_memory, "refuse a run whose fields and replay need more memory than this")
-      ->capture_default_str()
-      ->group("limits");
-  app.add_option("--max-output-gib", max_output, "refuse a run whose checkpoint (the replay buffer) would be larger")
-      ->capture_default_str()
-      ->group("limits");
+  cli::Limits limits;
+  cli::add_limit_options(app, limits, "fields and replay buffer", "the checkpoint (the replay buffer)");
 
   return cli::run(app, argc, argv, [&] {
     cli::setup_logging("dqn-train", quiet);
@@ -157,7 +152,7 @@ int main(int argc, char** argv) {
     std::vector<io::FieldFile> files;
     double need = 40.0 * static_cast<double>(cfg.replay);  // replay: two observations, action, reward, done
     for (const auto& p : field_paths) need += io::field_file_shape(p).bytes();
-    io::check_memory(need, max_memory, "training on " + std::to_string(field_paths.size()) + " field(s)");
+    io::check_memory(need, limits.max_memory_gib, "training on " + std::to_string(field_paths.size()) + " field(s)");
     // The checkpoint holds the replay buffer (~36 bytes a transition) and five parameter copies.
     double params = 0;
     for (size_t i = 0, in = 3; i <= cfg.hidden.size(); ++i) {
@@ -165,7 +160,7 @@ int main(int argc, char** argv) {
       params += static_cast<double>(in * out + out);
       in = out;
     }
-    io::check_output_size(ckpt_path, 36.0 * static_cast<double>(cfg.replay) + 20.0 * params, max_output,
+    io::check_output_size(ckpt_path, 36.0 * static_cast<double>(cfg.replay) + 20.0 * params, limits.max_output_gib,
                           "a checkpoint of --replay " + std::to_string(cfg.replay));
     for (const auto& p : field_paths) files.push_back(io::read_field_file(p));
     std::vector<const FieldSeries*> fields;

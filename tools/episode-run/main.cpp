@@ -125,13 +125,8 @@ int main(int argc, char** argv) {
       ->group("output");
   app.add_option("--threads", threads, "episodes run in parallel")->capture_default_str();
   app.add_flag("-q,--quiet", quiet, "no progress messages");
-  double max_memory = io::kDefaultMaxMemoryGiB, max_output = io::kDefaultMaxOutputGiB;
-  app.add_option("--max-memory-gib", max_memory, "refuse a run that needs more memory than this")
-      ->capture_default_str()
-      ->group("limits");
-  app.add_option("--max-output-gib", max_output, "refuse a run that would write more than this (before compression)")
-      ->capture_default_str()
-      ->group("limits");
+  cli::Limits limits;
+  cli::add_limit_options(app, limits, "field and reconstruction frames", "the episode files");
 
   return cli::run(app, argc, argv, [&] {
     cli::setup_logging("episode-run", quiet);
@@ -174,10 +169,10 @@ int main(int argc, char** argv) {
     const int t_shape = p.steps < 0 ? static_cast<int>(shape.steps) : p.steps;
     const double saved = (p.save_every > 0 ? t_shape / p.save_every + 2.0 : 0.0) + 1.0;  // + recon_final
     const int n_episodes = o_starts->count() ? starts : 1;
-    io::check_memory(shape.bytes() + std::min(threads, n_episodes) * (saved + 6.0) * shape.frame_bytes(), max_memory,
+    io::check_memory(shape.bytes() + std::min(threads, n_episodes) * (saved + 6.0) * shape.frame_bytes(), limits.max_memory_gib,
                      field_path + " (" + std::to_string(shape.rows) + "x" + std::to_string(shape.cols) + ", " +
                          std::to_string(shape.steps + 1) + " frames)");
-    io::check_output_size(out_path, n_episodes * saved * shape.frame_bytes(), max_output,
+    io::check_output_size(out_path, n_episodes * saved * shape.frame_bytes(), limits.max_output_gib,
                           std::to_string(n_episodes) + " episode files of " + fmt_num(saved) + " frames");
     const io::FieldFile field = io::read_field_file(field_path);
     if (uses_net && !weights_grid.same_as(field.grid))

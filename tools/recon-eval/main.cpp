@@ -55,10 +55,8 @@ int main(int argc, char** argv) {
   app.add_option("--max-final-error-norm", max_final_norm, "exit 6 when the mean final e_M / sum|z| exceeds this")
       ->group("regression");
   app.add_flag("-q,--quiet", quiet, "print only the summaries");
-  double max_memory = io::kDefaultMaxMemoryGiB;
-  app.add_option("--max-memory-gib", max_memory, "refuse a --truth file that needs more memory than this")
-      ->capture_default_str()
-      ->group("limits");
+  cli::Limits limits;
+  cli::add_limit_options(app, limits, "--truth frames", "");
 
   return cli::run(app, argc, argv, [&] {
     cli::setup_logging("recon-eval", quiet);
@@ -80,7 +78,7 @@ int main(int argc, char** argv) {
     for (int i = 0; i < argc; ++i) scores.options += (i ? " " : "") + std::string(argv[i]);
     for (const auto& e : eps) scores.ident.push_back(ident_score(e, e.v_estimator, e.theta_estimator));
     if (!truth_path.empty()) {
-      io::check_memory(io::field_file_shape(truth_path).bytes(), max_memory, truth_path);
+      io::check_memory(io::field_file_shape(truth_path).bytes(), limits.max_memory_gib, truth_path);
       const io::FieldFile truth = io::read_field_file(truth_path);
       for (const auto& e : eps) scores.forecast.push_back(forecast_error(e, read_final_reconstruction(e.path), truth, horizon));
     }
