@@ -60,6 +60,13 @@ bool within_bounds(WindowEstimate& e, const EstimatorParams& p) {
   return true;
 }
 
+bool v_std_ok(WindowEstimate& e, const EstimatorParams& p) {
+  const double limit = std::max(p.max_v_std, p.max_v_std_rel * e.v.norm());
+  if (e.v_std <= limit) return true;
+  e.reason = "standard error of v " + fmt_num(e.v_std) + " above " + fmt_num(limit);
+  return false;
+}
+
 const char* method_name(Method m) { return kMethodNames[static_cast<int>(m)]; }
 
 Method parse_method(const std::string& option, const std::string& name) {
@@ -88,6 +95,7 @@ void EstimatorParams::validate(const char* where) const {
   if (theta_max <= theta_min) throw ParameterError(w + ": theta_max must exceed theta_min");
   require_finite_positive(where, "v_max", v_max);
   require_finite_positive(where, "max_v_std", max_v_std);
+  require_finite_nonnegative(where, "max_v_std_rel", max_v_std_rel);
   require_finite_positive(where, "max_residual", max_residual);
   require_finite_nonnegative(where, "residual_floor", residual_floor);
   require_finite_nonnegative(where, "peak_min_curvature", peak_min_curvature);
@@ -155,9 +163,7 @@ WindowEstimate estimate_peak(const Track& t, int k0, int k1, double ts, const Es
   // integral of L over time is a line of slope theta.
   const Line lt = fit_line(cum_l, zp);
   if (cum_l.back() - cum_l.front() < -1e-9) e.theta = lt.slope;
-  if (!(e.v_std <= p.max_v_std))
-    e.reason = "standard error of v " + fmt_num(e.v_std) + " above " + fmt_num(p.max_v_std);
-  else if (within_bounds(e, p))
+  if (v_std_ok(e, p) && within_bounds(e, p))
     e.accepted = true;
   return e;
 }

@@ -38,7 +38,8 @@ struct EstimatorParams {
   double theta_min = 0.02;          ///< bounds of an accepted theta, length^2 / time
   double theta_max = 20.0;
   double v_max = 5.0;               ///< bound of an accepted |v|, length / time
-  double max_v_std = 0.05;          ///< peak, spacetime: standard error of each v component
+  double max_v_std = 0.05;          ///< peak, spacetime: standard error of each v component at most this,
+  double max_v_std_rel = 0.2;       ///< ... or at most this fraction of |v_hat| (noisier sensors, faster plumes)
   double max_residual = 3.0;        ///< spacetime: rms residual at most this times sigma
   double residual_floor = 0.05;     ///< spacetime: ... and at least this (model error at sigma ~ 0)
   double peak_min_curvature = 0.02; ///< peak: smallest eigenvalue of -H, concentration / length^2
@@ -75,6 +76,8 @@ WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, con
 /// The bounds every method shares (|v| <= v_max, theta in [theta_min, theta_max] where given):
 /// false with e.reason set when one fails.
 bool within_bounds(WindowEstimate& e, const EstimatorParams& p);
+/// The standard-error gate: v_std within max(max_v_std, max_v_std_rel |v|); false with the reason set.
+bool v_std_ok(WindowEstimate& e, const EstimatorParams& p);
 /// Throws ParameterError unless 0 <= k0 < k1 < t.size().
 void check_window(const Track& t, int k0, int k1, const char* where);
 

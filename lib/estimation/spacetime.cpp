@@ -250,9 +250,7 @@ WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, con
   const double max_res = std::max(p.max_residual * sigma, p.residual_floor);
   if (!(e.residual <= max_res))
     e.reason = "rms residual " + fmt_num(e.residual) + " above " + fmt_num(max_res);
-  else if (!(e.v_std <= p.max_v_std))
-    e.reason = "standard error of v " + fmt_num(e.v_std) + " above " + fmt_num(p.max_v_std);
-  else if (within_bounds(e, p))
+  else if (v_std_ok(e, p) && within_bounds(e, p))
     e.accepted = true;
   return e;
 }

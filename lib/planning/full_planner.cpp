@@ -9,6 +9,8 @@ namespace adfield {
 void FullPlannerParams::validate(const char* where) const {
   detector.validate(where);
   destination.validate(where);
+  if (identify_phases < 0)
+    throw ParameterError(std::string(where) + ": identification phases must be >= 0 (got " + std::to_string(identify_phases) + ")");
   if (identify_steps < 1)
     throw ParameterError(std::string(where) + ": identification steps M must be >= 1 (got " + std::to_string(identify_steps) + ")");
 }
@@ -30,9 +32,14 @@ int FullPlanner::identify_window(int k, const IdentifySchedule& s) {
 
 int FullPlanner::control(const PlannerInput& in) {
   if (detector_.add(in.filter.value(), in.filter.gradient()) && mode_ == Mode::control) {
-    mode_ = Mode::identify;
-    detected_at_ = in.k;
     log_.detections.push_back(in.k);
+    if (p_.identify_phases == 0 || phases_ < p_.identify_phases) {
+      mode_ = Mode::identify;
+      detected_at_ = in.k;
+      ++phases_;
+    } else {
+      choose_next_ = true;  // identified already: on to the next destination
+    }
   } else if (mode_ == Mode::control && detector_.lost()) {
     choose_next_ = true;  // nothing in view to climb: search elsewhere from the next step
   }

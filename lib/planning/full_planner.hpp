@@ -20,6 +20,10 @@ struct FullPlannerParams {
   DetectorParams detector;
   DestinationParams destination;
   int identify_steps = 50;  ///< M: controller steps after a detection before identifying
+  /// How many detections start an identification phase; later ones go straight to a new
+  /// destination (more of the episode spent exploring). 0: every detection, as the source does;
+  /// the default 2 keeps two windows to take the median of (measured: docs/estimation.md).
+  int identify_phases = 2;
 
   void validate(const char* where) const;
 };
@@ -44,6 +48,7 @@ class FullPlanner : public Planner {
   std::unique_ptr<VisitedMap> visited_;
   Mode mode_ = Mode::control;
   int detected_at_ = -1;
+  int phases_ = 0;
   bool choose_next_ = false;
   Cell destination_;
   PlannerLog log_;

@@ -126,3 +126,36 @@ TEST_CASE("the full planner cycles control, identification and transit", "[plann
   CHECK(plain.identify_window(75, s) == 16);  // every 25 steps, the last 60
   CHECK(plain.identify_window(76, s) == -1);
 }
+
+TEST_CASE("after its identification phases the full planner goes straight to new destinations", "[planning]") {
+  const Grid g{100, 100, 0.8};
+  const FormationParams f{5};
+  FilterParams fp;
+  CooperativeKF kf(fp, f, g.dx);
+  kf.init({20.0, 20.0, 20.0, 20.0});  // a peak everywhere: the detector fires after every W states
+  for (int phases : {0, 1, 2}) {
+    FullPlannerParams p;
+    p.detector = DetectorParams{10, 13.0, 0.3};
+    p.identify_steps = 20;
+    p.identify_phases = phases;
+    FullPlanner planner(std::make_unique<ClimbTo>(Cell{50, 50}), p, 7, "full");
+    Cell c{50, 50};
+    int windows = 0, identify_steps = 0;
+    for (int k = 0; k < 400; ++k) {
+      windows += planner.identify_window(k, IdentifySchedule{}) >= 0;
+      const int a = planner.act(PlannerInput{k, c, kf, g, f});
+      identify_steps += planner.mode() == Mode::identify;
+      const Cell d = action_delta(a);
+      c = Cell{c.row + d.row, c.col + d.col};
+    }
+    const size_t detections = planner.log()->detections.size();
+    INFO("phases " << phases << ": " << detections << " detections, " << windows << " windows");
+    REQUIRE(detections >= 3);
+    if (phases == 0) CHECK(windows >= static_cast<int>(detections) - 1);  // every detection (the last may be cut off)
+    else CHECK(windows == phases);
+    CHECK(identify_steps >= 20 * windows);
+  }
+  FullPlannerParams bad;
+  bad.identify_phases = -1;
+  CHECK_THROWS_AS(bad.validate("test"), ParameterError);
+}

@@ -82,7 +82,9 @@ int main(int argc, char** argv) {
       ->capture_default_str()->group("estimation");
   app.add_option("--gate-min-samples", p.estimators.min_samples, "gate: usable steps in a window")
       ->capture_default_str()->group("estimation");
-  app.add_option("--gate-max-v-std", p.estimators.max_v_std, "gate: standard error of v (peak, spacetime)")
+  app.add_option("--gate-max-v-std", p.estimators.max_v_std, "gate: standard error of v (peak, spacetime) at most this")
+      ->capture_default_str()->group("estimation");
+  app.add_option("--gate-max-v-std-rel", p.estimators.max_v_std_rel, "... or at most this fraction of |v_hat|")
       ->capture_default_str()->group("estimation");
   app.add_option("--gate-max-residual", p.estimators.max_residual, "gate: spacetime rms residual, in units of sigma")
       ->capture_default_str()->group("estimation");
@@ -110,6 +112,10 @@ int main(int argc, char** argv) {
                  "dqn: when the mean z over W states stays below this, search elsewhere (a destination)")
       ->capture_default_str()->group("dqn planner");
   app.add_option("--identify-steps", fp.identify_steps, "dqn: M, DQN steps after a detection before identifying")
+      ->capture_default_str()->group("dqn planner");
+  app.add_option("--identify-phases", fp.identify_phases,
+                 "dqn: detections that start an identification phase; later ones go to a new destination (0: all, "
+                 "as the source)")
       ->capture_default_str()->group("dqn planner");
   app.add_option("--destination-distance", fp.destination.distance_cells, "dqn: d, candidates' distance, cells")
       ->capture_default_str()->group("dqn planner");
