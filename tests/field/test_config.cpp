@@ -1,6 +1,7 @@
 #include <catch2/catch.hpp>
 #include <cstdio>
 #include <fstream>
+#include <unistd.h>
 #include <string>
 
 #include "common/errors.hpp"
@@ -10,8 +11,10 @@ using namespace adfield;
 
 namespace {
 std::string write_tmp(const std::string& text) {
+  // ctest runs test cases in parallel processes: the pid keeps their files apart.
   static int n = 0;
-  const std::string path = "/tmp/adfield_test_config_" + std::to_string(n++) + ".toml";
+  const std::string path =
+      "/tmp/adfield_test_config_" + std::to_string(getpid()) + "_" + std::to_string(n++) + ".toml";
   std::ofstream(path) << text;
   return path;
 }
