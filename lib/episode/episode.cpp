@@ -121,7 +121,6 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
   fp.sigma = p.sigma;  // the filter floors R for sigma = 0
   CooperativeKF kf(fp, p.formation, g.dx);
   Reconstruction recon(g, field.ts, p.formation);
-  MeasurementHistory history;
   Track track;
   Estimates est;
   est.theta_source = est.theta_joint = p.identifier.theta0;
@@ -147,14 +146,12 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
       kf.predict(delta, field.ts, theta_used, v_used);
       kf.update(meas);
     }
-    history.measurements.push_back(meas);
-    history.delta.push_back(delta);
-    track.push(Vec2(centre.row, centre.col) * g.dx, meas, FilterSnapshot{kf.value(), kf.gradient(), kf.hessian()});
+    track.push(Vec2(centre.row, centre.col) * g.dx, delta, meas, FilterSnapshot{kf.value(), kf.gradient(), kf.hessian()});
     // The RLS estimators are refreshed every refine_every steps from the whole history
     // (fixed-point passes over the filter, identifier.hpp).
     const size_t before = rec.estimates.size();
     if (k > p.identifier.warmup && (k % p.refine_every == 0 || k == T)) {
-      est = identify_history(history, fp, p.formation, g.dx, field.ts, p.identifier, theta_used, v_used,
+      est = identify_history(track, fp, p.formation, g.dx, field.ts, p.identifier, theta_used, v_used,
                              p.identify_after, rls_joint);
       rls_rows(est, k, p, rec.estimates);
     }

@@ -17,6 +17,7 @@
 
 #include "estimation/kalman.hpp"
 #include "estimation/rls.hpp"
+#include "estimation/track.hpp"
 #include "field/types.hpp"
 
 namespace adfield {
@@ -33,12 +34,6 @@ struct IdentifierParams {
   void validate(const char* where) const;
 };
 
-struct FilterSnapshot {
-  double z = 0.0;                                  ///< z_c from the filter
-  Vec2 g = Vec2::Zero();                           ///< gradient
-  Eigen::Matrix2d hess = Eigen::Matrix2d::Zero();  ///< Hessian
-  double L() const { return hess.trace(); }
-};
 
 class Identifier {
  public:
@@ -60,12 +55,6 @@ class Identifier {
   int seen_ = 0;
 };
 
-/// What the formation recorded: measurements at each step and the centre's move into it.
-struct MeasurementHistory {
-  std::vector<std::array<double, 4>> measurements;
-  std::vector<Vec2> delta;  ///< delta[k] moved the centre from step k-1 to k (delta[0] = 0)
-};
-
 struct Estimates {
   double theta_source = 0.0;
   double theta_joint = 0.0;
@@ -73,11 +62,11 @@ struct Estimates {
   int samples = 0;
 };
 
-/// Re-runs the filter over the history with the assumed (theta, v) and identifies; repeats
+/// Re-runs the filter over the track (its measurements and moves) with the assumed (theta, v) and identifies; repeats
 /// params.passes times, each pass assuming the previous pass's estimates: with joint, the joint
 /// theta and v (v only once min_samples_for_v samples back it; before that v = 0); otherwise the
 /// source's theta and v_assumed unchanged (the source identifies v separately).
-Estimates identify_history(const MeasurementHistory& h, const FilterParams& filter, const FormationParams& formation,
+Estimates identify_history(const Track& h, const FilterParams& filter, const FormationParams& formation,
                            double dx, double ts, const IdentifierParams& params, double theta_assumed,
                            const Vec2& v_assumed, int min_samples_for_v, bool joint = true);
 

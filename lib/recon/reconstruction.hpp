@@ -2,7 +2,8 @@
 // Field reconstruction from the formation's view-scope estimates (DESIGN "The planner" item 6):
 // z_hat(., 0) = 0; each step propagate z_hat with the current (theta_hat, v_hat) by lib/field's
 // solver, then overwrite the view scope Gamma(k) with its estimate. rerun() replays the whole
-// history from k = 0 with new parameters (done once, when v_hat is first identified).
+// history from k = 0 with new parameters (when v_hat is first identified and when the estimates
+// move materially, episode.cpp).
 #include <vector>
 
 #include "estimation/kalman.hpp"

@@ -63,7 +63,7 @@ Track record(const Plume& z, int steps, const Vec2& start, const Vec2& v, double
     const Vec2 c = follow(start, v, k);
     std::array<double, 4> p{};
     for (int i = 0; i < 4; ++i) p[static_cast<size_t>(i)] = z(c + off[static_cast<size_t>(i)], k * kTs) + sigma * n(rng);
-    t.push(c, p, FilterSnapshot{});
+    t.push(c, Vec2::Zero(), p, FilterSnapshot{});
   }
   return t;
 }
@@ -102,9 +102,9 @@ TEST_CASE("spacetime and peak recover v and theta of a drifting Gaussian plume",
   Track on, off;
   for (int k = 0; k < 60; ++k) {
     const Vec2 c = z.c + z.v * (k * kTs);
-    on.push(c, {}, z.snapshot(c, k * kTs));
+    on.push(c, Vec2::Zero(), {}, z.snapshot(c, k * kTs));
     const Vec2 w = follow(z.c + Vec2(2, 1), z.v, k);
-    off.push(w, {}, z.snapshot(w, k * kTs));
+    off.push(w, Vec2::Zero(), {}, z.snapshot(w, k * kTs));
   }
   const WindowEstimate pk = estimate_peak(on, 0, 59, kTs, p);
   INFO("peak v " << pk.v.transpose() << " theta " << pk.theta << " " << pk.reason);
@@ -122,7 +122,7 @@ TEST_CASE("spacetime and peak recover v and theta of a drifting Gaussian plume",
 TEST_CASE("eq21 is the centre's displacement over the window, gated on sitting at a peak", "[estimation]") {
   Track t;
   const FilterSnapshot on_peak{15.0, Vec2(0.1, 0), Eigen::Matrix2d::Zero()};
-  for (int k = 0; k <= 50; ++k) t.push(Vec2(10 + 0.8 * (k / 10), 20), {}, on_peak);
+  for (int k = 0; k <= 50; ++k) t.push(Vec2(10 + 0.8 * (k / 10), 20), Vec2::Zero(), {}, on_peak);
   EstimatorParams p;
   const WindowEstimate e = estimate_eq21(t, 0, 50, kTs, p);
   CHECK(e.accepted);
