@@ -1,0 +1,47 @@
+#pragma once
+// The solver's semi-discrete operator (lib/field/solver.hpp: 5-point Laplacian, central gradient,
+// z = 0 on the boundary ring), propagated exactly in time. On the interior cells Z (rows-2 x
+// cols-2) the operator splits into a row part and a column part that commute:
+//   dZ/dt = Lr Z + Z Lc^T,   so   Z(t + ts) = Ar Z(t) Ac^T,  Ar = exp(ts Lr), Ac = exp(ts Lc).
+// The propagator over n steps is the Kronecker product Ar^n (x) Ac^n; its adjoint is
+// Z -> (Ar^n)^T Z Ac^n. docs/recon.md compares it with the solver's SSP-RK3 frames.
+#include <Eigen/Core>
+
+#include "field/types.hpp"
+
+namespace adfield {
+
+class Propagator {
+ public:
+  /// Throws ParameterError on an invalid grid, parameters or ts.
+  Propagator(const Grid& grid, const FieldParams& params, double ts);
+
+  /// The 1-D operators on the interior rows (rows-2 square) and columns (cols-2 square).
+  static Eigen::MatrixXd row_operator(const Grid& g, const FieldParams& p);
+  static Eigen::MatrixXd col_operator(const Grid& g, const FieldParams& p);
+
+  const Eigen::MatrixXd& row_step() const { return ar_; }  ///< exp(ts Lr)
+  const Eigen::MatrixXd& col_step() const { return ac_; }  ///< exp(ts Lc)
+  /// Ar^n and Ac^n by repeated squaring (n >= 0).
+  Eigen::MatrixXd row_power(int n) const;
+  Eigen::MatrixXd col_power(int n) const;
+
+  /// z(n steps later): interior Ar^n Z Ac^nT, boundary ring zero (the ring of z is ignored).
+  Frame forward(const Frame& z, int n) const;
+  /// The adjoint of forward(., n) in the Euclidean inner product over all cells.
+  Frame adjoint(const Frame& z, int n) const;
+
+  const Grid& grid() const { return grid_; }
+  const FieldParams& params() const { return params_; }
+
+ private:
+  Grid grid_;
+  FieldParams params_;
+  double ts_;
+  Eigen::MatrixXd ar_, ac_;
+};
+
+/// A^n by repeated squaring.
+Eigen::MatrixXd matrix_power(const Eigen::MatrixXd& a, int n);
+
+}  // namespace adfield

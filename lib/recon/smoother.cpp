@@ -1,0 +1,480 @@
+#include "recon/smoother.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+
+#include "common/errors.hpp"
+#include "recon/dense.hpp"
+#include "recon/propagator.hpp"
+
+namespace adfield {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+constexpr double kLog2Pi = 1.8378770664093453;
+
+Eigen::MatrixXd se_kernel(int n, double length) {
+  Eigen::MatrixXd K(n, n);
+  const double s = 1.0 / (2.0 * length * length);
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) K(i, j) = std::exp(-s * double(i - j) * double(i - j));
+  return K;
+}
+
+// Lattice of interior indices 0, s, 2s, ... and n - 1.
+std::vector<int> lattice(int n, int s) {
+  std::vector<int> out;
+  for (int i = 0; i < n; i += s) out.push_back(i);
+  if (out.back() != n - 1) out.push_back(n - 1);
+  return out;
+}
+
+// n x |I| matrix of linear interpolation from the lattice points I to every index.
+Eigen::MatrixXd interpolation(int n, const std::vector<int>& I) {
+  Eigen::MatrixXd R = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(I.size()));
+  size_t p = 0;
+  for (int i = 0; i < n; ++i) {
+    while (p + 1 < I.size() && I[p + 1] <= i) ++p;
+    if (I[p] == i || p + 1 == I.size()) {
+      R(i, static_cast<Eigen::Index>(p)) = 1.0;
+      continue;
+    }
+    const double f = double(i - I[p]) / double(I[p + 1] - I[p]);
+    R(i, static_cast<Eigen::Index>(p)) = 1.0 - f;
+    R(i, static_cast<Eigen::Index>(p + 1)) = f;
+  }
+  return R;
+}
+}  // namespace
+
+void SmootherParams::validate(const char* where) const {
+  require_finite_positive(where, "smoother length", length);
+  require_finite_positive(where, "smoother amplitude", amplitude);
+  require_finite_positive(where, "smoother length_min", length_min);
+  require_finite_positive(where, "smoother amplitude_min", amplitude_min);
+  require_finite(where, "smoother length_max", length_max);
+  require_finite(where, "smoother amplitude_max", amplitude_max);
+  if (length_max < length_min || amplitude_max < amplitude_min)
+    throw ParameterError(std::string(where) + ": smoother bounds need min <= max");
+  if (fit_max_measurements < 8)
+    throw ParameterError(std::string(where) + ": smoother fit_max_measurements must be >= 8");
+  if (variance_stride < 0) throw ParameterError(std::string(where) + ": smoother variance_stride must be >= 0");
+  require_finite_nonnegative(where, "smoother nugget", nugget);
+}
+
+void Smoother::Grow::ensure(int r, int c) {
+  if (r > buf.rows() || c > buf.cols()) {
+    Mat next = Mat::Zero(std::max<Eigen::Index>(r, r > buf.rows() ? 2 * buf.rows() : buf.rows()),
+                         std::max<Eigen::Index>(c, c > buf.cols() ? 2 * buf.cols() : buf.cols()));
+    next.topLeftCorner(rows, cols) = buf.topLeftCorner(rows, cols);
+    buf.swap(next);
+  }
+  rows = r;
+  cols = c;
+}
+
+Smoother::Smoother(const Grid& grid, double ts, double sigma, const SmootherParams& params)
+    : grid_(grid), ts_(ts), sigma_(sigma), p_(params) {
+  grid.validate("smoother");
+  require_finite_positive("smoother", "ts", ts);
+  require_finite_nonnegative("smoother", "sigma", sigma);
+  params.validate("smoother");
+  dense::single_thread();
+  nr_ = grid.rows - 2;
+  nc_ = grid.cols - 2;
+  prior_ = SmootherPrior{p_.length, p_.amplitude};
+  kr_ = se_kernel(nr_, prior_.length);
+  kc_ = se_kernel(nc_, prior_.length);
+  set_field_params(FieldParams{0.0, Vec2::Zero()});  // ar_ is empty: computes the exponentials
+}
+
+double Smoother::noise_var() const { return sigma_ * sigma_ + p_.nugget * prior_.amplitude * prior_.amplitude; }
+
+int Smoother::variance_stride() const {
+  if (p_.variance_stride > 0) return p_.variance_stride;
+  return std::max(1, static_cast<int>(std::lround(prior_.length / 4.0)));
+}
+
+void Smoother::set_field_params(const FieldParams& p) {
+  if (!ar_.size() || p.theta != params_.theta || p.v != params_.v) {
+    p.validate("smoother");
+    params_ = p;
+    const Propagator prop(grid_, params_, ts_);
+    ar_ = prop.row_step();
+    ac_ = prop.col_step();
+    pow_k_ = 0;
+    pow_r_ = Mat::Identity(nr_, nr_);
+    pow_c_ = Mat::Identity(nc_, nc_);
+    vec_r_ = vec_c_ = prod_r_ = prod_c_ = m_fact_ = 0;
+  }
+}
+
+void Smoother::set_prior(const SmootherPrior& prior) {
+  require_finite_positive("smoother", "length", prior.length);
+  require_finite_positive("smoother", "amplitude", prior.amplitude);
+  if (prior.length != prior_.length) {
+    kr_ = se_kernel(nr_, prior.length);
+    kc_ = se_kernel(nc_, prior.length);
+    prod_r_ = prod_c_ = 0;
+    m_fact_ = 0;
+  }
+  if (prior.amplitude != prior_.amplitude) m_fact_ = 0;
+  prior_ = prior;
+}
+
+int Smoother::factor(std::vector<Factor>& table, int k, double pos) {
+  for (int i = static_cast<int>(table.size()) - 1; i >= 0 && table[static_cast<size_t>(i)].k == k; --i)
+    if (table[static_cast<size_t>(i)].pos == pos) return i;
+  table.push_back(Factor{k, pos});
+  return static_cast<int>(table.size()) - 1;
+}
+
+void Smoother::add(int k, const std::vector<Vec2>& positions, const std::vector<double>& values) {
+  if (positions.size() != values.size())
+    throw ParameterError("smoother: " + std::to_string(positions.size()) + " positions but " +
+                         std::to_string(values.size()) + " values");
+  if (k < 0 || (!meas_.empty() && k < meas_.back().k))
+    throw ParameterError("smoother: step " + std::to_string(k) + " after step " +
+                         std::to_string(meas_.empty() ? -1 : meas_.back().k) + " (steps must not decrease)");
+  for (size_t i = 0; i < positions.size(); ++i) {
+    const Vec2& q = positions[i];
+    if (!std::isfinite(q.x()) || !std::isfinite(q.y()) || !std::isfinite(values[i]) || q.x() < 0 || q.y() < 0 ||
+        q.x() > grid_.rows - 1 || q.y() > grid_.cols - 1)
+      throw ParameterError("smoother: measurement at (" + fmt_num(q.x()) + ", " + fmt_num(q.y()) + ") = " +
+                           fmt_num(values[i]) + " is not finite or not on the grid");
+    meas_.push_back(Measurement{k, factor(row_f_, k, q.x()), factor(col_f_, k, q.y()), values[i]});
+  }
+}
+
+void Smoother::powers_to(int k) {
+  if (k == pow_k_) return;
+  if (k < pow_k_ || k - pow_k_ > 8) {
+    pow_r_ = matrix_power(ar_, k);
+    pow_c_ = matrix_power(ac_, k);
+  } else {
+    Mat tr(nr_, nr_), tc(nc_, nc_);
+    for (int s = pow_k_; s < k; ++s) {
+      dense::gemm(false, false, 1.0, pow_r_, ar_, 0.0, tr);
+      pow_r_.swap(tr);
+      dense::gemm(false, false, 1.0, pow_c_, ac_, 0.0, tc);
+      pow_c_.swap(tc);
+    }
+  }
+  pow_k_ = k;
+}
+
+void Smoother::compute_vectors() {
+  // Row factor of position rho at step k: sum over its (one or two) cells of weight * row
+  // (cell - 1) of Ar^k, transposed; cells on the boundary ring contribute nothing.
+  auto fill = [](const Mat& power, double pos, int n, Eigen::Ref<Eigen::VectorXd> out) {
+    out.setZero();
+    const int i0 = static_cast<int>(std::floor(pos));
+    const double f = pos - i0;
+    for (int t = 0; t < 2; ++t) {
+      const int cell = i0 + t;
+      const double w = t == 0 ? 1.0 - f : f;
+      if (w == 0.0 || cell < 1 || cell > n) continue;
+      out += w * power.row(cell - 1).transpose();
+    }
+  };
+  U_.ensure(nr_, static_cast<int>(row_f_.size()));
+  W_.ensure(nc_, static_cast<int>(col_f_.size()));
+  size_t ir = static_cast<size_t>(vec_r_), ic = static_cast<size_t>(vec_c_);
+  while (ir < row_f_.size() || ic < col_f_.size()) {
+    const int k = std::min(ir < row_f_.size() ? row_f_[ir].k : 1 << 30, ic < col_f_.size() ? col_f_[ic].k : 1 << 30);
+    powers_to(k);
+    for (; ir < row_f_.size() && row_f_[ir].k == k; ++ir) fill(pow_r_, row_f_[ir].pos, nr_, U_.buf.col(static_cast<Eigen::Index>(ir)));
+    for (; ic < col_f_.size() && col_f_[ic].k == k; ++ic) fill(pow_c_, col_f_[ic].pos, nc_, W_.buf.col(static_cast<Eigen::Index>(ic)));
+  }
+  vec_r_ = static_cast<int>(row_f_.size());
+  vec_c_ = static_cast<int>(col_f_.size());
+}
+
+void Smoother::refresh_products() {
+  // UK = K U and P = U^T K U, extended by the factors added since the last call.
+  auto grow = [](const Mat& K, Grow& V, Grow& VK, Grow& P, int& done, int total, int n) {
+    if (done == total) return;
+    VK.ensure(n, total);
+    P.ensure(total, total);
+    const int add = total - done;
+    dense::gemm(false, false, 1.0, K, V.buf.block(0, done, n, add), 0.0, VK.buf.block(0, done, n, add));
+    dense::gemm(true, false, 1.0, V.buf.block(0, 0, n, total), VK.buf.block(0, done, n, add), 0.0,
+                P.buf.block(0, done, total, add));
+    P.buf.block(done, 0, add, done) = P.buf.block(0, done, done, add).transpose();
+    done = total;
+  };
+  grow(kr_, U_, UK_, Pr_, prod_r_, vec_r_, nr_);
+  grow(kc_, W_, WK_, Pc_, prod_c_, vec_c_, nc_);
+}
+
+double Smoother::cov(int j, int l) const {
+  const Measurement &a = meas_[static_cast<size_t>(j)], &b = meas_[static_cast<size_t>(l)];
+  return prior_.amplitude * prior_.amplitude * Pr_.buf(a.rf, b.rf) * Pc_.buf(a.cf, b.cf);
+}
+
+void Smoother::factor_all() {
+  const int m = measurements();
+  L_.ensure(m, m);
+  const double nv = noise_var();
+  for (int l = 0; l < m; ++l)
+    for (int j = l; j < m; ++j) L_.buf(j, l) = cov(j, l) + (j == l ? nv : 0.0);
+  if (!dense::potrf_lower(L_.buf.topLeftCorner(m, m)))
+    throw ParameterError("smoother: the measurement covariance is not positive definite (raise the nugget)");
+  b_.resize(m);
+  for (int j = 0; j < m; ++j) b_(j) = meas_[static_cast<size_t>(j)].y;
+  Mat bm = b_;
+  dense::trsm_left_lower(L_.buf.topLeftCorner(m, m), bm, false);
+  b_ = bm.col(0);
+  logdet_ = 0;
+  for (int j = 0; j < m; ++j) logdet_ += 2.0 * std::log(L_.buf(j, j));
+  m_fact_ = m;
+  ++rebuilds_;
+}
+
+void Smoother::extend() {
+  // [S11 S12; S21 S22] = [L11 0; L21 L22][L11 0; L21 L22]^T: L21 = S21 L11^{-T},
+  // L22 = chol(S22 - L21 L21^T); b2 = L22^{-1} (y2 - L21 b1).
+  const int m0 = m_fact_, m = measurements(), n = m - m0;
+  L_.ensure(m, m);
+  auto B = L_.buf.block(m0, 0, n, m0);
+  auto D = L_.buf.block(m0, m0, n, n);
+  const double nv = noise_var();
+  for (int l = 0; l < m0; ++l)
+    for (int j = 0; j < n; ++j) B(j, l) = cov(m0 + j, l);
+  for (int l = 0; l < n; ++l)
+    for (int j = 0; j < n; ++j) D(j, l) = cov(m0 + j, m0 + l) + (j == l ? nv : 0.0);
+  dense::trsm_right_lower_trans(L_.buf.topLeftCorner(m0, m0), B);
+  dense::gemm(false, true, -1.0, B, B, 1.0, D);
+  if (!dense::potrf_lower(D))
+    throw ParameterError("smoother: the measurement covariance is not positive definite (raise the nugget)");
+  Eigen::VectorXd b2(n);
+  for (int j = 0; j < n; ++j) b2(j) = meas_[static_cast<size_t>(m0 + j)].y;
+  b2 -= Mat(B) * b_;
+  Mat bm = b2;
+  dense::trsm_left_lower(D, bm, false);
+  b_.conservativeResize(m);
+  b_.tail(n) = bm.col(0);
+  for (int j = 0; j < n; ++j) logdet_ += 2.0 * std::log(D(j, j));
+  m_fact_ = m;
+}
+
+void Smoother::solve() {
+  const auto t0 = Clock::now();
+  compute_vectors();
+  refresh_products();
+  const int m = measurements();
+  if (m_fact_ == 0 && m > 0)
+    factor_all();
+  else if (m > m_fact_)
+    extend();
+  seconds_factor += since(t0);
+}
+
+Frame Smoother::mean(int k) {
+  if (k < 0) throw ParameterError("smoother: step " + std::to_string(k) + " < 0");
+  solve();
+  const auto t0 = Clock::now();
+  Frame out = Frame::Zero(grid_.rows, grid_.cols);
+  const int m = measurements();
+  if (m > 0) {
+    Mat alpha = b_;
+    dense::trsm_left_lower(L_.buf.topLeftCorner(m, m), alpha, true);
+    // Z0 = a^2 UK Y with Y[rf_j, :] += alpha_j WK[:, cf_j]^T.
+    Mat Y = Mat::Zero(vec_r_, nc_);
+    for (int j = 0; j < m; ++j) {
+      const Measurement& q = meas_[static_cast<size_t>(j)];
+      Y.row(q.rf) += alpha(j, 0) * WK_.buf.col(q.cf).transpose();
+    }
+    Mat z0(nr_, nc_), tmp(nr_, nc_), zk(nr_, nc_);
+    dense::gemm(false, false, prior_.amplitude * prior_.amplitude, UK_.buf.leftCols(vec_r_), Y, 0.0, z0);
+    const Mat pr = k == pow_k_ ? pow_r_ : matrix_power(ar_, k);
+    const Mat pc = k == pow_k_ ? pow_c_ : matrix_power(ac_, k);
+    dense::gemm(false, false, 1.0, pr, z0, 0.0, tmp);
+    dense::gemm(false, true, 1.0, tmp, pc, 0.0, zk);
+    out.block(1, 1, nr_, nc_) = zk.array();
+  }
+  seconds_mean += since(t0);
+  return out;
+}
+
+void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var) {
+  // Prior variance at step k: a^2 (A Kr A^T)[i, i] (B Kc B^T)[c, c] with A = Ar^k, B = Ac^k;
+  // the reduction g^T S^{-1} g = |L^{-1} g|^2 with g_j = a^2 (A Kr u_j)[i] (B Kc w_j)[c].
+  const int m = measurements(), ni = static_cast<int>(I.size()), nj = static_cast<int>(J.size());
+  const Mat pr = k == pow_k_ ? pow_r_ : matrix_power(ar_, k);
+  const Mat pc = k == pow_k_ ? pow_c_ : matrix_power(ac_, k);
+  Mat AI(ni, nr_), BJ(nj, nc_);
+  for (int a = 0; a < ni; ++a) AI.row(a) = pr.row(I[static_cast<size_t>(a)]);
+  for (int b = 0; b < nj; ++b) BJ.row(b) = pc.row(J[static_cast<size_t>(b)]);
+  Mat AK(ni, nr_), BK(nj, nc_);
+  dense::gemm(false, false, 1.0, AI, kr_, 0.0, AK);
+  dense::gemm(false, false, 1.0, BJ, kc_, 0.0, BK);
+  const Eigen::VectorXd prior_r = (AK.array() * AI.array()).rowwise().sum();
+  const Eigen::VectorXd prior_c = (BK.array() * BJ.array()).rowwise().sum();
+  const double a2 = prior_.amplitude * prior_.amplitude;
+  var = a2 * prior_r * prior_c.transpose();
+  if (m == 0) return;
+  Mat Br(ni, vec_r_), Bc(nj, vec_c_);
+  dense::gemm(false, false, 1.0, AI, UK_.buf.leftCols(vec_r_), 0.0, Br);
+  dense::gemm(false, false, 1.0, BJ, WK_.buf.leftCols(vec_c_), 0.0, Bc);
+  Mat G(m, ni * nj);
+  for (int a = 0; a < ni; ++a)
+    for (int b = 0; b < nj; ++b) {
+      double* g = G.col(a * nj + b).data();
+      for (int j = 0; j < m; ++j) {
+        const Measurement& q = meas_[static_cast<size_t>(j)];
+        g[j] = a2 * Br(a, q.rf) * Bc(b, q.cf);
+      }
+    }
+  dense::trsm_left_lower(L_.buf.topLeftCorner(m, m), G, false);
+  const Eigen::VectorXd red = G.colwise().squaredNorm().transpose();
+  for (int a = 0; a < ni; ++a)
+    for (int b = 0; b < nj; ++b) var(a, b) = std::max(0.0, var(a, b) - red(a * nj + b));
+}
+
+Frame Smoother::variance(int k) {
+  if (k < 0) throw ParameterError("smoother: step " + std::to_string(k) + " < 0");
+  solve();
+  const auto t0 = Clock::now();
+  const int s = variance_stride();
+  const std::vector<int> I = lattice(nr_, s), J = lattice(nc_, s);
+  Mat v;
+  lattice_reduction(k, I, J, v);
+  const Mat full = interpolation(nr_, I) * v * interpolation(nc_, J).transpose();
+  Frame out = Frame::Zero(grid_.rows, grid_.cols);
+  out.block(1, 1, nr_, nc_) = full.array();
+  seconds_variance += since(t0);
+  return out;
+}
+
+Frame Smoother::variance_exact(int k) {
+  solve();
+  std::vector<int> I(static_cast<size_t>(nr_)), J(static_cast<size_t>(nc_));
+  for (int i = 0; i < nr_; ++i) I[static_cast<size_t>(i)] = i;
+  for (int j = 0; j < nc_; ++j) J[static_cast<size_t>(j)] = j;
+  Mat v;
+  lattice_reduction(k, I, J, v);
+  Frame out = Frame::Zero(grid_.rows, grid_.cols);
+  out.block(1, 1, nr_, nc_) = v.array();
+  return out;
+}
+
+double Smoother::log_marginal_likelihood() {
+  solve();
+  const int m = measurements();
+  return -0.5 * b_.squaredNorm() - 0.5 * logdet_ - 0.5 * m * kLog2Pi;
+}
+
+double Smoother::subset_lml(const std::vector<int>& subset, double length, double amplitude, Mat* cache_r,
+                            Mat* cache_c, const std::vector<int>& rf, const std::vector<int>& cf) {
+  // cache_r / cache_c: the subset's U^T Kr U and W^T Kc W for this length (filled when empty).
+  ++fit_evals_;
+  auto products = [](const Grow& V, const std::vector<int>& idx, int n, double len, Mat& P) {
+    Mat Vs(n, static_cast<Eigen::Index>(idx.size()));
+    for (size_t i = 0; i < idx.size(); ++i) Vs.col(static_cast<Eigen::Index>(i)) = V.buf.col(idx[i]);
+    const Mat K = se_kernel(n, len);
+    Mat KV(n, Vs.cols());
+    dense::gemm(false, false, 1.0, K, Vs, 0.0, KV);
+    P.resize(Vs.cols(), Vs.cols());
+    dense::gemm(true, false, 1.0, Vs, KV, 0.0, P);
+  };
+  if (cache_r->size() == 0) products(U_, rf, nr_, length, *cache_r);
+  if (cache_c->size() == 0) products(W_, cf, nc_, length, *cache_c);
+  // Local factor indices of the subset's measurements.
+  const int m = static_cast<int>(subset.size());
+  std::vector<int> lr(static_cast<size_t>(m)), lc(static_cast<size_t>(m));
+  for (int j = 0; j < m; ++j) {
+    const Measurement& q = meas_[static_cast<size_t>(subset[static_cast<size_t>(j)])];
+    lr[static_cast<size_t>(j)] = static_cast<int>(std::lower_bound(rf.begin(), rf.end(), q.rf) - rf.begin());
+    lc[static_cast<size_t>(j)] = static_cast<int>(std::lower_bound(cf.begin(), cf.end(), q.cf) - cf.begin());
+  }
+  const double a2 = amplitude * amplitude, nv = sigma_ * sigma_ + p_.nugget * a2;
+  Mat S(m, m);
+  for (int l = 0; l < m; ++l)
+    for (int j = l; j < m; ++j)
+      S(j, l) = a2 * (*cache_r)(lr[static_cast<size_t>(j)], lr[static_cast<size_t>(l)]) *
+                    (*cache_c)(lc[static_cast<size_t>(j)], lc[static_cast<size_t>(l)]) +
+                (j == l ? nv : 0.0);
+  if (!dense::potrf_lower(S)) return -INFINITY;
+  Mat y(m, 1);
+  for (int j = 0; j < m; ++j) y(j, 0) = meas_[static_cast<size_t>(subset[static_cast<size_t>(j)])].y;
+  dense::trsm_left_lower(S, y, false);
+  double logdet = 0;
+  for (int j = 0; j < m; ++j) logdet += 2.0 * std::log(S(j, j));
+  return -0.5 * y.squaredNorm() - 0.5 * logdet - 0.5 * m * kLog2Pi;
+}
+
+double Smoother::fit_prior() {
+  const int m = measurements();
+  if (m == 0) return NAN;
+  const auto t0 = Clock::now();
+  compute_vectors();
+  // Every q-th step's measurements.
+  std::vector<int> steps;
+  for (const Measurement& q : meas_)
+    if (steps.empty() || steps.back() != q.k) steps.push_back(q.k);
+  const int q = std::max(1, (m + p_.fit_max_measurements - 1) / p_.fit_max_measurements);
+  std::vector<int> subset, rf, cf;
+  size_t si = 0;
+  for (int j = 0; j < m; ++j) {
+    const Measurement& x = meas_[static_cast<size_t>(j)];
+    while (steps[si] != x.k) ++si;
+    if (si % static_cast<size_t>(q) != 0) continue;
+    subset.push_back(j);
+    rf.push_back(x.rf);
+    cf.push_back(x.cf);
+  }
+  std::sort(rf.begin(), rf.end());
+  rf.erase(std::unique(rf.begin(), rf.end()), rf.end());
+  std::sort(cf.begin(), cf.end());
+  cf.erase(std::unique(cf.begin(), cf.end()), cf.end());
+
+  // Pattern search in (log l, log a); products cached per length.
+  struct Cached {
+    double length;
+    Mat r, c;
+  };
+  std::vector<Cached> cache;
+  auto eval = [&](double ll, double la) {
+    const double len = std::exp(ll), amp = std::exp(la);
+    Cached* c = nullptr;
+    for (auto& e : cache)
+      if (e.length == len) c = &e;
+    if (!c) {
+      cache.push_back(Cached{len, Mat(), Mat()});
+      c = &cache.back();
+    }
+    return subset_lml(subset, len, amp, &c->r, &c->c, rf, cf);
+  };
+  const double lo_l = std::log(p_.length_min), hi_l = std::log(p_.length_max);
+  const double lo_a = std::log(p_.amplitude_min), hi_a = std::log(p_.amplitude_max);
+  double xl = std::clamp(std::log(prior_.length), lo_l, hi_l), xa = std::clamp(std::log(prior_.amplitude), lo_a, hi_a);
+  double best = eval(xl, xa);
+  double sl = std::log(1.5), sa = std::log(2.0);
+  for (int iter = 0; iter < 40 && sl > std::log(1.04); ++iter) {
+    double bl = xl, ba = xa, bv = best;
+    const double cand[4][2] = {{xl + sl, xa}, {xl - sl, xa}, {xl, xa + sa}, {xl, xa - sa}};
+    for (const auto& c : cand) {
+      const double cl = std::clamp(c[0], lo_l, hi_l), ca = std::clamp(c[1], lo_a, hi_a);
+      if (cl == xl && ca == xa) continue;
+      const double v = eval(cl, ca);
+      if (v > bv + 1e-9) bv = v, bl = cl, ba = ca;
+    }
+    if (bv > best) {
+      xl = bl, xa = ba, best = bv;
+    } else {
+      sl *= 0.5;
+      sa *= 0.5;
+    }
+    // Keep the cache small: entries for lengths no longer near the point are dropped.
+    if (cache.size() > 6) cache.erase(cache.begin(), cache.begin() + static_cast<long>(cache.size() - 6));
+  }
+  set_prior(SmootherPrior{std::exp(xl), std::exp(xa)});
+  seconds_fit += since(t0);
+  return best / static_cast<double>(subset.size());
+}
+
+}  // namespace adfield

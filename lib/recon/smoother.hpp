@@ -1,0 +1,140 @@
+#pragma once
+// The PDE-constrained smoother (docs/recon.md): the field that best explains every measurement
+// so far under dz/dt = theta lap z - v . grad z, with a Gaussian prior on z(., 0).
+//
+// Model. z(., 0) on the interior cells is Z0 ~ N(0, a^2 Kr (x) Kc), Kr[i, j] =
+// exp(-(i - j)^2 / (2 l^2)) in cells (squared-exponential, separable); the ring is 0 (Dirichlet).
+// z(., k) = Ar^k Z0 Ac^kT with the propagator of propagator.hpp, exact for the solver's spatial
+// discretisation. A measurement at step k and cell position (rho, gamma) is
+//   p = u^T Z0 w + n,   u = (Ar^k)^T e_rho,  w = (Ac^k)^T e_gamma,  n ~ N(0, sigma^2),
+// where e_rho is the unit vector of the row (or its two bilinear weights at a fractional row).
+// With all m measurements y, the covariance S = H K H^T + sigma^2 I has the entries
+//   S_jl = a^2 (u_j^T Kr u_l)(w_j^T Kc w_l) + sigma^2 delta_jl,
+// a product of two 1-D quadratic forms, so the m x m system is assembled and Cholesky-factored
+// densely. The posterior mean at step k is z(., k) = Ar^k (a^2 sum_j alpha_j Kr u_j w_j^T Kc) Ac^kT
+// with alpha = S^{-1} y; its variance is the prior's minus g^T S^{-1} g per cell.
+//
+// Measurements are added step by step; the factor grows by rows (exact, no refactorisation)
+// until theta, v or the prior change, which rebuilds it from all measurements.
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "field/types.hpp"
+
+namespace adfield {
+
+struct SmootherParams {
+  double length = 14.0;           ///< prior correlation length l, cells (start of the search when fitting)
+  double amplitude = 10.0;        ///< prior standard deviation a, field units (likewise)
+  bool fit = true;                ///< choose l and a by the marginal likelihood
+  int fit_max_measurements = 400;  ///< the fit uses every q-th step so that at most this many enter
+  double length_min = 2.0, length_max = 60.0;        ///< search bounds, cells
+  double amplitude_min = 1e-3, amplitude_max = 1e4;  ///< search bounds
+  int variance_stride = 0;        ///< variance exact every s-th interior cell, bilinear between; 0: max(1, round(l / 4))
+  double nugget = 1e-6;           ///< added to sigma^2 as a fraction of a^2 (keeps S positive definite at sigma = 0)
+
+  void validate(const char* where) const;
+};
+
+/// The prior's hyperparameters.
+struct SmootherPrior {
+  double length = 14.0;
+  double amplitude = 10.0;
+};
+
+class Smoother {
+ public:
+  using Mat = Eigen::MatrixXd;
+
+  /// Throws ParameterError on invalid grid, ts, sigma or params.
+  Smoother(const Grid& grid, double ts, double sigma, const SmootherParams& params);
+
+  /// Measurements at step k (k never smaller than at the previous call). Positions are (row, col)
+  /// in cells; a fractional position is read bilinearly, one on the boundary ring reads 0.
+  void add(int k, const std::vector<Vec2>& positions, const std::vector<double>& values);
+  /// Sets theta and v; a change marks the factor for a rebuild.
+  void set_field_params(const FieldParams& p);
+  void set_prior(const SmootherPrior& prior);
+  const SmootherPrior& prior() const { return prior_; }
+  const FieldParams& field_params() const { return params_; }
+
+  /// Maximises the log marginal likelihood over (l, a) within the bounds (a pattern search in
+  /// log l, log a from the current prior) on every q-th step's measurements, q the smallest that
+  /// keeps at most fit_max_measurements; sets the prior and returns the log likelihood per
+  /// measurement of the subset. Does nothing (returns NaN) with no measurements.
+  double fit_prior();
+  /// Brings the factor up to date with every measurement added.
+  void solve();
+
+  /// Posterior mean at step k (k past the last measurement is a forecast). Calls solve().
+  Frame mean(int k);
+  /// Posterior variance at step k, exact at every stride-th interior cell (and the last) and
+  /// bilinear between; 0 on the boundary ring. Calls solve().
+  Frame variance(int k);
+  /// Posterior variance at every interior cell, exactly (for tests and small grids).
+  Frame variance_exact(int k);
+  /// log p(y | theta, v, l, a) of all measurements. Calls solve().
+  double log_marginal_likelihood();
+
+  int measurements() const { return static_cast<int>(meas_.size()); }
+  int variance_stride() const;
+  int rebuilds() const { return rebuilds_; }
+  int fit_evaluations() const { return fit_evals_; }
+  /// Wall time spent, for the split reports.
+  double seconds_factor = 0, seconds_mean = 0, seconds_variance = 0, seconds_fit = 0;
+
+ private:
+  struct Measurement {
+    int k, rf, cf;  // step, row factor, column factor
+    double y;
+  };
+  struct Factor {
+    int k;
+    double pos;
+  };
+  // A matrix with spare capacity that keeps its contents when it grows.
+  struct Grow {
+    Mat buf;
+    int rows = 0, cols = 0;
+    void ensure(int r, int c);
+    Eigen::Block<Mat> use() { return buf.topLeftCorner(rows, cols); }
+  };
+
+  int factor(std::vector<Factor>& table, int k, double pos);
+  void powers_to(int k);
+  void compute_vectors();
+  void refresh_products();
+  void factor_all();
+  void extend();
+  double noise_var() const;
+  double cov(int j, int l) const;
+  void lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var);
+  double subset_lml(const std::vector<int>& subset, double length, double amplitude, Mat* cache_r, Mat* cache_c,
+                    const std::vector<int>& rf, const std::vector<int>& cf);
+
+  Grid grid_;
+  double ts_, sigma_;
+  SmootherParams p_;
+  SmootherPrior prior_;
+  FieldParams params_;
+  int nr_, nc_;
+  Mat ar_, ac_;            // one-step exponentials of the 1-D operators
+  int pow_k_ = 0;
+  Mat pow_r_, pow_c_;      // Ar^pow_k_, Ac^pow_k_
+  std::vector<Measurement> meas_;
+  std::vector<Factor> row_f_, col_f_;
+  Grow U_, W_;             // factor vectors u (nr x nfr), w (nc x nfc)
+  Grow UK_, WK_;           // Kr U, Kc W
+  Grow Pr_, Pc_;           // U^T Kr U, W^T Kc W
+  Mat kr_, kc_;
+  Grow L_;                 // lower Cholesky factor of S (m_fact x m_fact)
+  Eigen::VectorXd b_;      // L^{-1} y
+  double logdet_ = 0;
+  int vec_r_ = 0, vec_c_ = 0;    // factors whose vectors are computed
+  int prod_r_ = 0, prod_c_ = 0;  // factors whose products are in UK_/Pr_ (WK_/Pc_)
+  int m_fact_ = 0;               // measurements in the factor
+  int rebuilds_ = 0, fit_evals_ = 0;
+};
+
+}  // namespace adfield

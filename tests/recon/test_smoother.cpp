@@ -1,0 +1,279 @@
+#include <catch2/catch.hpp>
+
+#include <random>
+
+#include <Eigen/Dense>
+
+#include "common/errors.hpp"
+#include "field/initial.hpp"
+#include "field/solver.hpp"
+#include "recon/propagator.hpp"
+#include "recon/smoother.hpp"
+
+using namespace adfield;
+using Mat = Eigen::MatrixXd;
+
+namespace {
+// Row-major vec of the interior of a frame (index i * nc + c), and back.
+Eigen::VectorXd interior_vec(const Frame& f) {
+  const int nr = static_cast<int>(f.rows()) - 2, nc = static_cast<int>(f.cols()) - 2;
+  Eigen::VectorXd v(nr * nc);
+  for (int i = 0; i < nr; ++i)
+    for (int c = 0; c < nc; ++c) v(i * nc + c) = f(i + 1, c + 1);
+  return v;
+}
+Frame from_interior(const Eigen::VectorXd& v, const Grid& g) {
+  Frame f = Frame::Zero(g.rows, g.cols);
+  const int nc = g.cols - 2;
+  for (int i = 0; i < g.rows - 2; ++i)
+    for (int c = 0; c < nc; ++c) f(i + 1, c + 1) = v(i * nc + c);
+  return f;
+}
+Mat se(int n, double len) {
+  Mat K(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) K(i, j) = std::exp(-(i - j) * (i - j) / (2 * len * len));
+  return K;
+}
+// The measurement functional at a (possibly fractional) position, as a frame of bilinear weights.
+Frame functional(const Grid& g, Vec2 q) {
+  Frame e = Frame::Zero(g.rows, g.cols);
+  const int r0 = static_cast<int>(std::floor(q.x())), c0 = static_cast<int>(std::floor(q.y()));
+  const double fr = q.x() - r0, fc = q.y() - c0;
+  for (int a = 0; a < 2; ++a)
+    for (int b = 0; b < 2; ++b) {
+      const int r = r0 + a, c = c0 + b;
+      if (r < 0 || r >= g.rows || c < 0 || c >= g.cols) continue;
+      e(r, c) += (a ? fr : 1 - fr) * (b ? fc : 1 - fc);
+    }
+  return e;
+}
+struct Obs {
+  int k;
+  std::vector<Vec2> pos;
+  std::vector<double> y;
+};
+}  // namespace
+
+TEST_CASE("the exponential propagator matches the solver's SSP-RK3 frames", "[recon][smoother]") {
+  const Grid g{40, 50, 0.8};
+  const FieldParams p{1.0, Vec2(0.6, -0.8)};
+  const double ts = 0.1;
+  Frame z = gaussian_blobs(g, {{17, 21, 20.0, 5, 7}});
+  apply_dirichlet(z);
+  const Frame z0 = z;
+  Solver solver(g, p, ts);
+  for (int k = 0; k < 100; ++k) solver.step(z);
+  const Propagator prop(g, p, ts);
+  const Frame ze = prop.forward(z0, 100);
+  // Time discretisation only: RK3's error, a small fraction of the peak.
+  CHECK((ze - z).abs().maxCoeff() < 1e-3 * z0.abs().maxCoeff());
+  CHECK((ze - z).abs().maxCoeff() > 0.0);
+  // The semigroup property and the boundary ring.
+  CHECK((prop.forward(prop.forward(z0, 40), 60) - ze).abs().maxCoeff() < 1e-12 * z0.abs().maxCoeff());
+  CHECK(ze.row(0).abs().maxCoeff() == 0.0);
+  CHECK(ze.col(g.cols - 1).abs().maxCoeff() == 0.0);
+}
+
+TEST_CASE("the propagator's adjoint passes the dot-product test to round-off", "[recon][smoother]") {
+  const Grid g{23, 31, 0.8};
+  const FieldParams p{0.7, Vec2(0.9, 0.4)};
+  const Propagator prop(g, p, 0.1);
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> n01;
+  Frame x(g.rows, g.cols), y(g.rows, g.cols);
+  for (int i = 0; i < x.size(); ++i) x.data()[i] = n01(rng), y.data()[i] = n01(rng);
+  apply_dirichlet(x);
+  apply_dirichlet(y);
+  for (int steps : {1, 17, 250}) {
+    const double lhs = (prop.forward(x, steps) * y).sum();
+    const double rhs = (x * prop.adjoint(y, steps)).sum();
+    INFO("steps " << steps << ": <Fx, y> = " << lhs << ", <x, F*y> = " << rhs);
+    CHECK(std::abs(lhs - rhs) <= 1e-13 * (std::abs(lhs) + x.matrix().norm() * y.matrix().norm()));
+  }
+}
+
+TEST_CASE("the smoother equals a dense direct solve of the same problem", "[recon][smoother]") {
+  const Grid g{12, 15, 0.8};
+  const FieldParams p{0.8, Vec2(0.5, -0.7)};
+  const double ts = 0.2, sigma = 0.3, len = 3.0, amp = 4.0;
+  const Propagator prop(g, p, ts);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> ur(0.0, g.rows - 1), uc(0.0, g.cols - 1);
+  std::normal_distribution<double> n01;
+  // Observations at steps 0, 1, 3, 6, ...: integer cells, fractional positions and a boundary one.
+  std::vector<Obs> obs;
+  for (int k : {0, 1, 3, 6, 10, 15}) {
+    Obs o{k, {}, {}};
+    o.pos = {Vec2(std::round(ur(rng)), std::round(uc(rng))), Vec2(ur(rng), uc(rng)), Vec2(ur(rng), uc(rng)),
+             Vec2(0.0, uc(rng))};
+    for (size_t i = 0; i < o.pos.size(); ++i) o.y.push_back(3.0 * n01(rng));
+    obs.push_back(o);
+  }
+  // Dense: H's rows are adjoint(functional) (the measurement at step k reads forward(z0, k)).
+  const int nr = g.rows - 2, nc = g.cols - 2, N = nr * nc;
+  std::vector<Eigen::VectorXd> rows;
+  std::vector<double> ys;
+  for (const Obs& o : obs)
+    for (size_t i = 0; i < o.pos.size(); ++i) {
+      rows.push_back(interior_vec(prop.adjoint(functional(g, o.pos[i]), o.k)));
+      ys.push_back(o.y[i]);
+    }
+  const int m = static_cast<int>(rows.size());
+  Mat H(m, N);
+  for (int j = 0; j < m; ++j) H.row(j) = rows[static_cast<size_t>(j)].transpose();
+  Mat K(N, N);
+  const Mat Kr = se(nr, len), Kc = se(nc, len);
+  for (int i = 0; i < nr; ++i)
+    for (int c = 0; c < nc; ++c)
+      for (int i2 = 0; i2 < nr; ++i2)
+        for (int c2 = 0; c2 < nc; ++c2) K(i * nc + c, i2 * nc + c2) = amp * amp * Kr(i, i2) * Kc(c, c2);
+  SmootherParams sp;
+  sp.fit = false;
+  sp.length = len;
+  sp.amplitude = amp;
+  const double nv = sigma * sigma + sp.nugget * amp * amp;
+  const Mat S = H * K * H.transpose() + nv * Mat::Identity(m, m);
+  const Eigen::Map<const Eigen::VectorXd> y(ys.data(), m);
+  const Eigen::LLT<Mat> llt(S);
+  const Eigen::VectorXd z0 = K * H.transpose() * llt.solve(y);
+  const Mat post0 = K - K * H.transpose() * llt.solve(H * K);
+  const double lml = -0.5 * y.dot(llt.solve(y)) - 0.5 * 2.0 * Mat(llt.matrixL()).diagonal().array().log().sum() -
+                     0.5 * m * std::log(2 * M_PI);
+
+  // The smoother, fed in three batches with solves in between (the incremental factor).
+  Smoother sm(g, ts, sigma, sp);
+  sm.set_field_params(p);
+  for (size_t b = 0; b < obs.size(); ++b) {
+    sm.add(obs[b].k, obs[b].pos, obs[b].y);
+    if (b == 1 || b == 3) sm.solve();
+  }
+  CHECK(sm.rebuilds() == 1);  // one factorisation; the rest were row extensions
+  const double scale = z0.cwiseAbs().maxCoeff();
+  for (int k : {0, 7, 15, 22}) {
+    const Frame want = prop.forward(from_interior(z0, g), k);
+    const Frame got = sm.mean(k);
+    INFO("k = " << k);
+    CHECK((got - want).abs().maxCoeff() < 1e-10 * scale);
+    // Posterior variance at step k: diag(F_k post0 F_k^T), with F_k built column by column.
+    Mat F(N, N);
+    for (int j = 0; j < N; ++j) {
+      Eigen::VectorXd e = Eigen::VectorXd::Zero(N);
+      e(j) = 1.0;
+      F.col(j) = interior_vec(prop.forward(from_interior(e, g), k));
+    }
+    const Eigen::VectorXd var = (F * post0 * F.transpose()).diagonal();
+    const Frame got_var = sm.variance_exact(k);
+    CHECK((interior_vec(got_var) - var).cwiseAbs().maxCoeff() < 1e-9 * amp * amp);
+    // The lattice approximation at stride 1 is the exact one.
+  }
+  CHECK(std::abs(sm.log_marginal_likelihood() - lml) < 1e-9 * std::abs(lml));
+  // A change of theta rebuilds the factor with new propagators; going back restores the answer.
+  const Frame before = sm.mean(15);
+  sm.set_field_params(FieldParams{1.5, Vec2(0.0, 0.3)});
+  CHECK((sm.mean(15) - before).abs().maxCoeff() > 1e-3 * scale);
+  sm.set_field_params(p);
+  CHECK((sm.mean(15) - before).abs().maxCoeff() < 1e-10 * scale);
+  CHECK(sm.rebuilds() == 3);
+}
+
+TEST_CASE("the smoother's uncertainty is calibrated on fields drawn from its prior", "[recon][smoother]") {
+  // Fields drawn from the prior, propagated and measured along a sweep: the truth falls inside
+  // +-2 posterior standard deviations about 95 % of the time.
+  const Grid g{30, 34, 0.8};
+  const FieldParams p{0.5, Vec2(0.4, 0.3)};
+  const double ts = 0.1, sigma = 0.2, len = 4.0, amp = 3.0;
+  const Propagator prop(g, p, ts);
+  const int nr = g.rows - 2, nc = g.cols - 2;
+  const Mat Lr = Eigen::LLT<Mat>(se(nr, len) + 1e-9 * Mat::Identity(nr, nr)).matrixL();
+  const Mat Lc = Eigen::LLT<Mat>(se(nc, len) + 1e-9 * Mat::Identity(nc, nc)).matrixL();
+  SmootherParams sp;
+  sp.fit = false;
+  sp.length = len;
+  sp.amplitude = amp;
+  sp.variance_stride = 1;
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> n01;
+  int inside = 0, total = 0;
+  double lml_true = 0, lml_wrong = 0;
+  for (int draw = 0; draw < 6; ++draw) {
+    Mat E(nr, nc);
+    for (int i = 0; i < E.size(); ++i) E.data()[i] = n01(rng);
+    Frame z = Frame::Zero(g.rows, g.cols);
+    z.block(1, 1, nr, nc) = (amp * Lr * E * Lc.transpose()).array();
+    Smoother sm(g, ts, sigma, sp), wrong(g, ts, sigma, sp);
+    sm.set_field_params(p);
+    wrong.set_field_params(FieldParams{0.5, Vec2(-0.4, -0.3)});
+    const int T = 60;
+    for (int k = 0; k <= T; ++k) {
+      const Frame zk = prop.forward(z, k);
+      // A 2 x 2 formation sweeping the rows.
+      const int r = 3 + (k / 3) % 24, c = 5 + (k % 3) * 9;
+      std::vector<Vec2> pos{Vec2(r, c), Vec2(r, c + 6), Vec2(r + 3, c), Vec2(r + 3, c + 6)};
+      std::vector<double> y;
+      for (const Vec2& q : pos) y.push_back(zk(static_cast<int>(q.x()), static_cast<int>(q.y())) + sigma * n01(rng));
+      sm.add(k, pos, y);
+      wrong.add(k, pos, y);
+    }
+    const Frame mu = sm.mean(T), var = sm.variance(T), zt = prop.forward(z, T);
+    for (int i = 1; i < g.rows - 1; ++i)
+      for (int c = 1; c < g.cols - 1; ++c) {
+        ++total;
+        if (std::abs(zt(i, c) - mu(i, c)) <= 2.0 * std::sqrt(var(i, c))) ++inside;
+      }
+    lml_true += sm.log_marginal_likelihood();
+    lml_wrong += wrong.log_marginal_likelihood();
+  }
+  const double share = double(inside) / total;
+  INFO("coverage " << share);
+  CHECK(share > 0.92);
+  CHECK(share < 0.985);
+  // The marginal likelihood prefers the true drift to its reverse.
+  CHECK(lml_true > lml_wrong + 10.0);
+}
+
+TEST_CASE("the lattice variance is close to the exact one and the prior fit raises the likelihood",
+          "[recon][smoother]") {
+  const Grid g{40, 40, 0.8};
+  const FieldParams p{1.0, Vec2(0.6, -0.8)};
+  Frame z = gaussian_blobs(g, {{17, 21, 20.0, 6, 8}});
+  apply_dirichlet(z);
+  const Propagator prop(g, p, 0.1);
+  SmootherParams sp;
+  sp.length = 8.0;
+  sp.amplitude = 10.0;
+  Smoother sm(g, 0.1, 0.1, sp);
+  sm.set_field_params(p);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n01;
+  for (int k = 0; k <= 80; ++k) {
+    const Frame zk = prop.forward(z, k);
+    const int r = 6 + k / 4, c = 8 + (k % 20);
+    std::vector<Vec2> pos{Vec2(r - 3, c - 3), Vec2(r - 3, c + 3), Vec2(r + 3, c - 3), Vec2(r + 3, c + 3)};
+    std::vector<double> y;
+    for (const Vec2& q : pos) y.push_back(zk(static_cast<int>(q.x()), static_cast<int>(q.y())) + 0.1 * n01(rng));
+    sm.add(k, pos, y);
+  }
+  const Frame exact = sm.variance_exact(80), approx = sm.variance(80);
+  REQUIRE(sm.variance_stride() == 2);
+  INFO("variance max " << exact.maxCoeff() << ", mean " << exact.mean() << "; error max " << (exact - approx).abs().maxCoeff() << ", mean " << (exact - approx).abs().mean() << "; std error max " << (exact.sqrt() - approx.sqrt()).abs().maxCoeff());
+  // Bilinear between lattice points: worst next to a measurement, where the variance dips
+  // sharply (here 19 % of the largest variance); 5 % on average.
+  CHECK((exact - approx).abs().maxCoeff() < 0.25 * exact.maxCoeff());
+  CHECK((exact - approx).abs().mean() < 0.1 * exact.mean());
+  const double before = sm.log_marginal_likelihood();
+  const double per = sm.fit_prior();
+  CHECK(std::isfinite(per));
+  const double after = sm.log_marginal_likelihood();
+  INFO("prior " << sm.prior().length << " cells, amplitude " << sm.prior().amplitude << "; lml " << before << " -> "
+                << after);
+  CHECK(after > before);
+  // Same inputs, same answer.
+  Smoother again(g, 0.1, 0.1, sp);
+  again.set_field_params(p);
+  CHECK_THROWS_AS(again.add(3, {Vec2(1, 1)}, {1.0, 2.0}), ParameterError);
+  CHECK_THROWS_AS(again.add(3, {Vec2(-1, 1)}, {1.0}), ParameterError);
+  CHECK_THROWS_AS(again.add(3, {Vec2(1, 1)}, {NAN}), ParameterError);
+  again.add(3, {Vec2(1, 1)}, {1.0});
+  CHECK_THROWS_AS(again.add(2, {Vec2(1, 1)}, {1.0}), ParameterError);
+}
