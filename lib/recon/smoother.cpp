@@ -1,6 +1,10 @@
 #include "recon/smoother.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
+#include <array>
+#include <limits>
 #include <chrono>
 #include <cmath>
 #include <string>
@@ -48,6 +52,33 @@ Eigen::MatrixXd interpolation(int n, const std::vector<int>& I) {
   }
   return R;
 }
+// Row factor of position pos at step k: (A^k)^T e, e the unit vector of the cell (or the two
+// bilinear weights; cells on the boundary ring contribute nothing), as a product of the binary
+// powers A^(2^j) over the bits of k (bins, filled as needed): log2(k) matrix-vector products.
+void fill_factor(std::vector<Eigen::MatrixXd>& bins, const Eigen::MatrixXd& step, int k, double pos, int n,
+               Eigen::Ref<Eigen::VectorXd> out) {
+  out.setZero();
+  const int i0 = static_cast<int>(std::floor(pos));
+  const double f = pos - i0;
+  for (int t = 0; t < 2; ++t) {
+    const int cell = i0 + t;
+    const double w = t == 0 ? 1.0 - f : f;
+    if (w != 0.0 && cell >= 1 && cell <= n) out(cell - 1) += w;
+  }
+  if (bins.empty()) bins.push_back(step);
+  Eigen::VectorXd tmp(n);
+  for (int j = 0; (k >> j) > 0; ++j) {
+    while (static_cast<int>(bins.size()) <= j) {
+      Eigen::MatrixXd sq(n, n);
+      dense::gemm(false, false, 1.0, bins.back(), bins.back(), 0.0, sq);
+      bins.push_back(std::move(sq));
+    }
+    if ((k >> j) & 1) {
+      tmp.noalias() = bins[static_cast<size_t>(j)].transpose() * out;
+      out = tmp;
+    }
+  }
+}
 }  // namespace
 
 void SmootherParams::validate(const char* where) const {
@@ -63,6 +94,11 @@ void SmootherParams::validate(const char* where) const {
     throw ParameterError(std::string(where) + ": smoother fit_max_measurements must be >= 8");
   if (variance_stride < 0) throw ParameterError(std::string(where) + ": smoother variance_stride must be >= 0");
   require_finite_nonnegative(where, "smoother nugget", nugget);
+  require_finite_nonnegative(where, "smoother fit_tolerance", fit_tolerance);
+  require_finite_nonnegative(where, "smoother model_sd", model_sd);
+  require_finite_positive(where, "smoother model_sd_min", model_sd_min);
+  require_finite(where, "smoother model_sd_max", model_sd_max);
+  if (model_sd_max < model_sd_min) throw ParameterError(std::string(where) + ": smoother bounds need min <= max");
 }
 
 void Smoother::Grow::ensure(int r, int c) {
@@ -85,13 +121,15 @@ Smoother::Smoother(const Grid& grid, double ts, double sigma, const SmootherPara
   dense::single_thread();
   nr_ = grid.rows - 2;
   nc_ = grid.cols - 2;
-  prior_ = SmootherPrior{p_.length, p_.amplitude};
+  prior_ = SmootherPrior{p_.length, p_.amplitude, p_.model_sd};
   kr_ = se_kernel(nr_, prior_.length);
   kc_ = se_kernel(nc_, prior_.length);
   set_field_params(FieldParams{0.0, Vec2::Zero()});  // ar_ is empty: computes the exponentials
 }
 
-double Smoother::noise_var() const { return sigma_ * sigma_ + p_.nugget * prior_.amplitude * prior_.amplitude; }
+double Smoother::noise_var() const {
+  return sigma_ * sigma_ + prior_.model_sd * prior_.model_sd + p_.nugget * prior_.amplitude * prior_.amplitude;
+}
 
 int Smoother::variance_stride() const {
   if (p_.variance_stride > 0) return p_.variance_stride;
@@ -108,8 +146,18 @@ void Smoother::set_field_params(const FieldParams& p) {
     pow_k_ = 0;
     pow_r_ = Mat::Identity(nr_, nr_);
     pow_c_ = Mat::Identity(nc_, nc_);
+    bins_r_.clear();
+    bins_c_.clear();
+    jump_d_ = -1;
     vec_r_ = vec_c_ = prod_r_ = prod_c_ = m_fact_ = 0;
   }
+}
+
+void Smoother::reserve(int m) {
+  if (m <= L_.buf.rows()) return;
+  Mat next = Mat::Zero(m, m);
+  next.topLeftCorner(L_.rows, L_.cols) = L_.buf.topLeftCorner(L_.rows, L_.cols);
+  L_.buf.swap(next);
 }
 
 void Smoother::set_prior(const SmootherPrior& prior) {
@@ -121,7 +169,8 @@ void Smoother::set_prior(const SmootherPrior& prior) {
     prod_r_ = prod_c_ = 0;
     m_fact_ = 0;
   }
-  if (prior.amplitude != prior_.amplitude) m_fact_ = 0;
+  require_finite_nonnegative("smoother", "model_sd", prior.model_sd);
+  if (prior.amplitude != prior_.amplitude || prior.model_sd != prior_.model_sd) m_fact_ = 0;
   prior_ = prior;
 }
 
@@ -150,45 +199,35 @@ void Smoother::add(int k, const std::vector<Vec2>& positions, const std::vector<
 }
 
 void Smoother::powers_to(int k) {
+  // Ar^k from the last one times Ar^d (d = the jump, cached: the episode solves at a fixed
+  // interval); from scratch when k goes back.
   if (k == pow_k_) return;
-  if (k < pow_k_ || k - pow_k_ > 8) {
+  if (k < pow_k_) {
     pow_r_ = matrix_power(ar_, k);
     pow_c_ = matrix_power(ac_, k);
   } else {
-    Mat tr(nr_, nr_), tc(nc_, nc_);
-    for (int s = pow_k_; s < k; ++s) {
-      dense::gemm(false, false, 1.0, pow_r_, ar_, 0.0, tr);
-      pow_r_.swap(tr);
-      dense::gemm(false, false, 1.0, pow_c_, ac_, 0.0, tc);
-      pow_c_.swap(tc);
+    const int d = k - pow_k_;
+    if (d != jump_d_) {
+      jump_r_ = matrix_power(ar_, d);
+      jump_c_ = matrix_power(ac_, d);
+      jump_d_ = d;
     }
+    Mat tr(nr_, nr_), tc(nc_, nc_);
+    dense::gemm(false, false, 1.0, pow_r_, jump_r_, 0.0, tr);
+    pow_r_.swap(tr);
+    dense::gemm(false, false, 1.0, pow_c_, jump_c_, 0.0, tc);
+    pow_c_.swap(tc);
   }
   pow_k_ = k;
 }
 
 void Smoother::compute_vectors() {
-  // Row factor of position rho at step k: sum over its (one or two) cells of weight * row
-  // (cell - 1) of Ar^k, transposed; cells on the boundary ring contribute nothing.
-  auto fill = [](const Mat& power, double pos, int n, Eigen::Ref<Eigen::VectorXd> out) {
-    out.setZero();
-    const int i0 = static_cast<int>(std::floor(pos));
-    const double f = pos - i0;
-    for (int t = 0; t < 2; ++t) {
-      const int cell = i0 + t;
-      const double w = t == 0 ? 1.0 - f : f;
-      if (w == 0.0 || cell < 1 || cell > n) continue;
-      out += w * power.row(cell - 1).transpose();
-    }
-  };
   U_.ensure(nr_, static_cast<int>(row_f_.size()));
   W_.ensure(nc_, static_cast<int>(col_f_.size()));
-  size_t ir = static_cast<size_t>(vec_r_), ic = static_cast<size_t>(vec_c_);
-  while (ir < row_f_.size() || ic < col_f_.size()) {
-    const int k = std::min(ir < row_f_.size() ? row_f_[ir].k : 1 << 30, ic < col_f_.size() ? col_f_[ic].k : 1 << 30);
-    powers_to(k);
-    for (; ir < row_f_.size() && row_f_[ir].k == k; ++ir) fill(pow_r_, row_f_[ir].pos, nr_, U_.buf.col(static_cast<Eigen::Index>(ir)));
-    for (; ic < col_f_.size() && col_f_[ic].k == k; ++ic) fill(pow_c_, col_f_[ic].pos, nc_, W_.buf.col(static_cast<Eigen::Index>(ic)));
-  }
+  for (size_t i = static_cast<size_t>(vec_r_); i < row_f_.size(); ++i)
+    fill_factor(bins_r_, ar_, row_f_[i].k, row_f_[i].pos, nr_, U_.buf.col(static_cast<Eigen::Index>(i)));
+  for (size_t i = static_cast<size_t>(vec_c_); i < col_f_.size(); ++i)
+    fill_factor(bins_c_, ac_, col_f_[i].k, col_f_[i].pos, nc_, W_.buf.col(static_cast<Eigen::Index>(i)));
   vec_r_ = static_cast<int>(row_f_.size());
   vec_c_ = static_cast<int>(col_f_.size());
 }
@@ -290,22 +329,32 @@ Frame Smoother::mean(int k) {
     }
     Mat z0(nr_, nc_), tmp(nr_, nc_), zk(nr_, nc_);
     dense::gemm(false, false, prior_.amplitude * prior_.amplitude, UK_.buf.leftCols(vec_r_), Y, 0.0, z0);
-    const Mat pr = k == pow_k_ ? pow_r_ : matrix_power(ar_, k);
-    const Mat pc = k == pow_k_ ? pow_c_ : matrix_power(ac_, k);
-    dense::gemm(false, false, 1.0, pr, z0, 0.0, tmp);
-    dense::gemm(false, true, 1.0, tmp, pc, 0.0, zk);
+    powers_to(k);
+    dense::gemm(false, false, 1.0, pow_r_, z0, 0.0, tmp);
+    dense::gemm(false, true, 1.0, tmp, pow_c_, 0.0, zk);
     out.block(1, 1, nr_, nc_) = zk.array();
   }
   seconds_mean += since(t0);
   return out;
 }
 
+Frame Smoother::step_forward(const Frame& z) const {
+  const Mat inner = z.block(1, 1, nr_, nc_).matrix();
+  Mat tmp(nr_, nc_), out(nr_, nc_);
+  dense::gemm(false, false, 1.0, ar_, inner, 0.0, tmp);
+  dense::gemm(false, true, 1.0, tmp, ac_, 0.0, out);
+  Frame f = Frame::Zero(grid_.rows, grid_.cols);
+  f.block(1, 1, nr_, nc_) = out.array();
+  return f;
+}
+
 void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var) {
   // Prior variance at step k: a^2 (A Kr A^T)[i, i] (B Kc B^T)[c, c] with A = Ar^k, B = Ac^k;
   // the reduction g^T S^{-1} g = |L^{-1} g|^2 with g_j = a^2 (A Kr u_j)[i] (B Kc w_j)[c].
   const int m = measurements(), ni = static_cast<int>(I.size()), nj = static_cast<int>(J.size());
-  const Mat pr = k == pow_k_ ? pow_r_ : matrix_power(ar_, k);
-  const Mat pc = k == pow_k_ ? pow_c_ : matrix_power(ac_, k);
+  powers_to(k);
+  const Mat& pr = pow_r_;
+  const Mat& pc = pow_c_;
   Mat AI(ni, nr_), BJ(nj, nc_);
   for (int a = 0; a < ni; ++a) AI.row(a) = pr.row(I[static_cast<size_t>(a)]);
   for (int b = 0; b < nj; ++b) BJ.row(b) = pc.row(J[static_cast<size_t>(b)]);
@@ -368,8 +417,9 @@ double Smoother::log_marginal_likelihood() {
   return -0.5 * b_.squaredNorm() - 0.5 * logdet_ - 0.5 * m * kLog2Pi;
 }
 
-double Smoother::subset_lml(const std::vector<int>& subset, double length, double amplitude, Mat* cache_r,
-                            Mat* cache_c, const std::vector<int>& rf, const std::vector<int>& cf) {
+double Smoother::subset_lml(const std::vector<int>& subset, double length, double amplitude, double model_sd, Mat* cache_r,
+                            Mat* cache_c, const std::vector<int>& rf, const std::vector<int>& cf, const Grow* U,
+                            const Grow* W) {
   // cache_r / cache_c: the subset's U^T Kr U and W^T Kc W for this length (filled when empty).
   ++fit_evals_;
   auto products = [](const Grow& V, const std::vector<int>& idx, int n, double len, Mat& P) {
@@ -381,8 +431,8 @@ double Smoother::subset_lml(const std::vector<int>& subset, double length, doubl
     P.resize(Vs.cols(), Vs.cols());
     dense::gemm(true, false, 1.0, Vs, KV, 0.0, P);
   };
-  if (cache_r->size() == 0) products(U_, rf, nr_, length, *cache_r);
-  if (cache_c->size() == 0) products(W_, cf, nc_, length, *cache_c);
+  if (cache_r->size() == 0) products(U ? *U : U_, rf, nr_, length, *cache_r);
+  if (cache_c->size() == 0) products(W ? *W : W_, cf, nc_, length, *cache_c);
   // Local factor indices of the subset's measurements.
   const int m = static_cast<int>(subset.size());
   std::vector<int> lr(static_cast<size_t>(m)), lc(static_cast<size_t>(m));
@@ -391,7 +441,7 @@ double Smoother::subset_lml(const std::vector<int>& subset, double length, doubl
     lr[static_cast<size_t>(j)] = static_cast<int>(std::lower_bound(rf.begin(), rf.end(), q.rf) - rf.begin());
     lc[static_cast<size_t>(j)] = static_cast<int>(std::lower_bound(cf.begin(), cf.end(), q.cf) - cf.begin());
   }
-  const double a2 = amplitude * amplitude, nv = sigma_ * sigma_ + p_.nugget * a2;
+  const double a2 = amplitude * amplitude, nv = sigma_ * sigma_ + model_sd * model_sd + p_.nugget * a2;
   Mat S(m, m);
   for (int l = 0; l < m; ++l)
     for (int j = l; j < m; ++j)
@@ -407,17 +457,16 @@ double Smoother::subset_lml(const std::vector<int>& subset, double length, doubl
   return -0.5 * y.squaredNorm() - 0.5 * logdet - 0.5 * m * kLog2Pi;
 }
 
-double Smoother::fit_prior() {
+void Smoother::fit_subset(std::vector<int>& subset, std::vector<int>& rf, std::vector<int>& cf) const {
+  // Every q-th step's measurements; rf, cf: their factors, sorted and unique.
   const int m = measurements();
-  if (m == 0) return NAN;
-  const auto t0 = Clock::now();
-  compute_vectors();
-  // Every q-th step's measurements.
   std::vector<int> steps;
   for (const Measurement& q : meas_)
     if (steps.empty() || steps.back() != q.k) steps.push_back(q.k);
   const int q = std::max(1, (m + p_.fit_max_measurements - 1) / p_.fit_max_measurements);
-  std::vector<int> subset, rf, cf;
+  subset.clear();
+  rf.clear();
+  cf.clear();
   size_t si = 0;
   for (int j = 0; j < m; ++j) {
     const Measurement& x = meas_[static_cast<size_t>(j)];
@@ -431,15 +480,217 @@ double Smoother::fit_prior() {
   rf.erase(std::unique(rf.begin(), rf.end()), rf.end());
   std::sort(cf.begin(), cf.end());
   cf.erase(std::unique(cf.begin(), cf.end()), cf.end());
+}
 
-  // Pattern search in (log l, log a); products cached per length.
+Smoother::Subset Smoother::make_subset(const std::vector<int>& subset, const std::vector<int>& rf,
+                                       const std::vector<int>& cf) const {
+  Subset s{subset, rf, cf, {}, {}};
+  for (int j : subset) {
+    const Measurement& q = meas_[static_cast<size_t>(j)];
+    s.lr.push_back(static_cast<int>(std::lower_bound(rf.begin(), rf.end(), q.rf) - rf.begin()));
+    s.lc.push_back(static_cast<int>(std::lower_bound(cf.begin(), cf.end(), q.cf) - cf.begin()));
+  }
+  return s;
+}
+
+double Smoother::subset_eval(const FieldParams& fp, const Subset& s, int k, Frame* mean) const {
+  // The subset's problem under (theta, v) = fp with the current prior: factor vectors from fp's
+  // propagator, S, its Cholesky factor and the log likelihood; with mean, the posterior mean at k.
+  const Propagator prop(grid_, fp, ts_);
+  const int nf_r = static_cast<int>(s.rf.size()), nf_c = static_cast<int>(s.cf.size());
+  const int m = static_cast<int>(s.subset.size());
+  Mat Us(nr_, nf_r), Ws(nc_, nf_c);
+  std::vector<Mat> br, bc;
+  for (int i = 0; i < nf_r; ++i) {
+    const Factor& f = row_f_[static_cast<size_t>(s.rf[static_cast<size_t>(i)])];
+    fill_factor(br, prop.row_step(), f.k, f.pos, nr_, Us.col(i));
+  }
+  for (int i = 0; i < nf_c; ++i) {
+    const Factor& f = col_f_[static_cast<size_t>(s.cf[static_cast<size_t>(i)])];
+    fill_factor(bc, prop.col_step(), f.k, f.pos, nc_, Ws.col(i));
+  }
+  Mat KU(nr_, nf_r), KW(nc_, nf_c), Pr(nf_r, nf_r), Pc(nf_c, nf_c);
+  dense::gemm(false, false, 1.0, kr_, Us, 0.0, KU);
+  dense::gemm(false, false, 1.0, kc_, Ws, 0.0, KW);
+  dense::gemm(true, false, 1.0, Us, KU, 0.0, Pr);
+  dense::gemm(true, false, 1.0, Ws, KW, 0.0, Pc);
+  const double a2 = prior_.amplitude * prior_.amplitude, nv = noise_var();
+  Mat S(m, m);
+  for (int l = 0; l < m; ++l)
+    for (int j = l; j < m; ++j)
+      S(j, l) = a2 * Pr(s.lr[static_cast<size_t>(j)], s.lr[static_cast<size_t>(l)]) *
+                    Pc(s.lc[static_cast<size_t>(j)], s.lc[static_cast<size_t>(l)]) +
+                (j == l ? nv : 0.0);
+  if (!dense::potrf_lower(S)) return -std::numeric_limits<double>::infinity();
+  Mat b(m, 1);
+  for (int j = 0; j < m; ++j) b(j, 0) = meas_[static_cast<size_t>(s.subset[static_cast<size_t>(j)])].y;
+  dense::trsm_left_lower(S, b, false);
+  double logdet = 0;
+  for (int j = 0; j < m; ++j) logdet += 2.0 * std::log(S(j, j));
+  const double lml = -0.5 * b.squaredNorm() - 0.5 * logdet - 0.5 * m * kLog2Pi;
+  if (mean) {
+    Mat alpha = b;
+    dense::trsm_left_lower(S, alpha, true);
+    Mat Y = Mat::Zero(nf_r, nc_);
+    for (int j = 0; j < m; ++j) Y.row(s.lr[static_cast<size_t>(j)]) += alpha(j, 0) * KW.col(s.lc[static_cast<size_t>(j)]).transpose();
+    Mat z0(nr_, nc_), tmp(nr_, nc_), zk(nr_, nc_);
+    dense::gemm(false, false, a2, KU, Y, 0.0, z0);
+    dense::gemm(false, false, 1.0, prop.row_power(k), z0, 0.0, tmp);
+    dense::gemm(false, true, 1.0, tmp, prop.col_power(k), 0.0, zk);
+    *mean = Frame::Zero(grid_.rows, grid_.cols);
+    mean->block(1, 1, nr_, nc_) = zk.array();
+  }
+  return lml;
+}
+
+Eigen::Matrix3d Smoother::parameter_covariance(const FieldParams& p) {
+  // Laplace: the inverse of minus the Hessian of the subset's log likelihood in (theta, vx, vy),
+  // by finite differences (steps 2 % of theta, 0.01 in v); its eigenvalues floored so that no
+  // direction is more uncertain than the bounds allow (1 in theta / theta, 1 in v).
+  const auto t0 = Clock::now();
+  compute_vectors();
+  std::vector<int> subset, rf, cf;
+  fit_subset(subset, rf, cf);
+  const Subset sub = make_subset(subset, rf, cf);
+  const Eigen::Vector3d x0(p.theta, p.v.x(), p.v.y());
+  const Eigen::Vector3d h(std::max(0.02 * p.theta, 1e-3), 0.01, 0.01);
+  auto f = [&](const Eigen::Vector3d& x) { return subset_eval(FieldParams{std::max(x(0), 1e-6), Vec2(x(1), x(2))}, sub, -1, nullptr); };
+  // Forward differences: f(x0), f(x0 + h_i e_i), f(x0 - h_i e_i), f(x0 + h_i e_i + h_j e_j): 10 evaluations.
+  const double f0 = f(x0);
+  Eigen::Vector3d fp, fm;
+  for (int i = 0; i < 3; ++i) {
+    Eigen::Vector3d e = Eigen::Vector3d::Zero();
+    e(i) = h(i);
+    fp(i) = f(x0 + e);
+    fm(i) = f(x0 - e);
+  }
+  Eigen::Matrix3d H;
+  for (int i = 0; i < 3; ++i) {
+    H(i, i) = (fp(i) - 2.0 * f0 + fm(i)) / (h(i) * h(i));
+    for (int j = 0; j < i; ++j) {
+      Eigen::Vector3d d = Eigen::Vector3d::Zero();
+      d(i) = h(i);
+      d(j) = h(j);
+      H(i, j) = H(j, i) = (f(x0 + d) - fp(i) - fp(j) + f0) / (h(i) * h(j));
+    }
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(-H);
+  Eigen::Vector3d lam = es.eigenvalues();
+  // Information floor: at most a standard deviation of theta (or 1 in v) along any direction.
+  const double floor = 1.0 / std::max({p.theta * p.theta, 1.0});
+  for (int i = 0; i < 3; ++i) lam(i) = std::max(lam(i), floor);
+  seconds_variance += since(t0);
+  return es.eigenvectors() * lam.cwiseInverse().asDiagonal() * es.eigenvectors().transpose();
+}
+
+Frame Smoother::parameter_variance(int k, const FieldParams& p, const Eigen::Matrix3d& cov) {
+  // Delta method along the principal axes of cov: sum_i ((mu(p + s_i) - mu(p - s_i)) / 2)^2 with
+  // s_i = sqrt(lambda_i) q_i, mu the posterior mean at k of the fit subset.
+  const auto t0 = Clock::now();
+  compute_vectors();
+  std::vector<int> subset, rf, cf;
+  fit_subset(subset, rf, cf);
+  const Subset sub = make_subset(subset, rf, cf);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+  Frame var = Frame::Zero(grid_.rows, grid_.cols);
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector3d step = std::sqrt(std::max(es.eigenvalues()(i), 0.0)) * es.eigenvectors().col(i);
+    Frame up, down;
+    const double lu = subset_eval(FieldParams{std::max(p.theta + step(0), 1e-6), p.v + step.tail<2>()}, sub, k, &up);
+    const double ld = subset_eval(FieldParams{std::max(p.theta - step(0), 1e-6), p.v - step.tail<2>()}, sub, k, &down);
+    if (!std::isfinite(lu) || !std::isfinite(ld)) continue;
+    var += (0.5 * (up - down)).square();
+  }
+  seconds_variance += since(t0);
+  return var;
+}
+
+Smoother::ParamFit Smoother::fit_field_params(const FieldParams& start, double theta_max, double v_max,
+                                              int max_evaluations) {
+  ParamFit out;
+  out.params = start;
+  if (measurements() == 0) return out;
+  const auto t0 = Clock::now();
+  std::vector<int> subset, rf, cf;
+  fit_subset(subset, rf, cf);
+  out.measurements = static_cast<int>(subset.size());
+  const Subset sub = make_subset(subset, rf, cf);
+  auto eval = [&](const Eigen::Vector3d& x) {
+    const FieldParams fp{std::exp(x(0)), Vec2(x(1), x(2))};
+    if (!(fp.theta <= theta_max) || fp.v.norm() > v_max) return -std::numeric_limits<double>::infinity();
+    ++out.evaluations;
+    return subset_eval(fp, sub, -1, nullptr);
+  };
+  // Nelder-Mead on (log theta, vx, vy), maximising.
+  const double th0 = std::max(start.theta, 1e-3);
+  std::array<Eigen::Vector3d, 4> x;
+  x[0] = Eigen::Vector3d(std::log(th0), start.v.x(), start.v.y());
+  for (int i = 1; i < 4; ++i) {
+    x[static_cast<size_t>(i)] = x[0];
+    x[static_cast<size_t>(i)](i - 1) += i == 1 ? 0.3 : 0.15;
+  }
+  std::array<double, 4> f;
+  for (size_t i = 0; i < 4; ++i) f[i] = eval(x[i]);
+  out.lml_start = f[0] / out.measurements;
+  while (out.evaluations < max_evaluations) {
+    std::array<size_t, 4> o{0, 1, 2, 3};
+    std::sort(o.begin(), o.end(), [&](size_t a, size_t b) { return f[a] > f[b]; });
+    const size_t best = o[0], worst = o[3], second = o[2];
+    double size = 0;
+    for (size_t i = 1; i < 4; ++i) size = std::max(size, (x[o[i]] - x[best]).cwiseAbs().maxCoeff());
+    if (size < 2e-3 && std::abs(f[best] - f[worst]) < 1e-3) {
+      out.converged = true;
+      break;
+    }
+    const Eigen::Vector3d c = (x[o[0]] + x[o[1]] + x[o[2]]) / 3.0;
+    const Eigen::Vector3d xr = c + (c - x[worst]);
+    const double fr = eval(xr);
+    if (fr > f[best]) {
+      const Eigen::Vector3d xe = c + 2.0 * (c - x[worst]);
+      const double fe = eval(xe);
+      if (fe > fr) x[worst] = xe, f[worst] = fe;
+      else x[worst] = xr, f[worst] = fr;
+    } else if (fr > f[second]) {
+      x[worst] = xr, f[worst] = fr;
+    } else {
+      const Eigen::Vector3d xc = c + 0.5 * (x[worst] - c);
+      const double fc = eval(xc);
+      if (fc > f[worst]) {
+        x[worst] = xc, f[worst] = fc;
+      } else {
+        for (size_t i = 1; i < 4; ++i) {
+          x[o[i]] = x[best] + 0.5 * (x[o[i]] - x[best]);
+          f[o[i]] = eval(x[o[i]]);
+        }
+      }
+    }
+  }
+  size_t best = 0;
+  for (size_t i = 1; i < 4; ++i)
+    if (f[i] > f[best]) best = i;
+  out.params = FieldParams{std::exp(x[best](0)), Vec2(x[best](1), x[best](2))};
+  out.lml = f[best] / out.measurements;
+  seconds_fit += since(t0);
+  return out;
+}
+
+double Smoother::fit_prior() {
+  const int m = measurements();
+  if (m == 0) return NAN;
+  const auto t0 = Clock::now();
+  compute_vectors();
+  std::vector<int> subset, rf, cf;
+  fit_subset(subset, rf, cf);
+
+  // Pattern search in (log l, log a[, log tau]); products cached per length.
   struct Cached {
     double length;
     Mat r, c;
   };
   std::vector<Cached> cache;
-  auto eval = [&](double ll, double la) {
-    const double len = std::exp(ll), amp = std::exp(la);
+  const int dims = p_.fit_model_error ? 3 : 2;
+  auto eval = [&](const std::array<double, 3>& x) {
+    const double len = std::exp(x[0]), amp = std::exp(x[1]), tau = dims == 3 ? std::exp(x[2]) : prior_.model_sd;
     Cached* c = nullptr;
     for (auto& e : cache)
       if (e.length == len) c = &e;
@@ -447,32 +698,44 @@ double Smoother::fit_prior() {
       cache.push_back(Cached{len, Mat(), Mat()});
       c = &cache.back();
     }
-    return subset_lml(subset, len, amp, &c->r, &c->c, rf, cf);
+    return subset_lml(subset, len, amp, tau, &c->r, &c->c, rf, cf);
   };
-  const double lo_l = std::log(p_.length_min), hi_l = std::log(p_.length_max);
-  const double lo_a = std::log(p_.amplitude_min), hi_a = std::log(p_.amplitude_max);
-  double xl = std::clamp(std::log(prior_.length), lo_l, hi_l), xa = std::clamp(std::log(prior_.amplitude), lo_a, hi_a);
-  double best = eval(xl, xa);
-  double sl = std::log(1.5), sa = std::log(2.0);
-  for (int iter = 0; iter < 40 && sl > std::log(1.04); ++iter) {
-    double bl = xl, ba = xa, bv = best;
-    const double cand[4][2] = {{xl + sl, xa}, {xl - sl, xa}, {xl, xa + sa}, {xl, xa - sa}};
-    for (const auto& c : cand) {
-      const double cl = std::clamp(c[0], lo_l, hi_l), ca = std::clamp(c[1], lo_a, hi_a);
-      if (cl == xl && ca == xa) continue;
-      const double v = eval(cl, ca);
-      if (v > bv + 1e-9) bv = v, bl = cl, ba = ca;
-    }
+  const std::array<double, 3> lo{std::log(p_.length_min), std::log(p_.amplitude_min), std::log(p_.model_sd_min)};
+  const std::array<double, 3> hi{std::log(p_.length_max), std::log(p_.amplitude_max), std::log(p_.model_sd_max)};
+  const double tau0 = prior_.model_sd > 0 ? prior_.model_sd : std::max(p_.model_sd_min, 0.1 * std::max(sigma_, 0.01));
+  std::array<double, 3> x{std::log(prior_.length), std::log(prior_.amplitude), std::log(tau0)};
+  for (int d = 0; d < 3; ++d) x[static_cast<size_t>(d)] = std::clamp(x[static_cast<size_t>(d)], lo[static_cast<size_t>(d)], hi[static_cast<size_t>(d)]);
+  double best = eval(x);
+  // The first fit searches widely; later ones start near the last answer.
+  std::array<double, 3> step{std::log(fits_ ? 1.2 : 1.5), std::log(fits_ ? 1.3 : 2.0), std::log(fits_ ? 1.5 : 3.0)};
+  for (int iter = 0; iter < 30 && step[0] > std::log(1.04); ++iter) {
+    std::array<double, 3> bx = x;
+    double bv = best;
+    for (int d = 0; d < dims; ++d)
+      for (double sign : {1.0, -1.0}) {
+        std::array<double, 3> c = x;
+        const size_t u = static_cast<size_t>(d);
+        c[u] = std::clamp(x[u] + sign * step[u], lo[u], hi[u]);
+        if (c[u] == x[u]) continue;
+        const double v = eval(c);
+        if (v > bv + 1e-9) bv = v, bx = c;
+      }
     if (bv > best) {
-      xl = bl, xa = ba, best = bv;
+      x = bx, best = bv;
     } else {
-      sl *= 0.5;
-      sa *= 0.5;
+      for (double& st : step) st *= 0.5;
     }
     // Keep the cache small: entries for lengths no longer near the point are dropped.
     if (cache.size() > 6) cache.erase(cache.begin(), cache.begin() + static_cast<long>(cache.size() - 6));
   }
-  set_prior(SmootherPrior{std::exp(xl), std::exp(xa)});
+  ++fits_;
+  // A prior that moved by less than fit_tolerance is kept (no refactorisation).
+  const SmootherPrior next{std::exp(x[0]), std::exp(x[1]), dims == 3 ? std::exp(x[2]) : prior_.model_sd};
+  const double tol = p_.fit_tolerance;
+  auto moved = [tol](double a, double b) { return std::abs(a / b - 1.0) > tol; };
+  if (moved(next.length, prior_.length) || moved(next.amplitude, prior_.amplitude) ||
+      (dims == 3 && (prior_.model_sd <= 0 || moved(next.model_sd, prior_.model_sd))))
+    set_prior(next);
   seconds_fit += since(t0);
   return best / static_cast<double>(subset.size());
 }

@@ -16,6 +16,7 @@
 //
 // Measurements are added step by step; the factor grows by rows (exact, no refactorisation)
 // until theta, v or the prior change, which rebuilds it from all measurements.
+#include <cmath>
 #include <vector>
 
 #include <Eigen/Core>
@@ -28,10 +29,14 @@ struct SmootherParams {
   double length = 14.0;           ///< prior correlation length l, cells (start of the search when fitting)
   double amplitude = 10.0;        ///< prior standard deviation a, field units (likewise)
   bool fit = true;                ///< choose l and a by the marginal likelihood
-  int fit_max_measurements = 400;  ///< the fit uses every q-th step so that at most this many enter
+  int fit_max_measurements = 300;  ///< the fit uses every q-th step so that at most this many enter
+  double fit_tolerance = 0.05;    ///< a fitted prior within this fraction of the current one is not applied
   double length_min = 2.0, length_max = 60.0;        ///< search bounds, cells
   double amplitude_min = 1e-3, amplitude_max = 1e4;  ///< search bounds
   int variance_stride = 0;        ///< variance exact every s-th interior cell, bilinear between; 0: max(1, round(l / 4))
+  double model_sd = 0.0;          ///< tau: model error added to the noise, sigma^2 + tau^2 (start of the fit)
+  bool fit_model_error = true;    ///< fit tau with l and a (captures the error of theta_hat, v_hat and the prior)
+  double model_sd_min = 1e-3, model_sd_max = 1e3;  ///< search bounds of tau
   double nugget = 1e-6;           ///< added to sigma^2 as a fraction of a^2 (keeps S positive definite at sigma = 0)
 
   void validate(const char* where) const;
@@ -41,6 +46,7 @@ struct SmootherParams {
 struct SmootherPrior {
   double length = 14.0;
   double amplitude = 10.0;
+  double model_sd = 0.0;  ///< tau, added to the sensor noise
 };
 
 class Smoother {
@@ -53,6 +59,8 @@ class Smoother {
   /// Measurements at step k (k never smaller than at the previous call). Positions are (row, col)
   /// in cells; a fractional position is read bilinearly, one on the boundary ring reads 0.
   void add(int k, const std::vector<Vec2>& positions, const std::vector<double>& values);
+  /// Reserves room for m measurements (the factor is m x m), avoiding copies as it grows.
+  void reserve(int m);
   /// Sets theta and v; a change marks the factor for a rebuild.
   void set_field_params(const FieldParams& p);
   void set_prior(const SmootherPrior& prior);
@@ -64,11 +72,30 @@ class Smoother {
   /// keeps at most fit_max_measurements; sets the prior and returns the log likelihood per
   /// measurement of the subset. Does nothing (returns NaN) with no measurements.
   double fit_prior();
+  /// The marginal likelihood as an estimator of theta and v: maximises log p(y | theta, v, l, a)
+  /// over (log theta, v) by Nelder-Mead from start, with the current prior, on the fit subset
+  /// (every q-th step). Leaves the smoother's own theta, v unchanged.
+  struct ParamFit {
+    FieldParams params;
+    double lml_start = NAN, lml = NAN;  ///< per measurement of the subset, at start and at the optimum
+    int evaluations = 0, measurements = 0;
+    bool converged = false;             ///< the simplex shrank below the tolerance (not the evaluation cap)
+  };
+  ParamFit fit_field_params(const FieldParams& start, double theta_max, double v_max, int max_evaluations = 120);
+  /// The uncertainty of theta, v (Laplace): the inverse of minus the Hessian of the fit subset's
+  /// log likelihood in (theta, vx, vy) at p, by finite differences, each direction's standard
+  /// deviation capped at max(theta, 1).
+  Eigen::Matrix3d parameter_covariance(const FieldParams& p);
+  /// The map's variance from theta, v's (delta method along cov's principal axes: the mean at k of
+  /// the fit subset at p +- one standard deviation); added to variance(k) by the episode loop.
+  Frame parameter_variance(int k, const FieldParams& p, const Eigen::Matrix3d& cov);
   /// Brings the factor up to date with every measurement added.
   void solve();
 
   /// Posterior mean at step k (k past the last measurement is a forecast). Calls solve().
   Frame mean(int k);
+  /// z one step later under the current theta, v (the propagator, without new measurements).
+  Frame step_forward(const Frame& z) const;
   /// Posterior variance at step k, exact at every stride-th interior cell (and the last) and
   /// bilinear between; 0 on the boundary ring. Calls solve().
   Frame variance(int k);
@@ -110,8 +137,16 @@ class Smoother {
   double noise_var() const;
   double cov(int j, int l) const;
   void lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var);
-  double subset_lml(const std::vector<int>& subset, double length, double amplitude, Mat* cache_r, Mat* cache_c,
-                    const std::vector<int>& rf, const std::vector<int>& cf);
+  double subset_lml(const std::vector<int>& subset, double length, double amplitude, double model_sd, Mat* cache_r, Mat* cache_c,
+                    const std::vector<int>& rf, const std::vector<int>& cf, const Grow* U = nullptr,
+                    const Grow* W = nullptr);
+  void fit_subset(std::vector<int>& subset, std::vector<int>& rf, std::vector<int>& cf) const;
+  struct Subset {
+    std::vector<int> subset, rf, cf;  // measurements; their row and column factors (sorted, unique)
+    std::vector<int> lr, lc;          // each measurement's index into rf, cf
+  };
+  Subset make_subset(const std::vector<int>& subset, const std::vector<int>& rf, const std::vector<int>& cf) const;
+  double subset_eval(const FieldParams& fp, const Subset& s, int k, Frame* mean) const;
 
   Grid grid_;
   double ts_, sigma_;
@@ -121,7 +156,10 @@ class Smoother {
   int nr_, nc_;
   Mat ar_, ac_;            // one-step exponentials of the 1-D operators
   int pow_k_ = 0;
-  Mat pow_r_, pow_c_;      // Ar^pow_k_, Ac^pow_k_
+  Mat pow_r_, pow_c_;      // Ar^pow_k_, Ac^pow_k_ (for the mean and the variance at a step)
+  int jump_d_ = -1;
+  Mat jump_r_, jump_c_;    // Ar^jump_d_, Ac^jump_d_
+  std::vector<Mat> bins_r_, bins_c_;  // Ar^(2^j), Ac^(2^j) (for the factor vectors)
   std::vector<Measurement> meas_;
   std::vector<Factor> row_f_, col_f_;
   Grow U_, W_;             // factor vectors u (nr x nfr), w (nc x nfc)
@@ -134,7 +172,7 @@ class Smoother {
   int vec_r_ = 0, vec_c_ = 0;    // factors whose vectors are computed
   int prod_r_ = 0, prod_c_ = 0;  // factors whose products are in UK_/Pr_ (WK_/Pc_)
   int m_fact_ = 0;               // measurements in the factor
-  int rebuilds_ = 0, fit_evals_ = 0;
+  int rebuilds_ = 0, fit_evals_ = 0, fits_ = 0;
 };
 
 }  // namespace adfield

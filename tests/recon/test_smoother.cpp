@@ -277,3 +277,58 @@ TEST_CASE("the lattice variance is close to the exact one and the prior fit rais
   again.add(3, {Vec2(1, 1)}, {1.0});
   CHECK_THROWS_AS(again.add(2, {Vec2(1, 1)}, {1.0}), ParameterError);
 }
+
+TEST_CASE("the marginal likelihood identifies theta and v from a sweep", "[recon][smoother]") {
+  // Exact PDE data from a two-blob field; the fit starts far from the truth and must come back.
+  const Grid g{50, 50, 0.8};
+  const FieldParams truth{1.0, Vec2(0.6, -0.8)};
+  Frame z = gaussian_blobs(g, {{15, 30, 20.0, 5, 7}, {35, 20, 15.0, 6, 5}});
+  apply_dirichlet(z);
+  const Propagator prop(g, truth, 0.1);
+  SmootherParams sp;
+  sp.length = 8.0;
+  Smoother sm(g, 0.1, 0.1, sp);
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> n01;
+  for (int k = 0; k <= 150; ++k) {
+    const Frame zk = prop.forward(z, k);
+    const int lane = k % 60, pass = k / 60;
+    const int r = 8 + 12 * pass, c = pass % 2 ? 44 - lane / 2 * 1 : 6 + lane / 2;
+    std::vector<Vec2> pos{Vec2(r - 5, c - 5), Vec2(r - 5, c + 5), Vec2(r + 5, c - 5), Vec2(r + 5, c + 5)};
+    std::vector<double> y;
+    for (const Vec2& q : pos) y.push_back(zk(static_cast<int>(q.x()), static_cast<int>(q.y())) + 0.1 * n01(rng));
+    sm.add(k, pos, y);
+  }
+  // Alternating: the prior at the current parameters, then the parameters under that prior.
+  Smoother::ParamFit fit;
+  fit.params = FieldParams{0.5, Vec2(0.2, -0.2)};
+  for (int round = 0; round < 3; ++round) {
+    sm.set_field_params(fit.params);
+    sm.fit_prior();
+    fit = sm.fit_field_params(fit.params, 20.0, 5.0, 300);
+    UNSCOPED_INFO("round " << round << ": theta " << fit.params.theta << ", v " << fit.params.v.transpose() << ", prior "
+                           << sm.prior().length << ", " << sm.prior().amplitude);
+  }
+  INFO("theta " << fit.params.theta << ", v " << fit.params.v.transpose() << " after " << fit.evaluations
+                << " evaluations; lml/m " << fit.lml_start << " -> " << fit.lml);
+  CHECK(fit.converged);
+  CHECK(fit.lml > fit.lml_start);
+  CHECK(std::abs(fit.params.theta - truth.theta) < 0.1 * truth.theta);
+  CHECK((fit.params.v - truth.v).norm() < 0.05);
+  // The smoother's own parameters are untouched by the fit.
+  CHECK(sm.field_params().theta != fit.params.theta);
+  // Laplace: the truth lies within a few standard deviations of the estimate, and the map's
+  // variance from the parameters is positive inside and zero on the ring.
+  const Eigen::Matrix3d cov = sm.parameter_covariance(fit.params);
+  const Eigen::Vector3d sd = cov.diagonal().cwiseSqrt();
+  INFO("sd theta " << sd(0) << ", vx " << sd(1) << ", vy " << sd(2));
+  CHECK(sd.maxCoeff() < 0.05);
+  CHECK(sd.minCoeff() > 0.0);
+  CHECK(std::abs(fit.params.theta - truth.theta) < 4 * sd(0));
+  CHECK(std::abs(fit.params.v.x() - truth.v.x()) < 4 * sd(1));
+  CHECK(std::abs(fit.params.v.y() - truth.v.y()) < 4 * sd(2));
+  const Frame pv = sm.parameter_variance(150, fit.params, cov);
+  CHECK(pv.minCoeff() >= 0.0);
+  CHECK(pv.maxCoeff() > 0.0);
+  CHECK(pv.row(0).abs().maxCoeff() == 0.0);
+}
