@@ -23,7 +23,8 @@ def open_checked(tool, path, schema):
 
 def show_frame(fig, ax, img, title, **imshow_kw):
     """Draws a [row][col] frame with row 0 at the top and its own colour bar."""
-    im = ax.imshow(img, cmap="viridis", **imshow_kw)
+    imshow_kw.setdefault("cmap", "viridis")
+    im = ax.imshow(img, **imshow_kw)
     ax.set_title(title)
     ax.set_xlabel("col (y)")
     ax.set_ylabel("row (x)")

@@ -11,8 +11,15 @@
 #include "field/series.hpp"
 #include "planning/planner.hpp"
 #include "recon/reconstruction.hpp"
+#include "recon/smoother.hpp"
 
 namespace adfield {
+
+/// How the map is made: the source's write-and-propagate (insert) or the PDE-constrained smoother.
+enum class ReconMethod { insert, smoother };
+const char* recon_method_name(ReconMethod m);
+/// Throws UsageError "<what>: ..." for an unknown name.
+ReconMethod parse_recon_method(const std::string& what, const std::string& name);
 
 struct EpisodeParams {
   FormationParams formation;
@@ -34,6 +41,12 @@ struct EpisodeParams {
   double rerun_dtheta = 0.05;                 ///< ... or theta_used by more than this fraction
   int steps = -1;                             ///< T_max; -1: the field file's steps
   int save_every = 10;                        ///< keep every N-th reconstructed frame (0: none)
+  ReconMethod recon = ReconMethod::insert;
+  SmootherParams smoother;
+  int smoother_every = 10;                    ///< smoother: solve every N steps; in between its map is propagated
+  int marginal_every = 50;                    ///< smoother: the marginal-likelihood estimate of theta, v at most every N steps (0: never)
+  int uncertainty_every = 100;
+  bool param_uncertainty = true;              ///< smoother: add theta, v's uncertainty to the map's (not with known_params)                ///< smoother: the uncertainty map at every N-th step (and the last)
   double reward_a = 0.01;                     ///< the training reward, recorded for comparison:
   double r_max = 1000.0;                      ///< a * sum_Gamma z per step, -R_max on leaving, +R_max at T_max
 
@@ -43,6 +56,7 @@ struct EpisodeParams {
 /// Everything an episode produced, one entry per step k = 0..K-1.
 struct EpisodeRecord {
   std::string planner;
+  std::string recon = "insert";                ///< recon_method_name of the map below
   Cell start;
   std::uint64_t seed = 0;
   std::vector<Cell> centre;
@@ -62,6 +76,19 @@ struct EpisodeRecord {
   int identified_at = -1;                      ///< first step at which v_used came from an accepted estimate (-1: never)
   std::vector<WindowEstimate> estimates;       ///< every estimator's estimate at every refresh, with its verdict
   std::vector<int> reruns;                     ///< steps at which the reconstruction was re-run from k = 0
+  std::vector<double> rmse;                    ///< root mean square of z - z_hat over all cells, per step
+  std::vector<int> uncertainty_k;              ///< smoother: steps with an uncertainty map
+  std::vector<Frame> uncertainty;              ///< posterior standard deviation per cell at those steps
+  std::vector<double> coverage2, nlpd;         ///< share of interior cells within +-2 sd; mean negative log density
+  std::vector<Eigen::Vector3d> param_sd;       ///< standard deviations of theta, vx, vy behind those maps (NaN: none added)
+  struct PriorFit {
+    int k;
+    double length, amplitude, model_sd, lml_per_measurement;
+    int measurements;
+  };
+  std::vector<PriorFit> prior_fits;            ///< smoother: the marginal-likelihood fits of the prior
+  double seconds_smoother_factor = 0, seconds_smoother_mean = 0, seconds_smoother_variance = 0,
+         seconds_smoother_fit = 0;
   PlannerLog planner_log;                      ///< detections and destinations (planners that make them)
   std::string end_reason;                      ///< "t_max" or "left_domain"
   double seconds_solver = 0, seconds_filter = 0, seconds_error = 0, seconds_planner = 0, seconds_identify = 0;

@@ -68,6 +68,40 @@ void write_planner_log(H5::Group& root, const PlannerLog& log) {
   io::write_ints(root, "destination_candidates", cand.data(), {weights.size(), 2}, "cells (row, col)");
   io::write_doubles(root, "destination_weights", weights.data(), {weights.size()}, "cells (eq. 22)");
 }
+/// The smoother's uncertainty maps, their calibration, and its prior fits (empty for insert).
+void write_uncertainty(H5::Group& root, const EpisodeRecord& rec, const Grid& g) {
+  const hsize_t n = rec.uncertainty_k.size();
+  std::vector<long long> uk(rec.uncertainty_k.begin(), rec.uncertainty_k.end());
+  io::write_ints(root, "uncertainty_k", uk.data(), {n}, "step");
+  H5::DataSet uf = io::create_frames(root, "uncertainty", n, static_cast<hsize_t>(g.rows),
+                                     static_cast<hsize_t>(g.cols), "concentration (posterior standard deviation)");
+  for (hsize_t i = 0; i < n; ++i)
+    io::write_frame(uf, i, rec.uncertainty[i].data(), static_cast<hsize_t>(g.rows), static_cast<hsize_t>(g.cols));
+  io::write_doubles(root, "coverage2", rec.coverage2.data(), {n}, "share of interior cells with |z - z_hat| <= 2 sd");
+  io::write_doubles(root, "nlpd", rec.nlpd.data(), {n}, "nats per cell (mean negative log predictive density)");
+  std::vector<double> psd(3 * n);
+  for (hsize_t i = 0; i < n; ++i)
+    for (int j = 0; j < 3; ++j) psd[3 * i + static_cast<hsize_t>(j)] = rec.param_sd[i](j);
+  H5::DataSet ps = io::write_doubles(root, "param_sd", psd.data(), {n, 3},
+                                     "length^2/time, length/time (x2); NaN: not included in the map's uncertainty");
+  io::set_attr(ps, "columns", "theta,vx,vy");
+  const hsize_t f = rec.prior_fits.size();
+  std::vector<long long> fk(f), fm(f);
+  std::vector<double> prior(3 * f), lml(f);
+  for (hsize_t i = 0; i < f; ++i) {
+    fk[i] = rec.prior_fits[i].k;
+    fm[i] = rec.prior_fits[i].measurements;
+    prior[3 * i] = rec.prior_fits[i].length;
+    prior[3 * i + 1] = rec.prior_fits[i].amplitude;
+    prior[3 * i + 2] = rec.prior_fits[i].model_sd;
+    lml[i] = rec.prior_fits[i].lml_per_measurement;
+  }
+  io::write_ints(root, "prior_fit_k", fk.data(), {f}, "step");
+  H5::DataSet pd = io::write_doubles(root, "prior_fit", prior.data(), {f, 3}, "cells, concentration, concentration");
+  io::set_attr(pd, "columns", "length,amplitude,model_sd");
+  io::write_doubles(root, "prior_fit_lml", lml.data(), {f}, "nats per measurement (of the fitted subset)");
+  io::write_ints(root, "prior_fit_measurements", fm.data(), {f}, "measurements so far");
+}
 }  // namespace
 
 void write_episode_file(const std::string& path, const EpisodeRecord& rec, const EpisodeParams& params,
@@ -99,6 +133,7 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   io::set_attr(root, "end_reason", rec.end_reason);
   io::set_attr(root, "return", rec.episode_return);
   io::set_attr(root, "options", meta.options);
+  io::set_attr(root, "recon", rec.recon);
 
   std::vector<long long> k(K), centre(2 * K), robots(8 * K), action(K), mode(K);
   std::vector<double> meas(4 * K), state(6 * K), var(6 * K), v_joint(2 * K), v_used(2 * K), e_norm(K);
@@ -143,6 +178,7 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   io::write_doubles(root, "v_used", v_used.data(), {K, 2}, "length/time");
   io::write_doubles(root, "e_map", rec.e_map.data(), {K}, "concentration (sum over cells)");
   io::write_doubles(root, "e_map_norm", e_norm.data(), {K}, "1");
+  io::write_doubles(root, "rmse", rec.rmse.data(), {K}, "concentration (root mean square over cells)");
   io::write_doubles(root, "reward", rec.reward.data(), {K}, "reward (a * sum_Gamma z; +-R_max at the end)");
   io::write_doubles(root, "field_mass", rec.field_mass.data(), {K}, "concentration (sum over cells)");
   write_estimates(root, rec.estimates);
@@ -162,6 +198,7 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   for (hsize_t i = 0; i < n; ++i)
     io::write_frame(rf, i, rec.saved_frames[i].data(), static_cast<hsize_t>(meta.grid.rows),
                     static_cast<hsize_t>(meta.grid.cols));
+  write_uncertainty(root, rec, meta.grid);
   out.commit();
 }
 
@@ -232,6 +269,17 @@ EpisodeSummary read_episode_summary(const std::string& path) {
       s.estimates.push_back(e);
     }
     s.has_recon_final = in.has_dataset("recon_final");
+  }
+  if (in.has_attr("recon")) {  // written since the smoother: the method, RMSE and calibration
+    s.recon = in.attr_string("recon");
+    s.rmse = in.read_doubles("rmse", dims, 1);
+    if (s.rmse.size() != s.e_map.size()) throw InputError(path + ": 'rmse' and 'e_map' differ in length");
+    const auto uk = in.read_ints("uncertainty_k", dims, 1);
+    const auto cov = in.read_doubles("coverage2", dims, 1);
+    const auto nl = in.read_doubles("nlpd", dims, 1);
+    if (cov.size() != uk.size() || nl.size() != uk.size())
+      throw InputError(path + ": 'uncertainty_k', 'coverage2' and 'nlpd' differ in length");
+    if (!uk.empty() && uk.back() == s.steps - 1) s.coverage2 = cov.back(), s.nlpd = nl.back();
   }
   return s;
 }

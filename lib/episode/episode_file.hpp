@@ -1,5 +1,6 @@
 #pragma once
 // Episode files (schema "adfield.episode", layout in docs/hdf5.md).
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -46,6 +47,10 @@ struct EpisodeSummary {
   Method v_estimator = Method::spacetime, theta_estimator = Method::spacetime;
   std::vector<WindowEstimate> estimates;  ///< method, made_at, window, theta, v, accepted
   bool has_recon_final = false;
+  // Since the smoother: the reconstruction method, RMSE per step, the final step's calibration.
+  std::string recon = "insert";
+  std::vector<double> rmse;
+  double coverage2 = NAN, nlpd = NAN;  ///< NaN: no uncertainty map at the last step
 };
 
 /// Reads and checks an episode file (versions 1 and 2); InputError names the file and the problem.

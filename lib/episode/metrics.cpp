@@ -142,10 +142,13 @@ void write_metrics_h5(const std::string& path, const Aggregate& a, const std::ve
   for (const auto& e : eps) ids += (ids.empty() ? "" : "\n") + e.field_id;
   io::set_attr(root, "field_ids", ids);
   const hsize_t ne = eps.size();
-  std::vector<double> final_norm(ne), v_err(ne), th_err(ne), fc(ne, NAN);
+  std::vector<double> final_norm(ne), v_err(ne), th_err(ne), fc(ne, NAN), rmse(ne, NAN), cover(ne), nlpd(ne);
   std::vector<long long> first(ne), identified(ne);
   for (hsize_t i = 0; i < ne; ++i) {
     final_norm[i] = eps[i].e_map_norm.back();
+    if (!eps[i].rmse.empty()) rmse[i] = eps[i].rmse.back();
+    cover[i] = eps[i].coverage2;
+    nlpd[i] = eps[i].nlpd;
     const IdentScore& s = scores.ident.at(i);
     v_err[i] = s.v_err;
     th_err[i] = s.theta_err;
@@ -154,6 +157,9 @@ void write_metrics_h5(const std::string& path, const Aggregate& a, const std::ve
     if (i < scores.forecast.size()) fc[i] = scores.forecast[i];
   }
   io::write_doubles(root, "final_e_map_norm", final_norm.data(), {ne}, "1 (per file, in the order of 'files')");
+  io::write_doubles(root, "final_rmse", rmse.data(), {ne}, "concentration (per file; NaN: not recorded)");
+  io::write_doubles(root, "coverage2", cover.data(), {ne}, "share within +-2 sd at the last step (per file; NaN: no uncertainty)");
+  io::write_doubles(root, "nlpd", nlpd.data(), {ne}, "nats per cell at the last step (per file; NaN: no uncertainty)");
   io::write_ints(root, "identified", identified.data(), {ne}, "1: an accepted v (per file)");
   io::write_doubles(root, "v_err", v_err.data(), {ne}, "length/time (per file)");
   io::write_doubles(root, "theta_err", th_err.data(), {ne}, "1, relative (per file)");

@@ -9,7 +9,7 @@
 namespace adfield {
 
 namespace {
-constexpr const char* kMethodNames[kNumMethods] = {"eq21", "peak", "spacetime", "rls-joint", "rls-source"};
+constexpr const char* kMethodNames[kNumMethods] = {"eq21", "peak", "spacetime", "rls-joint", "rls-source", "marginal"};
 
 double median(std::vector<double> x) {
   std::sort(x.begin(), x.end());
@@ -183,7 +183,7 @@ Combined combine(const std::vector<WindowEstimate>& estimates, Method m) {
 }
 
 Combined combine_final(const std::vector<WindowEstimate>& estimates, Method m) {
-  if (m != Method::rls_joint && m != Method::rls_source) return combine(estimates, m);
+  if (m != Method::rls_joint && m != Method::rls_source && m != Method::marginal) return combine(estimates, m);
   Combined c;
   for (const auto& e : estimates) {
     if (e.method != m || !e.accepted) continue;

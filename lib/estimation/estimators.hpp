@@ -20,9 +20,10 @@
 
 namespace adfield {
 
-enum class Method : int { eq21 = 0, peak, spacetime, rls_joint, rls_source };
-inline constexpr int kNumMethods = 5;
-/// "eq21", "peak", "spacetime", "rls-joint", "rls-source".
+enum class Method : int { eq21 = 0, peak, spacetime, rls_joint, rls_source, marginal };
+inline constexpr int kNumMethods = 6;
+/// "eq21", "peak", "spacetime", "rls-joint", "rls-source", "marginal" (the smoother's marginal
+/// likelihood over the whole history, lib/recon/smoother.hpp; made by the episode loop).
 const char* method_name(Method m);
 /// Parses a method name; throws UsageError naming option and the known names.
 Method parse_method(const std::string& option, const std::string& name);
@@ -95,8 +96,8 @@ struct Combined {
   int windows = 0;
 };
 Combined combine(const std::vector<WindowEstimate>& estimates, Method m);
-/// What the episode uses from method m: combine() for the window estimators; for the RLS ones,
-/// whose latest estimate already uses every sample, the latest accepted one.
+/// What the episode uses from method m: combine() for the window estimators; for the RLS ones
+/// and marginal, whose latest estimate already uses every sample, the latest accepted one.
 Combined combine_final(const std::vector<WindowEstimate>& estimates, Method m);
 
 }  // namespace adfield

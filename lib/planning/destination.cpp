@@ -12,6 +12,22 @@ void DestinationParams::validate(const char* where) const {
   if (distance_cells < 1) throw ParameterError(std::string(where) + ": destination distance d must be >= 1 cell");
   if (candidates < 1) throw ParameterError(std::string(where) + ": destination candidates must be >= 1");
   require_finite_positive(where, "destination temperature", temperature);
+  require_finite_positive(where, "destination uncertainty_temperature", uncertainty_temperature);
+}
+
+const char* destination_rule_name(DestinationRule r) {
+  switch (r) {
+    case DestinationRule::source: return "source";
+    case DestinationRule::toward: return "toward";
+    case DestinationRule::uncertainty: return "uncertainty";
+  }
+  return "?";
+}
+
+DestinationRule parse_destination_rule(const std::string& option, const std::string& name) {
+  for (DestinationRule r : {DestinationRule::source, DestinationRule::toward, DestinationRule::uncertainty})
+    if (name == destination_rule_name(r)) return r;
+  throw UsageError(option + ": expected source, toward or uncertainty (got '" + name + "')");
 }
 
 void VisitedMap::mark(const FormationParams& f, Cell c) {
@@ -70,6 +86,60 @@ bool choose_destination(const Grid& g, const FormationParams& f, const VisitedMa
   const double wmax = *std::max_element(out.weights.begin(), out.weights.end());
   std::vector<double> prob;
   for (double w : out.weights) prob.push_back(std::exp((w - wmax) / p.temperature));
+  std::discrete_distribution<size_t> draw(prob.begin(), prob.end());
+  out.chosen = out.candidates[draw(rng)];
+  return true;
+}
+
+}  // namespace adfield
+
+namespace adfield {
+
+namespace {
+// The candidates of Alg. 2: at distance d in p.candidates directions, where the formation fits
+// and that are not visited, without repeats.
+std::vector<Cell> candidate_cells(const Grid& g, const FormationParams& f, const VisitedMap& visited, Cell centre,
+                                  const DestinationParams& p) {
+  std::vector<Cell> out;
+  const double kPi = 3.14159265358979323846;
+  for (int i = 0; i < p.candidates; ++i) {
+    const double a = 2.0 * kPi * i / p.candidates;
+    const Cell c{static_cast<int>(std::lround(centre.row + p.distance_cells * std::cos(a))),
+                 static_cast<int>(std::lround(centre.col + p.distance_cells * std::sin(a)))};
+    if (!formation_inside(g, f, c) || visited.visited(c)) continue;
+    if (std::find(out.begin(), out.end(), c) != out.end()) continue;
+    out.push_back(c);
+  }
+  return out;
+}
+}  // namespace
+
+bool choose_destination_uncertainty(const Grid& g, const FormationParams& f, const VisitedMap& visited, Cell centre,
+                                    const DestinationParams& p, const Frame& mean, const Frame& sd,
+                                    std::mt19937_64& rng, DestinationChoice& out) {
+  out.candidates = candidate_cells(g, f, visited, centre, p);
+  out.weights.clear();
+  if (out.candidates.empty()) return false;
+  const int h = f.h_cells;
+  double wmax = 0;
+  for (const Cell& c : out.candidates) {
+    double score = 0;
+    for (int r = c.row - h; r <= c.row + h; ++r)
+      for (int q = c.col - h; q <= c.col + h; ++q) {
+        const double s = sd(r, q), m = mean(r, q);
+        if (!(s > 0)) continue;
+        const double u = m / s;
+        const double pos = m * 0.5 * std::erfc(-u / std::sqrt(2.0)) + s * std::exp(-0.5 * u * u) / std::sqrt(2.0 * 3.14159265358979323846);
+        score += s * s * pos;
+      }
+    out.weights.push_back(score);
+    wmax = std::max(wmax, score);
+  }
+  std::vector<double> prob;
+  for (double& w : out.weights) {
+    w = wmax > 0 ? w / wmax : 1.0;
+    prob.push_back(std::exp((w - 1.0) / p.uncertainty_temperature));
+  }
   std::discrete_distribution<size_t> draw(prob.begin(), prob.end());
   out.chosen = out.candidates[draw(rng)];
   return true;

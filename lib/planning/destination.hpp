@@ -6,6 +6,7 @@
 // c_i towards r_c; one is drawn with probability proportional to exp(w_i / temperature).
 #include <cstdint>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "planning/planner.hpp"
@@ -14,13 +15,18 @@ namespace adfield {
 
 /// source: the weight above. toward: cos angle(C_u - r_c, c_i - r_c) instead, preferring
 /// candidates in the direction of the unvisited centroid (an option beside the source's rule).
-enum class DestinationRule { source, toward };
+/// uncertainty: the candidate whose view scope holds the most posterior variance weighted by the
+/// expected concentration, sum over the scope of sd^2 E[z+] with E[z+] = mu Phi(mu/sd) + sd phi(mu/sd)
+/// (the mean of the positive part under the smoother's Gaussian posterior); weights are scores
+/// divided by the largest, drawn with exp(w / uncertainty_temperature). Needs the smoother.
+enum class DestinationRule { source, toward, uncertainty };
 
 struct DestinationParams {
   int distance_cells = 35;   ///< d
   int candidates = 72;       ///< directions tried, evenly spaced over the circle
   double temperature = 1.0;  ///< cells; exp(w / temperature)
   DestinationRule rule = DestinationRule::toward;
+  double uncertainty_temperature = 0.1;  ///< rule uncertainty: on weights scaled to [0, 1]
 
   void validate(const char* where) const;
 };
@@ -43,5 +49,12 @@ class VisitedMap {
 /// no candidate survives the pruning.
 bool choose_destination(const Grid& g, const FormationParams& f, const VisitedMap& visited, Cell centre,
                         const DestinationParams& p, std::mt19937_64& rng, DestinationChoice& out);
+/// Rule uncertainty: the same candidates, weighted by the posterior (mean, sd over the grid).
+bool choose_destination_uncertainty(const Grid& g, const FormationParams& f, const VisitedMap& visited, Cell centre,
+                                    const DestinationParams& p, const Frame& mean, const Frame& sd,
+                                    std::mt19937_64& rng, DestinationChoice& out);
+/// "source", "toward", "uncertainty"; parse throws UsageError naming the option.
+const char* destination_rule_name(DestinationRule r);
+DestinationRule parse_destination_rule(const std::string& option, const std::string& name);
 
 }  // namespace adfield

@@ -52,7 +52,17 @@ int FullPlanner::act(const PlannerInput& in) {
   if (choose_next_) {
     choose_next_ = false;
     DestinationChoice d;
-    if (choose_destination(in.grid, in.formation, *visited_, in.centre, p_.destination, rng_, d)) {
+    bool chosen = false;
+    if (p_.destination.rule == DestinationRule::uncertainty) {
+      Frame mean, sd;
+      if (!in.posterior || !(*in.posterior)(mean, sd))
+        throw ParameterError("--destination-rule uncertainty: the reconstruction has no uncertainty map (use --recon smoother)");
+      chosen = choose_destination_uncertainty(in.grid, in.formation, *visited_, in.centre, p_.destination, mean, sd,
+                                              rng_, d);
+    } else {
+      chosen = choose_destination(in.grid, in.formation, *visited_, in.centre, p_.destination, rng_, d);
+    }
+    if (chosen) {
       d.k = in.k;
       destination_ = d.chosen;
       log_.destinations.push_back(std::move(d));

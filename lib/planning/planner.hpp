@@ -1,6 +1,7 @@
 #pragma once
 // Planners choose one of the nine actions per step from what the formation knows: the filter's
 // estimate at the centre and where the centre is. The baselines need no network.
+#include <functional>
 #include <cstdint>
 #include <memory>
 #include <random>
@@ -12,12 +13,18 @@
 
 namespace adfield {
 
+/// The map's posterior at the current step, for planners that plan on the uncertainty: fills
+/// mean and standard deviation (whole grid) and returns true; false when the reconstruction has
+/// none (insert).
+using PosteriorFn = std::function<bool(Frame& mean, Frame& sd)>;
+
 struct PlannerInput {
   int k;
   Cell centre;
   const CooperativeKF& filter;
   const Grid& grid;
   const FormationParams& formation;
+  const PosteriorFn* posterior = nullptr;  ///< computed only when asked (costs one variance map)
 };
 
 /// What the planner is doing at a step (recorded per step in the episode file): following its

@@ -1,4 +1,6 @@
 #include <catch2/catch.hpp>
+
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -67,6 +69,42 @@ TEST_CASE("the toward rule heads for the unvisited part of the field", "[plannin
     REQUIRE(choose_destination(g, f, visited, Cell{50, 40}, p, rng, d));
     CHECK(d.chosen.col > 55);
   }
+}
+
+TEST_CASE("the uncertainty rule goes where variance meets expected concentration", "[planning]") {
+  const Grid g{100, 100, 0.8};
+  const FormationParams f{5};
+  VisitedMap visited(g);
+  visited.mark(f, Cell{50, 50});
+  DestinationParams p;
+  p.rule = DestinationRule::uncertainty;
+  // Uncertain everywhere (sd 1) with mean 0, except: north (row 15) uncertain and likely
+  // concentrated (mean 5, sd 3); south (row 85) as uncertain but surely empty (mean -20, so
+  // E[z+] ~ 0); east (col 85) certain (sd 0.01) and concentrated.
+  Frame mean = Frame::Zero(g.rows, g.cols), sd = Frame::Constant(g.rows, g.cols, 1.0);
+  mean.block(5, 40, 20, 20) = 5.0;
+  sd.block(5, 40, 20, 20) = 3.0;
+  mean.block(75, 40, 20, 20) = -20.0;
+  sd.block(75, 40, 20, 20) = 3.0;
+  mean.block(40, 75, 20, 20) = 8.0;
+  sd.block(40, 75, 20, 20) = 0.01;
+  std::mt19937_64 rng(5);
+  DestinationChoice d;
+  int north = 0;
+  for (int i = 0; i < 50; ++i) {
+    REQUIRE(choose_destination_uncertainty(g, f, visited, Cell{50, 50}, p, mean, sd, rng, d));
+    north += d.chosen.row < 25;
+    // Weights are scaled to the best candidate.
+    CHECK(*std::max_element(d.weights.begin(), d.weights.end()) == 1.0);
+  }
+  CHECK(north >= 45);
+  // No candidate left: false, as the other rules.
+  VisitedMap all(g);
+  for (int r = 0; r < 100; r += 5)
+    for (int c = 0; c < 100; c += 5) all.mark(f, Cell{r, c});
+  CHECK_FALSE(choose_destination_uncertainty(g, f, all, Cell{50, 50}, p, mean, sd, rng, d));
+  CHECK(parse_destination_rule("--destination-rule", "uncertainty") == DestinationRule::uncertainty);
+  CHECK_THROWS_AS(parse_destination_rule("--destination-rule", "nearest"), UsageError);
 }
 
 namespace {

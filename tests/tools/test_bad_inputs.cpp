@@ -121,6 +121,14 @@ TEST_CASE("episode-run: the bad-input corpus", "[tools]") {
       {"episode-run", "-f " + in.field + " --starts 0", 2, "--starts"},
       {"episode-run", "-f " + in.field + " --starts 100000 --save-every 1", 4, "--max-output-gib"},
       {"episode-run", ok + "--max-memory-gib 0.0001", 4, "needs"},
+      {"episode-run", ok + "--recon kriging", 2, "--recon"},
+      {"episode-run", ok + "--recon insert --destination-rule uncertainty", 2, "--recon smoother"},
+      {"episode-run", ok + "--recon insert --estimator marginal", 4, "--recon smoother"},
+      {"episode-run", ok + "--recon smoother --smoother-every 0", 4, "smoother_every"},
+      {"episode-run", ok + "--recon smoother --uncertainty-every 0", 4, "uncertainty_every"},
+      {"episode-run", ok + "--recon smoother --prior-length -3", 4, "length"},
+      {"episode-run", ok + "--recon smoother --prior-amplitude nan", 4, "amplitude"},
+      {"episode-run", ok + "--recon smoother --prior-fit-measurements 2", 4, "fit_max_measurements"},
   };
   for (const BadInput& c : cases) check_rejected(c, in.dir + "/out.h5");
   for (const auto& [out, says] : {std::pair<std::string, std::string>{"/proc/adfield-out.h5", "cannot"},

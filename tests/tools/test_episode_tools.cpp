@@ -1,4 +1,7 @@
 #include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 
 #include "episode/episode_file.hpp"
@@ -46,6 +49,35 @@ TEST_CASE("episode-run writes one reproducible episode file per start", "[tools]
   REQUIRE(std::rename((d + "/a-001.h5").c_str(), (d + "/first.h5").c_str()) == 0);
   REQUIRE(run_tool("episode-run", cmd).status == 0);
   CHECK(std::system(("cmp -s " + d + "/first.h5 " + d + "/a-001.h5").c_str()) == 0);
+}
+
+TEST_CASE("episode-run --recon smoother writes the uncertainty and recon-eval scores it", "[tools]") {
+  const std::string d = fresh_dir("episode_smoother");
+  const std::string f1 = field("field-1");
+  const std::string common = "-q -f " + f1 + " --planner lawnmower --start 30,30 --seed 4 --save-every 20 ";
+  REQUIRE(run_tool("episode-run", common + "--recon smoother --uncertainty-every 30 -o " + d + "/s.h5").status == 0);
+  REQUIRE(run_tool("episode-run", common + "-o " + d + "/i.h5").status == 0);
+  io::InFile in(d + "/s.h5", kEpisodeSchema, kEpisodeSchemaVersion);
+  CHECK(in.attr_string("recon") == "smoother");
+  std::vector<hsize_t> dims;
+  const auto uk = in.read_ints("uncertainty_k", dims, 1);
+  CHECK(uk == std::vector<long long>{0, 30, 60});
+  const auto sd = in.read_doubles("uncertainty", dims, 3);
+  CHECK(dims[0] == 3);
+  CHECK(*std::min_element(sd.begin(), sd.end()) >= 0.0);
+  const auto cover = in.read_doubles("coverage2", dims, 1);
+  for (double c : cover) CHECK((c >= 0.0 && c <= 1.0));
+  // The same start with both reconstructions: the smoother's final error is the smaller one.
+  const EpisodeSummary s = read_episode_summary(d + "/s.h5"), i = read_episode_summary(d + "/i.h5");
+  CHECK(s.recon == "smoother");
+  CHECK(i.recon == "insert");
+  CHECK(std::isfinite(s.coverage2));
+  CHECK(std::isnan(i.coverage2));
+  CHECK(s.rmse.back() < i.rmse.back());
+  const RunResult r = run_tool("recon-eval", d + "/s.h5 " + d + "/i.h5");
+  REQUIRE(r.status == 0);
+  CHECK(r.stdout_text.find("lawnmower/smoother") != std::string::npos);
+  CHECK(r.stdout_text.find("coverage2") != std::string::npos);
 }
 
 TEST_CASE("recon-eval prints a table, writes aggregates and checks thresholds", "[tools]") {

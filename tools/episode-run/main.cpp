@@ -68,10 +68,10 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->group("sensing");
   app.add_option("--estimator", v_estimator, "whose accepted v drives the filter and the reconstruction: spacetime | "
-                 "peak | eq21 | rls-joint")
+                 "peak | eq21 | rls-joint | marginal (the smoother's marginal likelihood, needs --recon smoother)")
       ->capture_default_str()
       ->group("estimation");
-  app.add_option("--theta-estimator", theta_estimator, "whose accepted theta: spacetime | peak | rls-joint | rls-source")
+  app.add_option("--theta-estimator", theta_estimator, "whose accepted theta: spacetime | peak | rls-joint | rls-source | marginal (needs --recon smoother)")
       ->capture_default_str()
       ->group("estimation");
   app.add_flag("--known-params", p.known_params, "use the field's true theta and v instead of the estimates")
@@ -124,8 +124,42 @@ int main(int argc, char** argv) {
   app.add_option("--destination-temperature", fp.destination.temperature, "dqn: draw with probability ~ exp(w / this)")
       ->capture_default_str()->group("dqn planner");
   app.add_option("--destination-rule", destination_rule,
-                 "dqn: source (the thesis' eq. 22) | toward (cosine towards the unvisited centroid)")
+                 "dqn: source (the thesis' eq. 22) | toward (cosine towards the unvisited centroid) | uncertainty (most "
+                 "posterior variance weighted by the expected concentration; needs --recon smoother)")
       ->capture_default_str()->group("dqn planner");
+  std::string recon_name = recon_method_name(p.recon);
+  app.add_option("--recon", recon_name,
+                 "insert (the source's: write the view scope, propagate) | smoother (every measurement under the "
+                 "PDE, with an uncertainty map)")
+      ->capture_default_str()->group("reconstruction");
+  app.add_option("--smoother-every", p.smoother_every, "smoother: solve every N steps, propagate in between")
+      ->capture_default_str()->group("reconstruction");
+  app.add_option("--marginal-every", p.marginal_every,
+                 "smoother: the marginal-likelihood estimate of theta, v at most every N steps (0: never)")
+      ->capture_default_str()->group("estimation");
+  app.add_option("--uncertainty-every", p.uncertainty_every, "smoother: uncertainty map every N steps and at the end")
+      ->capture_default_str()->group("reconstruction");
+  app.add_option("--prior-length", p.smoother.length, "smoother: prior correlation length, cells (start of the fit)")
+      ->capture_default_str()->group("reconstruction");
+  app.add_option("--prior-amplitude", p.smoother.amplitude, "smoother: prior standard deviation (start of the fit)")
+      ->capture_default_str()->group("reconstruction");
+  bool fixed_prior = false;
+  app.add_flag("--fixed-prior", fixed_prior, "smoother: keep --prior-length/--prior-amplitude (no marginal-likelihood fit)")
+      ->group("reconstruction");
+  app.add_option("--prior-fit-measurements", p.smoother.fit_max_measurements,
+                 "smoother: the fit uses every q-th step so that at most this many measurements enter")
+      ->capture_default_str()->group("reconstruction");
+  bool no_param_uncertainty = false;
+  app.add_flag("--no-parameter-uncertainty", no_param_uncertainty,
+               "smoother: the uncertainty map leaves out that of theta_hat, v_hat (Laplace, delta method)")
+      ->group("reconstruction");
+  bool no_model_error = false;
+  app.add_flag("--no-model-error", no_model_error,
+               "smoother: do not fit the model-error sd tau (added to the sensor noise) with the prior")
+      ->group("reconstruction");
+  app.add_option("--variance-stride", p.smoother.variance_stride,
+                 "smoother: variance exact every N-th cell, bilinear between (0: length / 4)")
+      ->capture_default_str()->group("reconstruction");
   app.add_option("--save-every", p.save_every, "keep every N-th reconstructed frame (0: none)")
       ->capture_default_str()
       ->group("output");
@@ -141,18 +175,19 @@ int main(int argc, char** argv) {
       p.view_scope = ViewScopeMode::oracle;
     else if (view_scope != "estimate")
       throw UsageError("--view-scope: expected estimate or oracle (got '" + view_scope + "')");
+    p.recon = parse_recon_method("--recon", recon_name);
+    p.smoother.fit = !fixed_prior;
+    p.smoother.fit_model_error = !no_model_error;
+    p.param_uncertainty = !no_param_uncertainty;
     p.v_estimator = parse_method("--estimator", v_estimator);
     p.theta_estimator = parse_method("--theta-estimator", theta_estimator);
     if (p.v_estimator == Method::rls_source)
       throw UsageError("--estimator: rls-source estimates theta only (use it with --theta-estimator)");
     if (p.theta_estimator == Method::eq21)
       throw UsageError("--theta-estimator: eq21 estimates v only (the source takes theta from rls-source)");
-    if (destination_rule == "toward")
-      fp.destination.rule = DestinationRule::toward;
-    else if (destination_rule == "source")
-      fp.destination.rule = DestinationRule::source;
-    else
-      throw UsageError("--destination-rule: expected source or toward (got '" + destination_rule + "')");
+    fp.destination.rule = parse_destination_rule("--destination-rule", destination_rule);
+    if (fp.destination.rule == DestinationRule::uncertainty && p.recon != ReconMethod::smoother)
+      throw UsageError("--destination-rule uncertainty needs --recon smoother (it plans on the smoother's uncertainty)");
     if (planner.empty()) planner = weights_path.empty() ? "lawnmower" : "dqn";
     const bool uses_net = planner == "dqn" || planner == "dqn-only";
     if (threads < 1) throw UsageError("--threads: must be >= 1");
@@ -173,9 +208,15 @@ int main(int argc, char** argv) {
     // The field is read whole; each running episode keeps a few frames and its saved ones.
     const io::FieldShape shape = io::field_file_shape(field_path);
     const int t_shape = p.steps < 0 ? static_cast<int>(shape.steps) : p.steps;
-    const double saved = (p.save_every > 0 ? t_shape / p.save_every + 2.0 : 0.0) + 1.0;  // + recon_final
+    const bool smoother = p.recon == ReconMethod::smoother;
+    const double saved = (p.save_every > 0 ? t_shape / p.save_every + 2.0 : 0.0) + 1.0 +  // + recon_final
+                         (smoother ? t_shape / p.uncertainty_every + 2.0 : 0.0);        // + uncertainty maps
     const int n_episodes = o_starts->count() ? starts : 1;
-    io::check_memory(shape.bytes() + std::min(threads, n_episodes) * (saved + 6.0) * shape.frame_bytes(), limits.max_memory_gib,
+    // The smoother's factor: m = 4 (T + 1) measurements, an m x m matrix, and as much again while
+    // an uncertainty map is made.
+    const double m_meas = 4.0 * (t_shape + 1.0);
+    const double smoother_bytes = smoother ? 2.0 * m_meas * m_meas * 8.0 : 0.0;
+    io::check_memory(shape.bytes() + std::min(threads, n_episodes) * ((saved + 6.0) * shape.frame_bytes() + smoother_bytes), limits.max_memory_gib,
                      field_path + " (" + std::to_string(shape.rows) + "x" + std::to_string(shape.cols) + ", " +
                          std::to_string(shape.steps + 1) + " frames)");
     io::check_output_size(out_path, n_episodes * saved * shape.frame_bytes(), limits.max_output_gib,

@@ -87,8 +87,8 @@ int main(int argc, char** argv) {
       std::printf("%-40s %-10s %-13s %-9s %5s %11s %8s %8s %8s %16s %7s\n", "file", "planner", "field", "start", "steps",
                   "final_e_M", "e_M/sum", "theta", "theta_e", "v", "v_err");
     struct Sum {
-      int n = 0;
-      double e = 0, en = 0, te = 0, ve = 0, ret = 0, fc = 0;
+      int n = 0, n_cal = 0;
+      double e = 0, en = 0, te = 0, ve = 0, ret = 0, fc = 0, rmse = 0, cover = 0, nlpd = 0;
       std::vector<IdentScore> ident;
       std::vector<const EpisodeSummary*> eps;
     };
@@ -106,8 +106,11 @@ int main(int argc, char** argv) {
                     e.field_name.c_str(), start, e.steps, e.e_map.back(), e.e_map_norm.back(), e.theta_used, th_err, v,
                     v_err);
       }
-      Sum& s = by_planner[e.planner];
+      // Episodes of the smoother are grouped apart from the same planner's insert ones.
+      Sum& s = by_planner[e.recon == "insert" ? e.planner : e.planner + "/" + e.recon];
       ++s.n;
+      if (!e.rmse.empty()) s.rmse += e.rmse.back();
+      if (std::isfinite(e.coverage2)) ++s.n_cal, s.cover += e.coverage2, s.nlpd += e.nlpd;
       s.e += e.e_map.back();
       s.en += e.e_map_norm.back();
       s.te += th_err;
@@ -119,13 +122,23 @@ int main(int argc, char** argv) {
       mean_final += e.e_map.back() / eps.size();
       mean_norm += e.e_map_norm.back() / eps.size();
     }
-    std::printf("%-10s %4s %14s %14s %14s %12s %12s%s\n", "planner", "n", "mean_final_e_M", "mean_e_M/sum",
+    std::printf("%-20s %4s %14s %14s %14s %12s %12s%s\n", "planner", "n", "mean_final_e_M", "mean_e_M/sum",
                 "mean_theta_err", "mean_v_err", "mean_return", scores.forecast.empty() ? "" : "  mean_forecast_err");
     for (const auto& [name, s] : by_planner) {
-      std::printf("%-10s %4d %14.2f %14.4f %14.4f %12.4f %12.1f", name.c_str(), s.n, s.e / s.n, s.en / s.n, s.te / s.n,
+      std::printf("%-20s %4d %14.2f %14.4f %14.4f %12.4f %12.1f", name.c_str(), s.n, s.e / s.n, s.en / s.n, s.te / s.n,
                   s.ve / s.n, s.ret / s.n);
       if (!scores.forecast.empty()) std::printf("  %17.4f", s.fc / s.n);
       std::printf("\n");
+    }
+    std::printf("reconstruction at the last step (coverage: share of interior cells within +-2 sd of the smoother; "
+                "nlpd: mean negative log predictive density, nats per cell)\n");
+    std::printf("%-20s %4s %12s %10s %10s\n", "planner", "n", "mean_rmse", "coverage2", "nlpd");
+    for (const auto& [name, s] : by_planner) {
+      std::printf("%-20s %4d %12.4f", name.c_str(), s.n, s.rmse / s.n);
+      if (s.n_cal > 0)
+        std::printf(" %10.4f %10.4f\n", s.cover / s.n_cal, s.nlpd / s.n_cal);
+      else
+        std::printf(" %10s %10s\n", "-", "-");
     }
     std::printf("identification (each episode's final estimate; never identified counts as v = 0, theta = 0; first_k:"
                 " median step of the first accepted v)\n");
