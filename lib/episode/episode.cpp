@@ -186,7 +186,9 @@ class SmootherMap {
     if (p_.marginal_every == 0 || sm_.measurements() < 100 || (last_marginal_ >= 0 && k - last_marginal_ < p_.marginal_every))
       return;
     last_marginal_ = k;
-    const Smoother::ParamFit fit = sm_.fit_field_params(start, p_.estimators.theta_max, p_.estimators.v_max);
+    // From the last accepted marginal estimate, a smaller first simplex.
+    const Smoother::ParamFit fit = sm_.fit_field_params(start, p_.estimators.theta_max, p_.estimators.v_max, 120,
+                                                        marginal_accepted_ ? 0.33 : 1.0);
     WindowEstimate e;
     e.method = Method::marginal;
     e.made_at = e.k1 = k;
@@ -199,6 +201,7 @@ class SmootherMap {
       e.reason = "no convergence in " + std::to_string(fit.evaluations) + " evaluations";
     else if (within_bounds(e, p_.estimators))
       e.accepted = true;
+    marginal_accepted_ = marginal_accepted_ || e.accepted;
     out.push_back(e);
   }
   bool uncertainty_step(int k, bool last) const { return last || k % p_.uncertainty_every == 0; }
@@ -230,6 +233,7 @@ class SmootherMap {
   Solver solver_;
   Frame zhat_;
   int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
+  bool marginal_accepted_ = false;
 };
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "recon/propagator.hpp"
 
-#include <unsupported/Eigen/MatrixFunctions>
+#include <Eigen/LU>
+#include <cmath>
 
 #include "common/errors.hpp"
 #include "recon/dense.hpp"
@@ -21,6 +22,39 @@ Eigen::MatrixXd tridiagonal(int n, double d, double a) {
 }
 }  // namespace
 
+Eigen::MatrixXd expm(const Eigen::MatrixXd& a) {
+  // Scaling and squaring with the degree-13 Pade approximant (Higham 2005, Alg. 2.3 at its
+  // highest degree), products through OpenBLAS.
+  static constexpr double b[14] = {64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
+                                   1187353796428800.0,  129060195264000.0,   10559470521600.0,
+                                   670442572800.0,      33522128640.0,       1323241920.0,
+                                   40840800.0,          960960.0,            16380.0,
+                                   182.0,               1.0};
+  constexpr double theta13 = 5.371920351148152;
+  const Eigen::Index n = a.rows();
+  const double norm1 = a.cwiseAbs().colwise().sum().maxCoeff();
+  const int s = norm1 > theta13 ? static_cast<int>(std::ceil(std::log2(norm1 / theta13))) : 0;
+  const Eigen::MatrixXd A = a / std::ldexp(1.0, s);
+  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(n, n);
+  Eigen::MatrixXd A2(n, n), A4(n, n), A6(n, n), T(n, n), U(n, n), V(n, n);
+  dense::gemm(false, false, 1.0, A, A, 0.0, A2);
+  dense::gemm(false, false, 1.0, A2, A2, 0.0, A4);
+  dense::gemm(false, false, 1.0, A4, A2, 0.0, A6);
+  const Eigen::MatrixXd inner_u = b[13] * A6 + b[11] * A4 + b[9] * A2;
+  dense::gemm(false, false, 1.0, A6, inner_u, 0.0, T);
+  T += b[7] * A6 + b[5] * A4 + b[3] * A2 + b[1] * I;
+  dense::gemm(false, false, 1.0, A, T, 0.0, U);
+  const Eigen::MatrixXd inner_v = b[12] * A6 + b[10] * A4 + b[8] * A2;
+  dense::gemm(false, false, 1.0, A6, inner_v, 0.0, V);
+  V += b[6] * A6 + b[4] * A4 + b[2] * A2 + b[0] * I;
+  Eigen::MatrixXd R = Eigen::PartialPivLU<Eigen::MatrixXd>(V - U).solve(V + U);
+  for (int i = 0; i < s; ++i) {
+    dense::gemm(false, false, 1.0, R, R, 0.0, T);
+    R.swap(T);
+  }
+  return R;
+}
+
 Eigen::MatrixXd Propagator::row_operator(const Grid& g, const FieldParams& p) {
   return tridiagonal(g.rows - 2, p.theta / (g.dx * g.dx), p.v.x() / (2.0 * g.dx));
 }
@@ -34,8 +68,8 @@ Propagator::Propagator(const Grid& grid, const FieldParams& params, double ts)
   grid.validate("Propagator");
   params.validate("Propagator");
   require_finite_positive("Propagator", "ts", ts);
-  ar_ = (ts * row_operator(grid, params)).exp();
-  ac_ = (ts * col_operator(grid, params)).exp();
+  ar_ = expm(ts * row_operator(grid, params));
+  ac_ = expm(ts * col_operator(grid, params));
 }
 
 Eigen::MatrixXd matrix_power(const Eigen::MatrixXd& a, int n) {

@@ -4,7 +4,8 @@
 // cols-2) the operator splits into a row part and a column part that commute:
 //   dZ/dt = Lr Z + Z Lc^T,   so   Z(t + ts) = Ar Z(t) Ac^T,  Ar = exp(ts Lr), Ac = exp(ts Lc).
 // The propagator over n steps is the Kronecker product Ar^n (x) Ac^n; its adjoint is
-// Z -> (Ar^n)^T Z Ac^n. docs/recon.md compares it with the solver's SSP-RK3 frames.
+// Z -> (Ar^n)^T Z Ac^n. docs/recon.md compares it with the solver's SSP-RK3 frames; the tests
+// check expm against Eigen's MatrixFunctions.
 #include <Eigen/Core>
 
 #include "field/types.hpp"
@@ -41,6 +42,8 @@ class Propagator {
   Eigen::MatrixXd ar_, ac_;
 };
 
+/// exp(a): scaling and squaring with the degree-13 Pade approximant (Higham 2005).
+Eigen::MatrixXd expm(const Eigen::MatrixXd& a);
 /// A^n by repeated squaring.
 Eigen::MatrixXd matrix_power(const Eigen::MatrixXd& a, int n);
 

@@ -52,31 +52,50 @@ Eigen::MatrixXd interpolation(int n, const std::vector<int>& I) {
   }
   return R;
 }
-// Row factor of position pos at step k: (A^k)^T e, e the unit vector of the cell (or the two
-// bilinear weights; cells on the boundary ring contribute nothing), as a product of the binary
-// powers A^(2^j) over the bits of k (bins, filled as needed): log2(k) matrix-vector products.
-void fill_factor(std::vector<Eigen::MatrixXd>& bins, const Eigen::MatrixXd& step, int k, double pos, int n,
-               Eigen::Ref<Eigen::VectorXd> out) {
-  out.setZero();
-  const int i0 = static_cast<int>(std::floor(pos));
-  const double f = pos - i0;
-  for (int t = 0; t < 2; ++t) {
-    const int cell = i0 + t;
-    const double w = t == 0 ? 1.0 - f : f;
-    if (w != 0.0 && cell >= 1 && cell <= n) out(cell - 1) += w;
+// Factor vectors of (step, position) pairs: (A^k)^T e, e the unit vector of the cell (or the two
+// bilinear weights; cells on the boundary ring contribute nothing), as products of the binary
+// powers A^(2^j) over the bits of k (bins, filled as needed). Batched: for each bit, one matrix
+// product over every factor whose step has that bit set. Writes columns [0, count) of out.
+struct FactorKey {
+  int k;
+  double pos;
+};
+void fill_factors(std::vector<Eigen::MatrixXd>& bins, const Eigen::MatrixXd& step, const std::vector<FactorKey>& keys,
+                  int n, Eigen::Ref<Eigen::MatrixXd> out) {
+  const int f = static_cast<int>(keys.size());
+  int kmax = 0;
+  for (int i = 0; i < f; ++i) {
+    const FactorKey& q = keys[static_cast<size_t>(i)];
+    auto col = out.col(i);
+    col.setZero();
+    const int i0 = static_cast<int>(std::floor(q.pos));
+    const double w = q.pos - i0;
+    for (int t = 0; t < 2; ++t) {
+      const int cell = i0 + t;
+      const double wt = t == 0 ? 1.0 - w : w;
+      if (wt != 0.0 && cell >= 1 && cell <= n) col(cell - 1) += wt;
+    }
+    kmax = std::max(kmax, q.k);
   }
   if (bins.empty()) bins.push_back(step);
-  Eigen::VectorXd tmp(n);
-  for (int j = 0; (k >> j) > 0; ++j) {
+  std::vector<int> idx;
+  Eigen::MatrixXd in, res;
+  for (int j = 0; (kmax >> j) > 0; ++j) {
     while (static_cast<int>(bins.size()) <= j) {
       Eigen::MatrixXd sq(n, n);
       dense::gemm(false, false, 1.0, bins.back(), bins.back(), 0.0, sq);
       bins.push_back(std::move(sq));
     }
-    if ((k >> j) & 1) {
-      tmp.noalias() = bins[static_cast<size_t>(j)].transpose() * out;
-      out = tmp;
-    }
+    idx.clear();
+    for (int i = 0; i < f; ++i)
+      if ((keys[static_cast<size_t>(i)].k >> j) & 1) idx.push_back(i);
+    if (idx.empty()) continue;
+    const int c = static_cast<int>(idx.size());
+    in.resize(n, c);
+    res.resize(n, c);
+    for (int t = 0; t < c; ++t) in.col(t) = out.col(idx[static_cast<size_t>(t)]);
+    dense::gemm(true, false, 1.0, bins[static_cast<size_t>(j)], in, 0.0, res);
+    for (int t = 0; t < c; ++t) out.col(idx[static_cast<size_t>(t)]) = res.col(t);
   }
 }
 }  // namespace
@@ -224,10 +243,14 @@ void Smoother::powers_to(int k) {
 void Smoother::compute_vectors() {
   U_.ensure(nr_, static_cast<int>(row_f_.size()));
   W_.ensure(nc_, static_cast<int>(col_f_.size()));
-  for (size_t i = static_cast<size_t>(vec_r_); i < row_f_.size(); ++i)
-    fill_factor(bins_r_, ar_, row_f_[i].k, row_f_[i].pos, nr_, U_.buf.col(static_cast<Eigen::Index>(i)));
-  for (size_t i = static_cast<size_t>(vec_c_); i < col_f_.size(); ++i)
-    fill_factor(bins_c_, ac_, col_f_[i].k, col_f_[i].pos, nc_, W_.buf.col(static_cast<Eigen::Index>(i)));
+  auto keys = [](const std::vector<Factor>& t, size_t from) {
+    std::vector<FactorKey> out;
+    for (size_t i = from; i < t.size(); ++i) out.push_back(FactorKey{t[i].k, t[i].pos});
+    return out;
+  };
+  const int new_r = static_cast<int>(row_f_.size()) - vec_r_, new_c = static_cast<int>(col_f_.size()) - vec_c_;
+  if (new_r > 0) fill_factors(bins_r_, ar_, keys(row_f_, static_cast<size_t>(vec_r_)), nr_, U_.buf.block(0, vec_r_, nr_, new_r));
+  if (new_c > 0) fill_factors(bins_c_, ac_, keys(col_f_, static_cast<size_t>(vec_c_)), nc_, W_.buf.block(0, vec_c_, nc_, new_c));
   vec_r_ = static_cast<int>(row_f_.size());
   vec_c_ = static_cast<int>(col_f_.size());
 }
@@ -501,14 +524,11 @@ double Smoother::subset_eval(const FieldParams& fp, const Subset& s, int k, Fram
   const int m = static_cast<int>(s.subset.size());
   Mat Us(nr_, nf_r), Ws(nc_, nf_c);
   std::vector<Mat> br, bc;
-  for (int i = 0; i < nf_r; ++i) {
-    const Factor& f = row_f_[static_cast<size_t>(s.rf[static_cast<size_t>(i)])];
-    fill_factor(br, prop.row_step(), f.k, f.pos, nr_, Us.col(i));
-  }
-  for (int i = 0; i < nf_c; ++i) {
-    const Factor& f = col_f_[static_cast<size_t>(s.cf[static_cast<size_t>(i)])];
-    fill_factor(bc, prop.col_step(), f.k, f.pos, nc_, Ws.col(i));
-  }
+  std::vector<FactorKey> kr, kc;
+  for (int f : s.rf) kr.push_back(FactorKey{row_f_[static_cast<size_t>(f)].k, row_f_[static_cast<size_t>(f)].pos});
+  for (int f : s.cf) kc.push_back(FactorKey{col_f_[static_cast<size_t>(f)].k, col_f_[static_cast<size_t>(f)].pos});
+  fill_factors(br, prop.row_step(), kr, nr_, Us);
+  fill_factors(bc, prop.col_step(), kc, nc_, Ws);
   Mat KU(nr_, nf_r), KW(nc_, nf_c), Pr(nf_r, nf_r), Pc(nf_c, nf_c);
   dense::gemm(false, false, 1.0, kr_, Us, 0.0, KU);
   dense::gemm(false, false, 1.0, kc_, Ws, 0.0, KW);
@@ -606,7 +626,7 @@ Frame Smoother::parameter_variance(int k, const FieldParams& p, const Eigen::Mat
 }
 
 Smoother::ParamFit Smoother::fit_field_params(const FieldParams& start, double theta_max, double v_max,
-                                              int max_evaluations) {
+                                              int max_evaluations, double simplex_scale) {
   ParamFit out;
   out.params = start;
   if (measurements() == 0) return out;
@@ -627,7 +647,7 @@ Smoother::ParamFit Smoother::fit_field_params(const FieldParams& start, double t
   x[0] = Eigen::Vector3d(std::log(th0), start.v.x(), start.v.y());
   for (int i = 1; i < 4; ++i) {
     x[static_cast<size_t>(i)] = x[0];
-    x[static_cast<size_t>(i)](i - 1) += i == 1 ? 0.3 : 0.15;
+    x[static_cast<size_t>(i)](i - 1) += simplex_scale * (i == 1 ? 0.3 : 0.15);
   }
   std::array<double, 4> f;
   for (size_t i = 0; i < 4; ++i) f[i] = eval(x[i]);
@@ -638,7 +658,7 @@ Smoother::ParamFit Smoother::fit_field_params(const FieldParams& start, double t
     const size_t best = o[0], worst = o[3], second = o[2];
     double size = 0;
     for (size_t i = 1; i < 4; ++i) size = std::max(size, (x[o[i]] - x[best]).cwiseAbs().maxCoeff());
-    if (size < 2e-3 && std::abs(f[best] - f[worst]) < 1e-3) {
+    if (size < 3e-3 && std::abs(f[best] - f[worst]) < 1e-2) {
       out.converged = true;
       break;
     }

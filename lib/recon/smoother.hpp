@@ -81,7 +81,9 @@ class Smoother {
     int evaluations = 0, measurements = 0;
     bool converged = false;             ///< the simplex shrank below the tolerance (not the evaluation cap)
   };
-  ParamFit fit_field_params(const FieldParams& start, double theta_max, double v_max, int max_evaluations = 120);
+  /// The first simplex spans 0.3 in log theta and 0.15 in v, times simplex_scale.
+  ParamFit fit_field_params(const FieldParams& start, double theta_max, double v_max, int max_evaluations = 120,
+                            double simplex_scale = 1.0);
   /// The uncertainty of theta, v (Laplace): the inverse of minus the Hessian of the fit subset's
   /// log likelihood in (theta, vx, vy) at p, by finite differences, each direction's standard
   /// deviation capped at max(theta, 1).

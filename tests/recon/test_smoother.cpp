@@ -3,6 +3,7 @@
 #include <random>
 
 #include <Eigen/Dense>
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include "common/errors.hpp"
 #include "field/initial.hpp"
@@ -73,6 +74,16 @@ TEST_CASE("the exponential propagator matches the solver's SSP-RK3 frames", "[re
   CHECK((prop.forward(prop.forward(z0, 40), 60) - ze).abs().maxCoeff() < 1e-12 * z0.abs().maxCoeff());
   CHECK(ze.row(0).abs().maxCoeff() == 0.0);
   CHECK(ze.col(g.cols - 1).abs().maxCoeff() == 0.0);
+}
+
+TEST_CASE("expm agrees with Eigen's matrix exponential, including with scaling", "[recon][smoother]") {
+  const Grid g{40, 50, 0.8};
+  for (double ts : {0.1, 5.0}) {  // one-step norm below and above the Pade degree-13 bound
+    const Mat L = ts * Propagator::row_operator(g, FieldParams{1.0, Vec2(0.6, -0.8)});
+    const Mat want = L.exp();
+    INFO("ts " << ts);
+    CHECK((expm(L) - want).cwiseAbs().maxCoeff() < 1e-12 * want.cwiseAbs().maxCoeff());
+  }
 }
 
 TEST_CASE("the propagator's adjoint passes the dot-product test to round-off", "[recon][smoother]") {

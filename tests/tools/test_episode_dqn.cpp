@@ -1,6 +1,8 @@
 // episode-run --planner dqn end to end with a hand-made network (no training needed, so the
 // sanitizer build runs it too), and its bad inputs.
 #include <catch2/catch.hpp>
+
+#include <algorithm>
 #include <cmath>
 
 #include "episode/episode_file.hpp"
@@ -46,7 +48,8 @@ TEST_CASE("episode-run --planner dqn runs the full loop and records it", "[tools
   REQUIRE(run_tool("episode-run", cmd).status == 0);
   const EpisodeSummary s = read_episode_summary(d + "/ep.h5");
   CHECK(s.planner == "dqn");
-  CHECK(s.v_estimator == Method::spacetime);
+  CHECK(s.recon == "smoother");  // the defaults: the smoother, its marginal estimator, the uncertainty rule
+  CHECK(s.v_estimator == Method::marginal);
   REQUIRE(s.identified_at > 0);
   CHECK((s.v_used - s.true_v).norm() < 0.1);
   io::InFile in(d + "/ep.h5", kEpisodeSchema, kEpisodeSchemaVersion);
@@ -62,6 +65,11 @@ TEST_CASE("episode-run --planner dqn runs the full loop and records it", "[tools
   REQUIRE(std::rename((d + "/ep.h5").c_str(), (d + "/first.h5").c_str()) == 0);
   REQUIRE(run_tool("episode-run", cmd).status == 0);
   CHECK(std::system(("cmp -s " + d + "/first.h5 " + d + "/ep.h5").c_str()) == 0);
+  // The uncertainty rule's weights are scaled to the best candidate.
+  {
+    const auto w = in.read_doubles("destination_weights", dims, 1);
+    CHECK(*std::max_element(w.begin(), w.end()) == 1.0);
+  }
   // The source's destination rule is another choice: other destinations.
   REQUIRE(run_tool("episode-run", cmd + " --destination-rule source").status == 0);
   {
@@ -76,7 +84,7 @@ TEST_CASE("episode-run --planner dqn runs the full loop and records it", "[tools
   INFO(r.stdout_text << r.stderr_text);
   REQUIRE(r.status == 0);
   CHECK(r.stdout_text.find("mean_forecast_err") != std::string::npos);
-  CHECK(r.stdout_text.find("dqn / spacetime") != std::string::npos);
+  CHECK(r.stdout_text.find("dqn/smoother / spacetime") != std::string::npos);
   const RunResult short_truth = run_tool("recon-eval", "-q " + d + "/ep.h5 --truth " + longer + " --horizon 100");
   CHECK(short_truth.status == 3);
   CHECK(short_truth.stderr_text.find("needs T + horizon = 300") != std::string::npos);

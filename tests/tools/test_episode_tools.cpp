@@ -56,7 +56,7 @@ TEST_CASE("episode-run --recon smoother writes the uncertainty and recon-eval sc
   const std::string f1 = field("field-1");
   const std::string common = "-q -f " + f1 + " --planner lawnmower --start 30,30 --seed 4 --save-every 20 ";
   REQUIRE(run_tool("episode-run", common + "--recon smoother --uncertainty-every 30 -o " + d + "/s.h5").status == 0);
-  REQUIRE(run_tool("episode-run", common + "-o " + d + "/i.h5").status == 0);
+  REQUIRE(run_tool("episode-run", common + "--recon insert -o " + d + "/i.h5").status == 0);
   io::InFile in(d + "/s.h5", kEpisodeSchema, kEpisodeSchemaVersion);
   CHECK(in.attr_string("recon") == "smoother");
   std::vector<hsize_t> dims;

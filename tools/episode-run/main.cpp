@@ -38,8 +38,9 @@ int main(int argc, char** argv) {
   cli::init_app(app, "episode-run");
   app.set_config("--config", "", "read options from a TOML/INI file (keys are the long option names)");
   std::string field_path, out_path, start_text, planner, view_scope = "estimate";
-  std::string v_estimator = method_name(Method::spacetime), theta_estimator = method_name(Method::spacetime);
-  std::string destination_rule = "toward";
+  // Empty: the default for the reconstruction (marginal and uncertainty with the smoother,
+  // spacetime and toward with insert).
+  std::string v_estimator, theta_estimator, destination_rule;
   int starts = 0, threads = 2;
   Grid weights_grid;
   std::uint64_t seed = 1;
@@ -68,11 +69,12 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->group("sensing");
   app.add_option("--estimator", v_estimator, "whose accepted v drives the filter and the reconstruction: spacetime | "
-                 "peak | eq21 | rls-joint | marginal (the smoother's marginal likelihood, needs --recon smoother)")
-      ->capture_default_str()
+                 "peak | eq21 | rls-joint | marginal (the smoother's marginal likelihood, needs --recon smoother); default: "
+                 "marginal with the smoother, spacetime with insert")
       ->group("estimation");
-  app.add_option("--theta-estimator", theta_estimator, "whose accepted theta: spacetime | peak | rls-joint | rls-source | marginal (needs --recon smoother)")
-      ->capture_default_str()
+  app.add_option("--theta-estimator", theta_estimator,
+                 "whose accepted theta: spacetime | peak | rls-joint | rls-source | marginal (needs --recon smoother); "
+                 "default as --estimator")
       ->group("estimation");
   app.add_flag("--known-params", p.known_params, "use the field's true theta and v instead of the estimates")
       ->group("estimation");
@@ -125,9 +127,10 @@ int main(int argc, char** argv) {
       ->capture_default_str()->group("dqn planner");
   app.add_option("--destination-rule", destination_rule,
                  "dqn: source (the thesis' eq. 22) | toward (cosine towards the unvisited centroid) | uncertainty (most "
-                 "posterior variance weighted by the expected concentration; needs --recon smoother)")
-      ->capture_default_str()->group("dqn planner");
-  std::string recon_name = recon_method_name(p.recon);
+                 "posterior variance weighted by the expected concentration; needs --recon smoother); default: uncertainty "
+                 "with the smoother, toward with insert")
+      ->group("dqn planner");
+  std::string recon_name = recon_method_name(ReconMethod::smoother);
   app.add_option("--recon", recon_name,
                  "insert (the source's: write the view scope, propagate) | smoother (every measurement under the "
                  "PDE, with an uncertainty map)")
@@ -179,12 +182,15 @@ int main(int argc, char** argv) {
     p.smoother.fit = !fixed_prior;
     p.smoother.fit_model_error = !no_model_error;
     p.param_uncertainty = !no_param_uncertainty;
-    p.v_estimator = parse_method("--estimator", v_estimator);
-    p.theta_estimator = parse_method("--theta-estimator", theta_estimator);
+    const bool smoother = p.recon == ReconMethod::smoother;
+    const std::string default_method = method_name(smoother ? Method::marginal : Method::spacetime);
+    p.v_estimator = parse_method("--estimator", v_estimator.empty() ? default_method : v_estimator);
+    p.theta_estimator = parse_method("--theta-estimator", theta_estimator.empty() ? default_method : theta_estimator);
     if (p.v_estimator == Method::rls_source)
       throw UsageError("--estimator: rls-source estimates theta only (use it with --theta-estimator)");
     if (p.theta_estimator == Method::eq21)
       throw UsageError("--theta-estimator: eq21 estimates v only (the source takes theta from rls-source)");
+    if (destination_rule.empty()) destination_rule = smoother ? "uncertainty" : "toward";
     fp.destination.rule = parse_destination_rule("--destination-rule", destination_rule);
     if (fp.destination.rule == DestinationRule::uncertainty && p.recon != ReconMethod::smoother)
       throw UsageError("--destination-rule uncertainty needs --recon smoother (it plans on the smoother's uncertainty)");
@@ -208,7 +214,7 @@ int main(int argc, char** argv) {
     // The field is read whole; each running episode keeps a few frames and its saved ones.
     const io::FieldShape shape = io::field_file_shape(field_path);
     const int t_shape = p.steps < 0 ? static_cast<int>(shape.steps) : p.steps;
-    const bool smoother = p.recon == ReconMethod::smoother;
+    // smoother: see above
     const double saved = (p.save_every > 0 ? t_shape / p.save_every + 2.0 : 0.0) + 1.0 +  // + recon_final
                          (smoother ? t_shape / p.uncertainty_every + 2.0 : 0.0);        // + uncertainty maps
     const int n_episodes = o_starts->count() ? starts : 1;
