@@ -9,7 +9,7 @@ DATA    ?= data
 FIELDS  := field-1 field-2 field-3 test-field-1 test-field-2
 SEED    ?= 1
 
-.PHONY: all setup build test test-asan test-slow demo fields train episodes sweep models bench bench-field bench-episode bench-dqn clean
+.PHONY: all setup build test test-asan test-slow demo fields train episodes sweep models bench bench-field bench-episode bench-dqn bench-smoother clean
 
 all: build
 
@@ -40,7 +40,8 @@ STARTS  ?= 30
 
 # The main job on built-in defaults: the five fields and their pictures; the DQN trained on
 # field-1 with the fast preset; the full algorithm (dqn), dqn-only and the baseline planners from
-# 30 random starts of field-1, evaluated, with figures; all under data/.
+# 30 random starts of field-1 with the smoother (the default), and dqn with the source's insert
+# reconstruction beside it, evaluated, with figures; all under data/.
 demo: fields train episodes
 
 train: build fields
@@ -58,10 +59,19 @@ episodes: build fields train
 	    --out-csv $(DATA)/episodes/$$p-metrics.csv || exit 1; \
 	  $(PYTHON) scripts/plot-episode.py $(DATA)/episodes/$$p/ep-000.h5 -o $(DATA)/episodes/$$p-000.png || exit 1; \
 	done
+	@rm -rf $(DATA)/episodes/dqn-insert && mkdir -p $(DATA)/episodes/dqn-insert
+	$(BIN)/episode-run -q -f $(DATA)/fields/field-1.h5 --planner dqn --recon insert --starts $(STARTS) --seed $(SEED) \
+	  --weights $(DATA)/dqn/fast.h5 --save-every 50 -o $(DATA)/episodes/dqn-insert/ep.h5
+	$(BIN)/recon-eval -q $(DATA)/episodes/dqn-insert/ep-*.h5 --out-h5 $(DATA)/episodes/dqn-insert-metrics.h5
+	$(PYTHON) scripts/plot-recon.py $(DATA)/episodes/dqn-insert/ep-000.h5 $(DATA)/episodes/dqn/ep-000.h5 \
+	  -o $(DATA)/episodes/dqn-recon-000.png
 	@$(PYTHON) scripts/plot-errors.py $(foreach p,$(PLANNERS),$(DATA)/episodes/$(p)-metrics.h5) --norm \
 	  -o $(DATA)/episodes/errors.png
-	@$(BIN)/recon-eval -q $(foreach p,$(PLANNERS),$(DATA)/episodes/$(p)/ep-*.h5) | tee $(DATA)/episodes/summary.txt
-	@echo "episodes: $(DATA)/episodes/ (episode files, metrics, errors.png, summary.txt)"
+	@$(PYTHON) scripts/plot-errors.py $(DATA)/episodes/dqn-insert-metrics.h5 $(DATA)/episodes/dqn-metrics.h5 --norm \
+	  -o $(DATA)/episodes/recon-errors.png
+	@$(BIN)/recon-eval -q $(foreach p,$(PLANNERS),$(DATA)/episodes/$(p)/ep-*.h5) $(DATA)/episodes/dqn-insert/ep-*.h5 \
+	  | tee $(DATA)/episodes/summary.txt
+	@echo "episodes: $(DATA)/episodes/ (episode files, metrics, errors.png, recon-errors.png, summary.txt)"
 
 # The quality sweep behind docs/estimation.md: fast models for fields 1-3, every planner from 30
 # starts on each of the five fields (the test fields with the field-3 model), with the
@@ -72,8 +82,9 @@ models: build fields
 	done
 
 sweep: build fields models
-	BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) bash scripts/sweep.sh $(DATA)/sweep/identified
-	BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) bash scripts/sweep.sh $(DATA)/sweep/known-params --known-params
+	BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) bash scripts/sweep.sh $(DATA)/sweep/smoother
+	BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) bash scripts/sweep.sh $(DATA)/sweep/insert --recon insert
+	BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) bash scripts/sweep.sh $(DATA)/sweep/insert-known-params --recon insert --known-params
 	@echo "sweep: summaries in $(DATA)/sweep/*/*/summary.txt"
 
 fields: build
@@ -84,7 +95,10 @@ fields: build
 	  echo "fields: $(DATA)/fields/$$f.h5 $(DATA)/fields/$$f.png"; \
 	done
 
-bench: bench-field bench-episode bench-dqn
+bench: bench-field bench-episode bench-dqn bench-smoother
+
+bench-smoother: build fields train
+	$(BUILD)/bench/bench-smoother $(DATA)/fields/field-1.h5 30 $(DATA)/dqn/fast.h5
 
 bench-dqn: build
 	$(PYTHON) bench/dqn/compare.py $(BUILD)/bench/bench-dqn

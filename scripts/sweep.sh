@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The quality sweep: every planner from 30 random starts (seed 1) on each of the five fields,
 # evaluated with recon-eval. Fields 1-3 use the fast model trained on that field, the test fields
-# the model trained on field-3 (as in the source). Extra episode-run options (e.g. --known-params)
+# the model trained on field-3 (as in the source); episode-run's defaults (the smoother), or --recon insert
+# for the source's reconstruction. Extra episode-run options (e.g. --known-params)
 # go after the output directory.
 #   scripts/sweep.sh OUT_DIR [episode-run options...]
 set -euo pipefail

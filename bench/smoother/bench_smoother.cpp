@@ -4,14 +4,17 @@
 //     Eigen's LLT beside it; one uncertainty map; one prior fit.
 //  2. Scaling: the same at 150 and 600 steps (m), and on a 200 x 200 grid (the grid), with the
 //     memory of the factor.
-//  3. 30 lawnmower episodes on field-1 with --recon smoother and with --recon insert, identified
-//     parameters, files written: total, split, and the ratio.
+//  3. 30 episodes on field-1 with episode-run's defaults for each reconstruction (smoother: the
+//     marginal estimator, and for dqn the uncertainty rule; insert: spacetime, toward), and the
+//     smoother with the spacetime estimator (its own cost without the marginal estimator's),
+//     lawnmower and, with a weights file, the full algorithm: total, split, and the ratios.
 // Targets (issue 11): one solve <= 0.1 s; 30 smoother episodes <= 10 s.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <optional>
 #include <string>
 #include <unistd.h>
 
@@ -21,7 +24,9 @@
 #include "episode/episode_file.hpp"
 #include "field/initial.hpp"
 #include "io/field_file.hpp"
+#include "planning/full_planner.hpp"
 #include "recon/propagator.hpp"
+#include "rl/dqn_planner.hpp"
 #include "recon/smoother.hpp"
 
 using namespace adfield;
@@ -110,47 +115,59 @@ SolveTimes time_solve(const Grid& g, int steps, bool with_eigen) {
   return out;
 }
 
-void episodes(const io::FieldFile& field, int n, ReconMethod method, double& total_out) {
+void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out) {
   EpisodeParams p;
   p.recon = method;
+  const bool smoother = method == ReconMethod::smoother;
+  p.v_estimator = p.theta_estimator = marginal ? Method::marginal : Method::spacetime;
+  if (!marginal) p.marginal_every = 0;  // no marginal rows either
+  FullPlannerParams fp;
+  fp.destination.rule = smoother ? DestinationRule::uncertainty : DestinationRule::toward;
   EpisodeMeta meta;
   meta.field_name = field.name;
   meta.field_params = field.params;
   meta.grid = field.grid;
   meta.ts = field.ts;
   const auto starts = random_starts(field.grid, p.formation, n, 1);
-  double recon = 0, fac = 0, mean = 0, var = 0, fit = 0, identify = 0, write = 0;
+  double recon = 0, fac = 0, mean = 0, var = 0, fit = 0, marg = 0, identify = 0, write = 0;
   std::vector<double> final_err;
   const std::string dir = "/tmp/adfield-bench-smoother-" + std::to_string(getpid());
   std::system(("mkdir -p " + dir).c_str());
   const auto t0 = Clock::now();
   for (int i = 0; i < n; ++i) {
     const std::uint64_t seed = derive_seed(1, static_cast<std::uint64_t>(i));
-    LawnmowerPlanner pl;
-    const EpisodeRecord r = run_episode(field, p, pl, starts[static_cast<size_t>(i)], seed);
+    std::unique_ptr<Planner> pl;
+    if (net)
+      pl = std::make_unique<FullPlanner>(std::make_unique<DqnOnlyPlanner>(*net), fp, seed, "dqn");
+    else
+      pl = std::make_unique<LawnmowerPlanner>();
+    const EpisodeRecord r = run_episode(field, p, *pl, starts[static_cast<size_t>(i)], seed);
     const auto tw = Clock::now();
     write_episode_file(dir + "/ep-" + std::to_string(i) + ".h5", r, p, meta);
     write += since(tw);
     recon += r.seconds_solver, identify += r.seconds_identify + r.seconds_filter;
     fac += r.seconds_smoother_factor, mean += r.seconds_smoother_mean, var += r.seconds_smoother_variance;
-    fit += r.seconds_smoother_fit;
+    fit += r.seconds_smoother_fit, marg += r.seconds_smoother_marginal;
     final_err.push_back(r.e_map.back() / r.field_mass.back());
   }
   const double total = since(t0);
   std::system(("rm -rf " + dir).c_str());
   double me = 0;
   for (double e : final_err) me += e / n;
-  std::printf("  %-8s total %6.2f s; reconstruction %5.2f s", recon_method_name(method), total, recon);
+  std::printf("  %-8s %-9s total %6.2f s; reconstruction %5.2f s", recon_method_name(method),
+              marginal ? "marginal" : "spacetime", total, recon);
   if (method == ReconMethod::smoother)
     std::printf(" (factor %.2f, mean %.2f, uncertainty %.2f, prior fit %.2f)", fac, mean, var, fit);
-  std::printf("; identification %.2f s; writing %.2f s; mean final e_M/sum|z| %.3f\n", identify, write, me);
+  std::printf("; identification %.2f s", identify);
+  if (marginal) std::printf(" (marginal estimator %.2f)", marg);
+  std::printf("; writing %.2f s; mean final e_M/sum|z| %.3f\n", write, me);
   total_out = total;
 }
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: bench-smoother FIELD-1.h5 [EPISODES]\n");
+    std::fprintf(stderr, "usage: bench-smoother FIELD-1.h5 [EPISODES [WEIGHTS.h5]]\n");
     return 2;
   }
   const int n = argc > 2 ? std::atoi(argv[2]) : 30;
@@ -168,12 +185,21 @@ int main(int argc, char** argv) {
                 g.cols, steps, s.m, s.solve, s.variance, s.fit, s.factor_mib);
   }
   const io::FieldFile field = io::read_field_file(argv[1]);
-  std::printf("3. %d lawnmower episodes on %s, identified parameters, one thread\n", n, field.name.c_str());
-  double t_s = 0, t_i = 0;
-  episodes(field, n, ReconMethod::smoother, t_s);
-  episodes(field, n, ReconMethod::insert, t_i);
-  const double scaled = t_s * 30.0 / n;
-  std::printf("  smoother / insert wall time %.2f; target 30 smoother episodes <= 10 s: %s (%.2f s)\n", t_s / t_i,
-              scaled <= 10.0 ? "met" : "missed", scaled);
+  std::optional<Mlp> net;
+  if (argc > 3) net = read_weights_file(argv[3]);
+  std::vector<const Mlp*> planners{nullptr};
+  if (net) planners.push_back(&*net);
+  for (const Mlp* planner : planners) {
+    std::printf("3. %d %s episodes on %s, identified parameters, one thread\n", n,
+                planner ? "dqn (full algorithm)" : "lawnmower", field.name.c_str());
+    double t_s = 0, t_i = 0, t_st = 0;
+    episodes(field, n, ReconMethod::smoother, planner, true, t_s);
+    episodes(field, n, ReconMethod::smoother, planner, false, t_st);
+    episodes(field, n, ReconMethod::insert, planner, false, t_i);
+    const double scaled = t_s * 30.0 / n;
+    std::printf("  smoother / insert wall time %.2f (with the spacetime estimator %.2f); target 30 smoother episodes "
+                "<= 10 s: %s (%.2f s; with spacetime %.2f s)\n",
+                t_s / t_i, t_st / t_i, scaled <= 10.0 ? "met" : "missed", scaled, t_st * 30.0 / n);
+  }
   return 0;
 }

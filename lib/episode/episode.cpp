@@ -225,6 +225,7 @@ class SmootherMap {
     rec.seconds_smoother_mean = sm_.seconds_mean;
     rec.seconds_smoother_variance = sm_.seconds_variance;
     rec.seconds_smoother_fit = sm_.seconds_fit;
+    rec.seconds_smoother_marginal = sm_.seconds_marginal;
   }
 
  private:

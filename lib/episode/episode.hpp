@@ -88,7 +88,7 @@ struct EpisodeRecord {
   };
   std::vector<PriorFit> prior_fits;            ///< smoother: the marginal-likelihood fits of the prior
   double seconds_smoother_factor = 0, seconds_smoother_mean = 0, seconds_smoother_variance = 0,
-         seconds_smoother_fit = 0;
+         seconds_smoother_fit = 0, seconds_smoother_marginal = 0;  // marginal: within seconds_identify
   PlannerLog planner_log;                      ///< detections and destinations (planners that make them)
   std::string end_reason;                      ///< "t_max" or "left_domain"
   double seconds_solver = 0, seconds_filter = 0, seconds_error = 0, seconds_planner = 0, seconds_identify = 0;

@@ -690,7 +690,7 @@ Smoother::ParamFit Smoother::fit_field_params(const FieldParams& start, double t
     if (f[i] > f[best]) best = i;
   out.params = FieldParams{std::exp(x[best](0)), Vec2(x[best](1), x[best](2))};
   out.lml = f[best] / out.measurements;
-  seconds_fit += since(t0);
+  seconds_marginal += since(t0);
   return out;
 }
 

@@ -111,7 +111,7 @@ class Smoother {
   int rebuilds() const { return rebuilds_; }
   int fit_evaluations() const { return fit_evals_; }
   /// Wall time spent, for the split reports.
-  double seconds_factor = 0, seconds_mean = 0, seconds_variance = 0, seconds_fit = 0;
+  double seconds_factor = 0, seconds_mean = 0, seconds_variance = 0, seconds_fit = 0, seconds_marginal = 0;
 
  private:
   struct Measurement {
