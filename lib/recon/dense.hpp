@@ -1,7 +1,8 @@
 #pragma once
 // The few dense kernels the smoother needs, on column-major Eigen matrices, through OpenBLAS
-// (BLAS level 3 and LAPACK's Cholesky). Eigen's own products run without AVX in this build and are
-// several times slower at the smoother's sizes (bench/smoother prints both).
+// (BLAS level 3 and LAPACK's Cholesky; its kernels use the machine's AVX-512, Eigen's here only
+// SSE2). At m = 1204 Eigen's LLT alone takes longer than the whole solve through OpenBLAS
+// (bench/smoother prints both).
 // OpenBLAS runs single-threaded here: the tools run episodes in parallel instead.
 #include <Eigen/Core>
 

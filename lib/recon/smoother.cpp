@@ -361,16 +361,6 @@ Frame Smoother::mean(int k) {
   return out;
 }
 
-Frame Smoother::step_forward(const Frame& z) const {
-  const Mat inner = z.block(1, 1, nr_, nc_).matrix();
-  Mat tmp(nr_, nc_), out(nr_, nc_);
-  dense::gemm(false, false, 1.0, ar_, inner, 0.0, tmp);
-  dense::gemm(false, true, 1.0, tmp, ac_, 0.0, out);
-  Frame f = Frame::Zero(grid_.rows, grid_.cols);
-  f.block(1, 1, nr_, nc_) = out.array();
-  return f;
-}
-
 void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var) {
   // Prior variance at step k: a^2 (A Kr A^T)[i, i] (B Kc B^T)[c, c] with A = Ar^k, B = Ac^k;
   // the reduction g^T S^{-1} g = |L^{-1} g|^2 with g_j = a^2 (A Kr u_j)[i] (B Kc w_j)[c].
@@ -441,8 +431,7 @@ double Smoother::log_marginal_likelihood() {
 }
 
 double Smoother::subset_lml(const std::vector<int>& subset, double length, double amplitude, double model_sd, Mat* cache_r,
-                            Mat* cache_c, const std::vector<int>& rf, const std::vector<int>& cf, const Grow* U,
-                            const Grow* W) {
+                            Mat* cache_c, const std::vector<int>& rf, const std::vector<int>& cf) {
   // cache_r / cache_c: the subset's U^T Kr U and W^T Kc W for this length (filled when empty).
   ++fit_evals_;
   auto products = [](const Grow& V, const std::vector<int>& idx, int n, double len, Mat& P) {
@@ -454,8 +443,8 @@ double Smoother::subset_lml(const std::vector<int>& subset, double length, doubl
     P.resize(Vs.cols(), Vs.cols());
     dense::gemm(true, false, 1.0, Vs, KV, 0.0, P);
   };
-  if (cache_r->size() == 0) products(U ? *U : U_, rf, nr_, length, *cache_r);
-  if (cache_c->size() == 0) products(W ? *W : W_, cf, nc_, length, *cache_c);
+  if (cache_r->size() == 0) products(U_, rf, nr_, length, *cache_r);
+  if (cache_c->size() == 0) products(W_, cf, nc_, length, *cache_c);
   // Local factor indices of the subset's measurements.
   const int m = static_cast<int>(subset.size());
   std::vector<int> lr(static_cast<size_t>(m)), lc(static_cast<size_t>(m));

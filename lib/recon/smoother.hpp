@@ -96,8 +96,6 @@ class Smoother {
 
   /// Posterior mean at step k (k past the last measurement is a forecast). Calls solve().
   Frame mean(int k);
-  /// z one step later under the current theta, v (the propagator, without new measurements).
-  Frame step_forward(const Frame& z) const;
   /// Posterior variance at step k, exact at every stride-th interior cell (and the last) and
   /// bilinear between; 0 on the boundary ring. Calls solve().
   Frame variance(int k);
@@ -140,8 +138,7 @@ class Smoother {
   double cov(int j, int l) const;
   void lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var);
   double subset_lml(const std::vector<int>& subset, double length, double amplitude, double model_sd, Mat* cache_r, Mat* cache_c,
-                    const std::vector<int>& rf, const std::vector<int>& cf, const Grow* U = nullptr,
-                    const Grow* W = nullptr);
+                    const std::vector<int>& rf, const std::vector<int>& cf);
   void fit_subset(std::vector<int>& subset, std::vector<int>& rf, std::vector<int>& cf) const;
   struct Subset {
     std::vector<int> subset, rf, cf;  // measurements; their row and column factors (sorted, unique)
