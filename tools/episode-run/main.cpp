@@ -65,7 +65,9 @@ int main(int argc, char** argv) {
   app.add_option("--steps", p.steps, "T_max, >= 1 (default: the field file's steps)")->check(CLI::PositiveNumber);
   app.add_option("--sigma", p.sigma, "measurement noise std")->capture_default_str()->group("sensing");
   app.add_option("--h", p.formation.h_cells, "formation half side, cells")->capture_default_str()->group("sensing");
-  app.add_option("--view-scope", view_scope, "estimate (from the measurements and the filter) | oracle (true values)")
+  app.add_option("--view-scope", view_scope,
+                 "insert: estimate (from the measurements and the filter) | oracle (true values); the smoother reads "
+                 "the raw measurements")
       ->capture_default_str()
       ->group("sensing");
   app.add_option("--estimator", v_estimator, "whose accepted v drives the filter and the reconstruction: spacetime | "
