@@ -158,7 +158,7 @@ class SmootherMap {
   /// force: solve now (a planner asks for the posterior); without a rerun or last step no prior fit.
   const Frame& update(int k, bool rerun, const FieldParams& params, bool last, EpisodeRecord& rec, bool force = false) {
     if (force && solved_at_ == k) return zhat_;
-    bool solve = force || k % p_.smoother_every == 0 || last || uncertainty_step(k, last) || k == 0;
+    bool solve = force || k % p_.smoother_every == 0 || last || uncertainty_step(k, last);
     if (rerun) {
       sm_.set_field_params(params);
       solver_ = Solver(solver_.grid(), params, solver_.ts());

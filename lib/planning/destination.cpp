@@ -47,54 +47,6 @@ bool VisitedMap::unvisited_centroid(Vec2& out) const {
   return true;
 }
 
-bool choose_destination(const Grid& g, const FormationParams& f, const VisitedMap& visited, Cell centre,
-                        const DestinationParams& p, std::mt19937_64& rng, DestinationChoice& out) {
-  out.candidates.clear();
-  out.weights.clear();
-  Vec2 cu;
-  if (!visited.unvisited_centroid(cu)) return false;
-  const Vec2 rc(centre.row, centre.col);
-  const double kPi = 3.14159265358979323846;
-  for (int i = 0; i < p.candidates; ++i) {
-    const double a = 2.0 * kPi * i / p.candidates;
-    const Cell c{static_cast<int>(std::lround(rc.x() + p.distance_cells * std::cos(a))),
-                 static_cast<int>(std::lround(rc.y() + p.distance_cells * std::sin(a)))};
-    if (!formation_inside(g, f, c) || visited.visited(c)) continue;
-    if (std::find(out.candidates.begin(), out.candidates.end(), c) != out.candidates.end()) continue;
-    const Vec2 ci(c.row, c.col);
-    // Eq. (22): the angle term, then the distance along the ray from c_i to r_c to the first
-    // visited cell (r_c itself is visited, so the walk ends).
-    const Vec2 u = p.rule == DestinationRule::source ? Vec2(rc - cu) : Vec2(cu - rc);
-    const Vec2 w = p.rule == DestinationRule::source ? Vec2(ci - cu) : Vec2(ci - rc);
-    const double cosang = u.norm() > 0 && w.norm() > 0 ? u.dot(w) / (u.norm() * w.norm()) : 0.0;
-    const Vec2 dir = (rc - ci) / (rc - ci).norm();
-    double dist = (rc - ci).norm();
-    for (double s = 0; s <= (rc - ci).norm(); s += 0.5) {
-      const Vec2 q = ci + s * dir;
-      const Cell qc{static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y()))};
-      if (qc.row >= 0 && qc.row < g.rows && qc.col >= 0 && qc.col < g.cols && visited.visited(qc)) {
-        dist = (Vec2(qc.row, qc.col) - ci).norm();
-        break;
-      }
-    }
-    out.candidates.push_back(c);
-    out.weights.push_back(cosang * dist);
-  }
-  if (out.candidates.empty()) return false;
-  // Eq. (23): draw with probability proportional to exp(w / temperature) (shifted by the largest
-  // weight, which leaves the probabilities unchanged and keeps exp finite).
-  const double wmax = *std::max_element(out.weights.begin(), out.weights.end());
-  std::vector<double> prob;
-  for (double w : out.weights) prob.push_back(std::exp((w - wmax) / p.temperature));
-  std::discrete_distribution<size_t> draw(prob.begin(), prob.end());
-  out.chosen = out.candidates[draw(rng)];
-  return true;
-}
-
-}  // namespace adfield
-
-namespace adfield {
-
 namespace {
 // The candidates of Alg. 2: at distance d in p.candidates directions, where the formation fits
 // and that are not visited, without repeats.
@@ -113,6 +65,44 @@ std::vector<Cell> candidate_cells(const Grid& g, const FormationParams& f, const
   return out;
 }
 }  // namespace
+
+bool choose_destination(const Grid& g, const FormationParams& f, const VisitedMap& visited, Cell centre,
+                        const DestinationParams& p, std::mt19937_64& rng, DestinationChoice& out) {
+  out.candidates.clear();
+  out.weights.clear();
+  Vec2 cu;
+  if (!visited.unvisited_centroid(cu)) return false;
+  const Vec2 rc(centre.row, centre.col);
+  out.candidates = candidate_cells(g, f, visited, centre, p);
+  for (const Cell& c : out.candidates) {
+    const Vec2 ci(c.row, c.col);
+    // Eq. (22): the angle term, then the distance along the ray from c_i to r_c to the first
+    // visited cell (r_c itself is visited, so the walk ends).
+    const Vec2 u = p.rule == DestinationRule::source ? Vec2(rc - cu) : Vec2(cu - rc);
+    const Vec2 w = p.rule == DestinationRule::source ? Vec2(ci - cu) : Vec2(ci - rc);
+    const double cosang = u.norm() > 0 && w.norm() > 0 ? u.dot(w) / (u.norm() * w.norm()) : 0.0;
+    const Vec2 dir = (rc - ci) / (rc - ci).norm();
+    double dist = (rc - ci).norm();
+    for (double s = 0; s <= (rc - ci).norm(); s += 0.5) {
+      const Vec2 q = ci + s * dir;
+      const Cell qc{static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y()))};
+      if (qc.row >= 0 && qc.row < g.rows && qc.col >= 0 && qc.col < g.cols && visited.visited(qc)) {
+        dist = (Vec2(qc.row, qc.col) - ci).norm();
+        break;
+      }
+    }
+    out.weights.push_back(cosang * dist);
+  }
+  if (out.candidates.empty()) return false;
+  // Eq. (23): draw with probability proportional to exp(w / temperature) (shifted by the largest
+  // weight, which leaves the probabilities unchanged and keeps exp finite).
+  const double wmax = *std::max_element(out.weights.begin(), out.weights.end());
+  std::vector<double> prob;
+  for (double w : out.weights) prob.push_back(std::exp((w - wmax) / p.temperature));
+  std::discrete_distribution<size_t> draw(prob.begin(), prob.end());
+  out.chosen = out.candidates[draw(rng)];
+  return true;
+}
 
 bool choose_destination_uncertainty(const Grid& g, const FormationParams& f, const VisitedMap& visited, Cell centre,
                                     const DestinationParams& p, const Frame& mean, const Frame& sd,

@@ -28,6 +28,14 @@ Eigen::MatrixXd se_kernel(int n, double length) {
   return K;
 }
 
+// KV = K V and P = V^T K V: a factor block's kernel products and Gram matrix.
+void gram(const Eigen::MatrixXd& K, const Eigen::MatrixXd& V, Eigen::MatrixXd& KV, Eigen::MatrixXd& P) {
+  KV.resize(K.rows(), V.cols());
+  P.resize(V.cols(), V.cols());
+  dense::gemm(false, false, 1.0, K, V, 0.0, KV);
+  dense::gemm(true, false, 1.0, V, KV, 0.0, P);
+}
+
 // Lattice of interior indices 0, s, 2s, ... and n - 1.
 std::vector<int> lattice(int n, int s) {
   std::vector<int> out;
@@ -430,77 +438,72 @@ double Smoother::log_marginal_likelihood() {
   return -0.5 * b_.squaredNorm() - 0.5 * logdet_ - 0.5 * m * kLog2Pi;
 }
 
-double Smoother::subset_lml(const std::vector<int>& subset, double length, double amplitude, double model_sd, Mat* cache_r,
-                            Mat* cache_c, const std::vector<int>& rf, const std::vector<int>& cf) {
+double Smoother::subset_likelihood(const Subset& s, const Mat& Pr, const Mat& Pc, double a2, double nv,
+                                   Mat* alpha) const {
+  // S = a2 Pr[lr, lr] .* Pc[lc, lc] + nv I over the subset, its Cholesky factor and log p(y_s);
+  // with alpha, also S^{-1} y_s.
+  const int m = static_cast<int>(s.subset.size());
+  Mat S(m, m);
+  for (int l = 0; l < m; ++l)
+    for (int j = l; j < m; ++j)
+      S(j, l) = a2 * Pr(s.lr[static_cast<size_t>(j)], s.lr[static_cast<size_t>(l)]) *
+                    Pc(s.lc[static_cast<size_t>(j)], s.lc[static_cast<size_t>(l)]) +
+                (j == l ? nv : 0.0);
+  if (!dense::potrf_lower(S)) return -std::numeric_limits<double>::infinity();
+  Mat b(m, 1);
+  for (int j = 0; j < m; ++j) b(j, 0) = meas_[static_cast<size_t>(s.subset[static_cast<size_t>(j)])].y;
+  dense::trsm_left_lower(S, b, false);
+  double logdet = 0;
+  for (int j = 0; j < m; ++j) logdet += 2.0 * std::log(S(j, j));
+  if (alpha) {
+    *alpha = b;
+    dense::trsm_left_lower(S, *alpha, true);
+  }
+  return -0.5 * b.squaredNorm() - 0.5 * logdet - 0.5 * m * kLog2Pi;
+}
+
+double Smoother::subset_lml(const Subset& s, double length, double amplitude, double model_sd, Mat* cache_r,
+                            Mat* cache_c) {
   // cache_r / cache_c: the subset's U^T Kr U and W^T Kc W for this length (filled when empty).
   ++fit_evals_;
   auto products = [](const Grow& V, const std::vector<int>& idx, int n, double len, Mat& P) {
     Mat Vs(n, static_cast<Eigen::Index>(idx.size()));
     for (size_t i = 0; i < idx.size(); ++i) Vs.col(static_cast<Eigen::Index>(i)) = V.buf.col(idx[i]);
-    const Mat K = se_kernel(n, len);
-    Mat KV(n, Vs.cols());
-    dense::gemm(false, false, 1.0, K, Vs, 0.0, KV);
-    P.resize(Vs.cols(), Vs.cols());
-    dense::gemm(true, false, 1.0, Vs, KV, 0.0, P);
+    Mat KV;
+    gram(se_kernel(n, len), Vs, KV, P);
   };
-  if (cache_r->size() == 0) products(U_, rf, nr_, length, *cache_r);
-  if (cache_c->size() == 0) products(W_, cf, nc_, length, *cache_c);
-  // Local factor indices of the subset's measurements.
-  const int m = static_cast<int>(subset.size());
-  std::vector<int> lr(static_cast<size_t>(m)), lc(static_cast<size_t>(m));
-  for (int j = 0; j < m; ++j) {
-    const Measurement& q = meas_[static_cast<size_t>(subset[static_cast<size_t>(j)])];
-    lr[static_cast<size_t>(j)] = static_cast<int>(std::lower_bound(rf.begin(), rf.end(), q.rf) - rf.begin());
-    lc[static_cast<size_t>(j)] = static_cast<int>(std::lower_bound(cf.begin(), cf.end(), q.cf) - cf.begin());
-  }
+  if (cache_r->size() == 0) products(U_, s.rf, nr_, length, *cache_r);
+  if (cache_c->size() == 0) products(W_, s.cf, nc_, length, *cache_c);
   const double a2 = amplitude * amplitude, nv = sigma_ * sigma_ + model_sd * model_sd + p_.nugget * a2;
-  Mat S(m, m);
-  for (int l = 0; l < m; ++l)
-    for (int j = l; j < m; ++j)
-      S(j, l) = a2 * (*cache_r)(lr[static_cast<size_t>(j)], lr[static_cast<size_t>(l)]) *
-                    (*cache_c)(lc[static_cast<size_t>(j)], lc[static_cast<size_t>(l)]) +
-                (j == l ? nv : 0.0);
-  if (!dense::potrf_lower(S)) return -INFINITY;
-  Mat y(m, 1);
-  for (int j = 0; j < m; ++j) y(j, 0) = meas_[static_cast<size_t>(subset[static_cast<size_t>(j)])].y;
-  dense::trsm_left_lower(S, y, false);
-  double logdet = 0;
-  for (int j = 0; j < m; ++j) logdet += 2.0 * std::log(S(j, j));
-  return -0.5 * y.squaredNorm() - 0.5 * logdet - 0.5 * m * kLog2Pi;
+  return subset_likelihood(s, *cache_r, *cache_c, a2, nv, nullptr);
 }
 
-void Smoother::fit_subset(std::vector<int>& subset, std::vector<int>& rf, std::vector<int>& cf) const {
-  // Every q-th step's measurements; rf, cf: their factors, sorted and unique.
+Smoother::Subset Smoother::fit_subset() const {
+  // Every q-th step's measurements; rf, cf: their factors, sorted and unique; lr, lc: each
+  // measurement's index into them.
   const int m = measurements();
   std::vector<int> steps;
   for (const Measurement& q : meas_)
     if (steps.empty() || steps.back() != q.k) steps.push_back(q.k);
   const int q = std::max(1, (m + p_.fit_max_measurements - 1) / p_.fit_max_measurements);
-  subset.clear();
-  rf.clear();
-  cf.clear();
+  Subset s;
   size_t si = 0;
   for (int j = 0; j < m; ++j) {
     const Measurement& x = meas_[static_cast<size_t>(j)];
     while (steps[si] != x.k) ++si;
     if (si % static_cast<size_t>(q) != 0) continue;
-    subset.push_back(j);
-    rf.push_back(x.rf);
-    cf.push_back(x.cf);
+    s.subset.push_back(j);
+    s.rf.push_back(x.rf);
+    s.cf.push_back(x.cf);
   }
-  std::sort(rf.begin(), rf.end());
-  rf.erase(std::unique(rf.begin(), rf.end()), rf.end());
-  std::sort(cf.begin(), cf.end());
-  cf.erase(std::unique(cf.begin(), cf.end()), cf.end());
-}
-
-Smoother::Subset Smoother::make_subset(const std::vector<int>& subset, const std::vector<int>& rf,
-                                       const std::vector<int>& cf) const {
-  Subset s{subset, rf, cf, {}, {}};
-  for (int j : subset) {
-    const Measurement& q = meas_[static_cast<size_t>(j)];
-    s.lr.push_back(static_cast<int>(std::lower_bound(rf.begin(), rf.end(), q.rf) - rf.begin()));
-    s.lc.push_back(static_cast<int>(std::lower_bound(cf.begin(), cf.end(), q.cf) - cf.begin()));
+  std::sort(s.rf.begin(), s.rf.end());
+  s.rf.erase(std::unique(s.rf.begin(), s.rf.end()), s.rf.end());
+  std::sort(s.cf.begin(), s.cf.end());
+  s.cf.erase(std::unique(s.cf.begin(), s.cf.end()), s.cf.end());
+  for (int j : s.subset) {
+    const Measurement& x = meas_[static_cast<size_t>(j)];
+    s.lr.push_back(static_cast<int>(std::lower_bound(s.rf.begin(), s.rf.end(), x.rf) - s.rf.begin()));
+    s.lc.push_back(static_cast<int>(std::lower_bound(s.cf.begin(), s.cf.end(), x.cf) - s.cf.begin()));
   }
   return s;
 }
@@ -518,28 +521,13 @@ double Smoother::subset_eval(const FieldParams& fp, const Subset& s, int k, Fram
   for (int f : s.cf) kc.push_back(FactorKey{col_f_[static_cast<size_t>(f)].k, col_f_[static_cast<size_t>(f)].pos});
   fill_factors(br, prop.row_step(), kr, nr_, Us);
   fill_factors(bc, prop.col_step(), kc, nc_, Ws);
-  Mat KU(nr_, nf_r), KW(nc_, nf_c), Pr(nf_r, nf_r), Pc(nf_c, nf_c);
-  dense::gemm(false, false, 1.0, kr_, Us, 0.0, KU);
-  dense::gemm(false, false, 1.0, kc_, Ws, 0.0, KW);
-  dense::gemm(true, false, 1.0, Us, KU, 0.0, Pr);
-  dense::gemm(true, false, 1.0, Ws, KW, 0.0, Pc);
-  const double a2 = prior_.amplitude * prior_.amplitude, nv = noise_var();
-  Mat S(m, m);
-  for (int l = 0; l < m; ++l)
-    for (int j = l; j < m; ++j)
-      S(j, l) = a2 * Pr(s.lr[static_cast<size_t>(j)], s.lr[static_cast<size_t>(l)]) *
-                    Pc(s.lc[static_cast<size_t>(j)], s.lc[static_cast<size_t>(l)]) +
-                (j == l ? nv : 0.0);
-  if (!dense::potrf_lower(S)) return -std::numeric_limits<double>::infinity();
-  Mat b(m, 1);
-  for (int j = 0; j < m; ++j) b(j, 0) = meas_[static_cast<size_t>(s.subset[static_cast<size_t>(j)])].y;
-  dense::trsm_left_lower(S, b, false);
-  double logdet = 0;
-  for (int j = 0; j < m; ++j) logdet += 2.0 * std::log(S(j, j));
-  const double lml = -0.5 * b.squaredNorm() - 0.5 * logdet - 0.5 * m * kLog2Pi;
+  Mat KU, KW, Pr, Pc, alpha;
+  gram(kr_, Us, KU, Pr);
+  gram(kc_, Ws, KW, Pc);
+  const double a2 = prior_.amplitude * prior_.amplitude;
+  const double lml = subset_likelihood(s, Pr, Pc, a2, noise_var(), mean ? &alpha : nullptr);
+  if (!std::isfinite(lml)) return lml;
   if (mean) {
-    Mat alpha = b;
-    dense::trsm_left_lower(S, alpha, true);
     Mat Y = Mat::Zero(nf_r, nc_);
     for (int j = 0; j < m; ++j) Y.row(s.lr[static_cast<size_t>(j)]) += alpha(j, 0) * KW.col(s.lc[static_cast<size_t>(j)]).transpose();
     Mat z0(nr_, nc_), tmp(nr_, nc_), zk(nr_, nc_);
@@ -558,9 +546,7 @@ Eigen::Matrix3d Smoother::parameter_covariance(const FieldParams& p) {
   // direction is more uncertain than the bounds allow (1 in theta / theta, 1 in v).
   const auto t0 = Clock::now();
   compute_vectors();
-  std::vector<int> subset, rf, cf;
-  fit_subset(subset, rf, cf);
-  const Subset sub = make_subset(subset, rf, cf);
+  const Subset sub = fit_subset();
   const Eigen::Vector3d x0(p.theta, p.v.x(), p.v.y());
   const Eigen::Vector3d h(std::max(0.02 * p.theta, 1e-3), 0.01, 0.01);
   auto f = [&](const Eigen::Vector3d& x) { return subset_eval(FieldParams{std::max(x(0), 1e-6), Vec2(x(1), x(2))}, sub, -1, nullptr); };
@@ -597,9 +583,7 @@ Frame Smoother::parameter_variance(int k, const FieldParams& p, const Eigen::Mat
   // s_i = sqrt(lambda_i) q_i, mu the posterior mean at k of the fit subset.
   const auto t0 = Clock::now();
   compute_vectors();
-  std::vector<int> subset, rf, cf;
-  fit_subset(subset, rf, cf);
-  const Subset sub = make_subset(subset, rf, cf);
+  const Subset sub = fit_subset();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
   Frame var = Frame::Zero(grid_.rows, grid_.cols);
   for (int i = 0; i < 3; ++i) {
@@ -620,10 +604,8 @@ Smoother::ParamFit Smoother::fit_field_params(const FieldParams& start, double t
   out.params = start;
   if (measurements() == 0) return out;
   const auto t0 = Clock::now();
-  std::vector<int> subset, rf, cf;
-  fit_subset(subset, rf, cf);
-  out.measurements = static_cast<int>(subset.size());
-  const Subset sub = make_subset(subset, rf, cf);
+  const Subset sub = fit_subset();
+  out.measurements = static_cast<int>(sub.subset.size());
   auto eval = [&](const Eigen::Vector3d& x) {
     const FieldParams fp{std::exp(x(0)), Vec2(x(1), x(2))};
     if (!(fp.theta <= theta_max) || fp.v.norm() > v_max) return -std::numeric_limits<double>::infinity();
@@ -688,8 +670,7 @@ double Smoother::fit_prior() {
   if (m == 0) return NAN;
   const auto t0 = Clock::now();
   compute_vectors();
-  std::vector<int> subset, rf, cf;
-  fit_subset(subset, rf, cf);
+  const Subset sub = fit_subset();
 
   // Pattern search in (log l, log a[, log tau]); products cached per length.
   struct Cached {
@@ -707,7 +688,7 @@ double Smoother::fit_prior() {
       cache.push_back(Cached{len, Mat(), Mat()});
       c = &cache.back();
     }
-    return subset_lml(subset, len, amp, tau, &c->r, &c->c, rf, cf);
+    return subset_lml(sub, len, amp, tau, &c->r, &c->c);
   };
   const std::array<double, 3> lo{std::log(p_.length_min), std::log(p_.amplitude_min), std::log(p_.model_sd_min)};
   const std::array<double, 3> hi{std::log(p_.length_max), std::log(p_.amplitude_max), std::log(p_.model_sd_max)};
@@ -746,7 +727,7 @@ double Smoother::fit_prior() {
       (dims == 3 && (prior_.model_sd <= 0 || moved(next.model_sd, prior_.model_sd))))
     set_prior(next);
   seconds_fit += since(t0);
-  return best / static_cast<double>(subset.size());
+  return best / static_cast<double>(sub.subset.size());
 }
 
 }  // namespace adfield

@@ -137,14 +137,13 @@ class Smoother {
   double noise_var() const;
   double cov(int j, int l) const;
   void lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var);
-  double subset_lml(const std::vector<int>& subset, double length, double amplitude, double model_sd, Mat* cache_r, Mat* cache_c,
-                    const std::vector<int>& rf, const std::vector<int>& cf);
-  void fit_subset(std::vector<int>& subset, std::vector<int>& rf, std::vector<int>& cf) const;
   struct Subset {
     std::vector<int> subset, rf, cf;  // measurements; their row and column factors (sorted, unique)
     std::vector<int> lr, lc;          // each measurement's index into rf, cf
   };
-  Subset make_subset(const std::vector<int>& subset, const std::vector<int>& rf, const std::vector<int>& cf) const;
+  Subset fit_subset() const;
+  double subset_likelihood(const Subset& s, const Mat& Pr, const Mat& Pc, double a2, double nv, Mat* alpha) const;
+  double subset_lml(const Subset& s, double length, double amplitude, double model_sd, Mat* cache_r, Mat* cache_c);
   double subset_eval(const FieldParams& fp, const Subset& s, int k, Frame* mean) const;
 
   Grid grid_;
