@@ -1,0 +1,51 @@
+#include "robots/lidar.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "common/errors.hpp"
+
+namespace adfield {
+
+void LidarParams::validate(const char* where) const {
+  if (beams < 3 || beams > 100000)
+    throw ParameterError(std::string(where) + ": lidar beams must be 3..100000 (got " + std::to_string(beams) + ")");
+  require_finite(where, "lidar angle_min", angle_min);
+  require_finite_nonnegative(where, "lidar range_min", range_min);
+  require_finite_positive(where, "lidar range_max", range_max);
+  if (range_max <= range_min) throw ParameterError(std::string(where) + ": lidar range_max must exceed range_min");
+  require_finite_positive(where, "lidar rate", rate);
+  require_finite_nonnegative(where, "lidar range_sd", range_sd);
+}
+
+std::vector<double> Lidar::scan(const Arena& arena, const Pose2& laser) {
+  std::vector<double> r(static_cast<size_t>(p_.beams));
+  const double inc = p_.increment();
+  const Eigen::Vector2d o = laser.position();
+  for (int i = 0; i < p_.beams; ++i) {
+    // Cast a little past range_max so that noise can carry a hit on either side of it.
+    double d = arena.raycast(o, laser.yaw + p_.angle_min + i * inc, p_.range_max + 5 * p_.range_sd);
+    if (std::isfinite(d)) {
+      d += p_.range_sd * normal_(rng_);
+      if (d > p_.range_max) d = std::numeric_limits<double>::infinity();
+      else if (d < p_.range_min) d = -std::numeric_limits<double>::infinity();
+    }
+    r[static_cast<size_t>(i)] = d;
+  }
+  return r;
+}
+
+std::vector<Eigen::Vector2d> scan_points(const std::vector<double>& ranges, double angle_min, double increment,
+                                         double range_min, double range_max) {
+  std::vector<Eigen::Vector2d> pts;
+  pts.reserve(ranges.size());
+  for (size_t i = 0; i < ranges.size(); ++i) {
+    const double d = ranges[i];
+    if (!std::isfinite(d) || d < range_min || d > range_max) continue;
+    const double a = angle_min + static_cast<double>(i) * increment;
+    pts.emplace_back(d * std::cos(a), d * std::sin(a));
+  }
+  return pts;
+}
+
+}  // namespace adfield

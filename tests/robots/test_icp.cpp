@@ -1,0 +1,108 @@
+// Scan-to-map ICP against the true pose of simulated scans: accuracy from perturbed guesses, a
+// covariance that matches the spread of repeated estimates, and each failure reported as such.
+#include <catch2/catch.hpp>
+
+#include <random>
+
+#include "localization/icp.hpp"
+#include "robots/lidar.hpp"
+
+using namespace adfield;
+using V = Eigen::Vector2d;
+
+namespace {
+const Arena& arena() {
+  static const Arena a = read_arena_file(ADFIELD_SOURCE_DIR "/configs/arena-default.toml");
+  return a;
+}
+std::vector<V> points_of(const std::vector<double>& r, const LidarParams& p) {
+  return scan_points(r, p.angle_min, p.increment(), p.range_min, p.range_max);
+}
+}  // namespace
+
+TEST_CASE("ICP recovers the pose from perturbed guesses", "[localization]") {
+  LidarParams lp;
+  Lidar lidar(lp, 5);
+  ScanMatcher m(arena(), IcpParams{});
+  CHECK(m.map_points() > 2000u);
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(-1, 1);
+  double worst_pos = 0, worst_yaw = 0;
+  for (int i = 0; i < 40; ++i) {
+    const Pose2 truth{2.5 + 2.0 * u(rng), 2.5 + 2.0 * u(rng), M_PI * u(rng)};
+    const Pose2 guess{truth.x + 0.1 * u(rng), truth.y + 0.1 * u(rng), truth.yaw + 0.08 * u(rng)};
+    const IcpResult r = m.match(points_of(lidar.scan(arena(), truth), lp), guess);
+    REQUIRE(r.status == IcpStatus::converged);
+    worst_pos = std::max(worst_pos, std::hypot(r.pose.x - truth.x, r.pose.y - truth.y));
+    worst_yaw = std::max(worst_yaw, std::abs(wrap_angle(r.pose.yaw - truth.yaw)));
+    CHECK(r.iterations < IcpParams{}.max_iterations);
+    CHECK(r.inliers > 600);
+    CHECK(r.rmse < 0.015);  // the range noise is 0.01 m
+  }
+  CHECK(worst_pos < 0.005);
+  CHECK(worst_yaw < 0.2 * M_PI / 180);
+  // Without noise the lines are met exactly.
+  lp.range_sd = 0;
+  Lidar exact(lp, 5);
+  const Pose2 truth{1.2, 3.1, 0.3};
+  const IcpResult r = m.match(points_of(exact.scan(arena(), truth), lp), Pose2{1.25, 3.05, 0.35});
+  REQUIRE(r.ok());
+  CHECK_THAT(r.pose.x, Catch::Matchers::WithinAbs(truth.x, 1e-6));
+  CHECK_THAT(r.pose.yaw, Catch::Matchers::WithinAbs(truth.yaw, 1e-6));
+}
+
+TEST_CASE("ICP's covariance matches the spread of its estimates", "[localization]") {
+  LidarParams lp;
+  ScanMatcher m(arena(), IcpParams{});
+  const Pose2 truth{3.0, 1.0, 1.0};
+  const int n = 300;
+  Eigen::Matrix3d emp = Eigen::Matrix3d::Zero(), pred = Eigen::Matrix3d::Zero();
+  for (int i = 0; i < n; ++i) {
+    Lidar lidar(lp, 100 + static_cast<std::uint64_t>(i));
+    const IcpResult r = m.match(points_of(lidar.scan(arena(), truth), lp), Pose2{3.02, 0.98, 1.01});
+    REQUIRE(r.ok());
+    const Eigen::Vector3d e(r.pose.x - truth.x, r.pose.y - truth.y, wrap_angle(r.pose.yaw - truth.yaw));
+    emp += e * e.transpose() / n;
+    pred += r.covariance / n;
+  }
+  for (int i = 0; i < 3; ++i) {
+    INFO("axis " << i << ": empirical " << emp(i, i) << ", predicted " << pred(i, i));
+    CHECK(emp(i, i) / pred(i, i) > 0.6);
+    CHECK(emp(i, i) / pred(i, i) < 1.6);
+  }
+}
+
+TEST_CASE("ICP reports its failures", "[localization]") {
+  LidarParams lp;
+  Lidar lidar(lp, 5);
+  const Pose2 truth{2.0, 2.0, 0.0}, guess{2.03, 1.98, 0.02};
+  const auto pts = points_of(lidar.scan(arena(), truth), lp);
+  {
+    ScanMatcher m(arena(), IcpParams{});
+    const IcpResult r = m.match({}, guess);
+    CHECK(r.status == IcpStatus::too_few_points);
+    CHECK(r.pose.x == guess.x);
+    CHECK_FALSE(r.ok());
+  }
+  {
+    IcpParams p;
+    p.max_iterations = 1;  // one step cannot be confirmed as converged
+    ScanMatcher m(arena(), p);
+    CHECK(m.match(pts, guess).status == IcpStatus::max_iterations);
+  }
+  {
+    ScanMatcher m(arena(), IcpParams{});
+    const IcpResult far = m.match(pts, Pose2{4.0, 4.5, 2.0});  // nothing within the gate
+    CHECK_FALSE(far.ok());
+  }
+  {
+    // A long corridor: two parallel walls in range, the ends beyond it.
+    const Arena corridor({V(-50, -1), V(50, -1), V(50, 1), V(-50, 1), V(-50, -1)}, {}, 0.05, "corridor", "test");
+    Lidar l(lp, 2);
+    ScanMatcher m(corridor, IcpParams{});
+    const IcpResult r = m.match(points_of(l.scan(corridor, Pose2{0, 0.2, 0.1}), lp), Pose2{0.05, 0.22, 0.12});
+    CHECK(r.status == IcpStatus::degenerate);
+    CHECK(r.constraint < 0.01);
+    CHECK(r.covariance(0, 0) > 100 * r.covariance(1, 1));  // along the corridor undetermined
+  }
+}
