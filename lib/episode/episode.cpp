@@ -149,10 +149,8 @@ class SmootherMap {
     sm_.set_field_params(start);
     sm_.reserve(4 * (steps + 1));
   }
-  void measure(int k, const std::array<Cell, 4>& cells, const std::array<double, 4>& meas) {
-    std::vector<Vec2> pos;
-    for (const Cell& c : cells) pos.emplace_back(c.row, c.col);
-    sm_.add(k, pos, std::vector<double>(meas.begin(), meas.end()));
+  void measure(int k, const std::array<Vec2, 4>& positions, const std::array<double, 4>& meas) {
+    sm_.add(k, std::vector<Vec2>(positions.begin(), positions.end()), std::vector<double>(meas.begin(), meas.end()));
   }
   /// The map at step k; last: the final step (solve and fit regardless of the schedule).
   /// force: solve now (a planner asks for the posterior); without a rerun or last step no prior fit.
@@ -240,7 +238,7 @@ class SmootherMap {
 }  // namespace
 
 EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Planner& planner, Cell start,
-                          std::uint64_t seed) {
+                          std::uint64_t seed, Mobility* mobility) {
   p.validate("run_episode");
   const Grid& g = field.grid;
   check_start(g, p.formation, start,
@@ -262,7 +260,12 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
   Estimates est;
   est.theta_source = est.theta_joint = p.identifier.theta0;
 
+  GridMobility grid_mobility(p.formation);
+  Mobility& mob = mobility ? *mobility : grid_mobility;
+  FormationFix fix = mob.place(start);
   Cell centre = start;
+  auto mean_of = [](const std::array<Vec2, 4>& q) { return Vec2(0.25 * (q[0] + q[1] + q[2] + q[3])); };
+  Vec2 last_position = mean_of(fix.estimate);  // the formation's centre as it believes, cells
   double theta_used = std::clamp(p.identifier.theta0, 0.0, p.identifier.theta_max);
   Vec2 v_used = Vec2::Zero();
   if (p.known_params) {
@@ -315,18 +318,23 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
   for (int k = 0; k <= T; ++k) {
     const auto z = field.frame(k);
     auto t0 = Clock::now();
-    const std::array<double, 4> meas = sensor.measure(z, robot_cells(p.formation, centre));
-    if (smap) smap->measure(k, robot_cells(p.formation, centre), meas);
+    // Sensed where the robots are; everything downstream is fed where they believe they are
+    // (the same on the grid).
+    const std::array<double, 4> meas = sensor.measure_at(z, fix.truth);
+    if (smap) smap->measure(k, fix.estimate, meas);
+    const Vec2 position = mean_of(fix.estimate);
+    centre = nearest_centre(fix.estimate);
     Vec2 delta = Vec2::Zero();
     if (k == 0) {
       kf.init(meas);
     } else {
-      const Cell last = rec.centre.back();
-      delta = Vec2(centre.row - last.row, centre.col - last.col) * g.dx;
+      delta = (position - last_position) * g.dx;
       kf.predict(delta, field.ts, theta_used, v_used);
       kf.update(meas);
     }
-    track.push(Vec2(centre.row, centre.col) * g.dx, delta, meas, FilterSnapshot{kf.value(), kf.gradient(), kf.hessian()});
+    last_position = position;
+    if (fix.poses) rec.robot_poses.push_back(*fix.poses);
+    track.push(position * g.dx, delta, meas, FilterSnapshot{kf.value(), kf.gradient(), kf.hessian()});
     // The RLS estimators are refreshed every refine_every steps from the whole history
     // (fixed-point passes over the filter, identifier.hpp).
     const size_t before = rec.estimates.size();
@@ -421,7 +429,13 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
       finish_early(k);
       break;
     }
-    centre = next;
+    if (!mob.blocked(next).empty()) {
+      rec.end_reason = "wall";
+      rec.reward.back() -= p.r_max;
+      finish_early(k);
+      break;
+    }
+    fix = mob.move(next);
   }
   rec.final_frame = smap ? smap->map() : recon.estimate();
   if (smap) smap->times(rec);

@@ -12,6 +12,7 @@
 #include "planning/planner.hpp"
 #include "recon/reconstruction.hpp"
 #include "recon/smoother.hpp"
+#include "sensing/mobility.hpp"
 
 namespace adfield {
 
@@ -90,7 +91,8 @@ struct EpisodeRecord {
   double seconds_smoother_factor = 0, seconds_smoother_mean = 0, seconds_smoother_variance = 0,
          seconds_smoother_fit = 0, seconds_smoother_marginal = 0;  // marginal: within seconds_identify
   PlannerLog planner_log;                      ///< detections and destinations (planners that make them)
-  std::string end_reason;                      ///< "t_max" or "left_domain"
+  std::string end_reason;                      ///< "t_max", "left_domain" or "wall" (high fidelity)
+  std::vector<RobotPoses> robot_poses;         ///< high fidelity: true, odometry and localised poses per step
   double seconds_solver = 0, seconds_filter = 0, seconds_error = 0, seconds_planner = 0, seconds_identify = 0;
 
   int steps() const { return static_cast<int>(centre.size()); }
@@ -101,8 +103,9 @@ struct EpisodeRecord {
 void check_start(const Grid& grid, const FormationParams& f, Cell start, const std::string& what);
 
 /// Runs one episode from start; throws ParameterError when the formation does not fit there.
+/// mobility: how the formation moves and localises (nullptr: the low-fidelity grid).
 EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& params, Planner& planner, Cell start,
-                          std::uint64_t seed);
+                          std::uint64_t seed, Mobility* mobility = nullptr);
 
 /// n reproducible random starts where the whole formation is on the grid.
 std::vector<Cell> random_starts(const Grid& grid, const FormationParams& f, int n, std::uint64_t seed);

@@ -102,6 +102,32 @@ void write_uncertainty(H5::Group& root, const EpisodeRecord& rec, const Grid& g)
   io::write_doubles(root, "prior_fit_lml", lml.data(), {f}, "nats per measurement (of the fitted subset)");
   io::write_ints(root, "prior_fit_measurements", fm.data(), {f}, "measurements so far");
 }
+/// High fidelity: the robots' true, odometry and localised poses per step (group robots).
+void write_robot_poses(H5::Group& root, const std::vector<RobotPoses>& poses, const EpisodeMeta& meta) {
+  H5::Group g = root.createGroup("robots");
+  io::set_attr(g, "arena", meta.arena);
+  io::set_attr(g, "cell_m", meta.cell_m);
+  io::set_attr(g, "ticks_per_step", meta.ticks_per_step);
+  io::set_attr(g, "tick_s", meta.tick_s);
+  const hsize_t K = poses.size();
+  std::vector<double> t(12 * K), o(12 * K), l(12 * K);
+  std::vector<long long> st(4 * K);
+  for (hsize_t i = 0; i < K; ++i)
+    for (size_t r = 0; r < 4; ++r) {
+      for (size_t j = 0; j < 3; ++j) {
+        t[12 * i + 3 * r + j] = poses[i].truth[r][j];
+        o[12 * i + 3 * r + j] = poses[i].odometry[r][j];
+        l[12 * i + 3 * r + j] = poses[i].localized[r][j];
+      }
+      st[4 * i + r] = poses[i].status[r];
+    }
+  const char* units = "m, m, rad (x along rows, y along columns; map frame)";
+  io::write_doubles(g, "true_pose", t.data(), {K, 4, 3}, units);
+  io::write_doubles(g, "odometry_pose", o.data(), {K, 4, 3}, units);
+  io::write_doubles(g, "localized_pose", l.data(), {K, 4, 3}, units);
+  H5::DataSet s = io::write_ints(g, "icp_status", st.data(), {K, 4}, "status of the step's last scan");
+  io::set_attr(s, "names", meta.status_names);
+}
 }  // namespace
 
 void write_episode_file(const std::string& path, const EpisodeRecord& rec, const EpisodeParams& params,
@@ -188,6 +214,7 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
                                       "concentration");
   io::set_attr(fin, "k", static_cast<long long>(K) - 1);
   write_planner_log(root, rec.planner_log);
+  if (!rec.robot_poses.empty()) write_robot_poses(root, rec.robot_poses, meta);
   std::vector<long long> reruns(rec.reruns.begin(), rec.reruns.end());
   io::write_ints(root, "reruns", reruns.data(), {reruns.size()}, "step");
   const hsize_t n = rec.saved_k.size();

@@ -1,5 +1,6 @@
 #include "sensing/formation.hpp"
 
+#include <algorithm>
 #include <sstream>
 #include <string>
 
@@ -44,6 +45,29 @@ bool formation_inside(const Grid& g, const FormationParams& f, Cell c) {
 
 Sensor::Sensor(double sigma, std::uint64_t seed) : sigma_(sigma), rng_(seed), normal_(0.0, 1.0) {
   require_finite_nonnegative("Sensor", "sigma", sigma);
+}
+
+std::array<double, 4> Sensor::measure_at(const Eigen::Ref<const Frame>& z, const std::array<Vec2, 4>& positions) {
+  std::array<double, 4> p{};
+  for (size_t i = 0; i < 4; ++i) {
+    const Vec2& raw = positions[i];
+    const double rmax = static_cast<double>(z.rows() - 1), cmax = static_cast<double>(z.cols() - 1);
+    if (!(raw.x() >= -0.5 && raw.x() <= rmax + 0.5 && raw.y() >= -0.5 && raw.y() <= cmax + 0.5))
+      throw ParameterError("Sensor::measure: robot " + std::to_string(i) + " at (" + fmt_num(raw.x()) + ", " +
+                           fmt_num(raw.y()) + ") cells is outside the grid");
+    // Within half a cell of the grid a robot reads the edge cell.
+    const Vec2 q(std::clamp(raw.x(), 0.0, rmax), std::clamp(raw.y(), 0.0, cmax));
+    const Eigen::Index r0 = std::min<Eigen::Index>(static_cast<Eigen::Index>(q.x()), z.rows() - 1),
+                        c0 = std::min<Eigen::Index>(static_cast<Eigen::Index>(q.y()), z.cols() - 1);
+    const double fr = q.x() - static_cast<double>(r0), fc = q.y() - static_cast<double>(c0);
+    double v = z(r0, c0);
+    if (fr > 0 || fc > 0) {
+      const Eigen::Index r1 = std::min<Eigen::Index>(r0 + 1, z.rows() - 1), c1 = std::min<Eigen::Index>(c0 + 1, z.cols() - 1);
+      v = (1 - fr) * ((1 - fc) * z(r0, c0) + fc * z(r0, c1)) + fr * ((1 - fc) * z(r1, c0) + fc * z(r1, c1));
+    }
+    p[i] = v + sigma_ * normal_(rng_);
+  }
+  return p;
 }
 
 std::string Sensor::state() const {
