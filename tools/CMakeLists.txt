@@ -4,7 +4,7 @@ function(adfield_tool name)
 endfunction()
 
 adfield_tool(adfield-gen adfield::io adfield::field)
-adfield_tool(episode-run adfield::episode adfield::rl)
+adfield_tool(episode-run adfield::episode_cli)
 find_package(Threads REQUIRED)
 target_link_libraries(episode-run PRIVATE Threads::Threads)
 adfield_tool(recon-eval adfield::episode)

@@ -1,0 +1,53 @@
+#pragma once
+// The options every episode tool shares (episode-run, diffdrive-sim): the planner, sensing,
+// estimation, the dqn planner's and the reconstruction's settings, and the starts. One
+// declaration, so that the same config file drives the low- and the high-fidelity loop.
+#include <CLI/CLI.hpp>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "episode/episode.hpp"
+#include "io/field_file.hpp"
+#include "planning/full_planner.hpp"
+#include "rl/mlp.hpp"
+
+namespace adfield {
+
+struct EpisodeOptions {
+  EpisodeParams p;
+  FullPlannerParams fp;
+  std::string planner, weights_path, start_text, view_scope = "estimate";
+  // Empty: the default for the reconstruction (marginal and uncertainty with the smoother,
+  // spacetime and toward with insert).
+  std::string v_estimator, theta_estimator, destination_rule;
+  std::string recon_name = recon_method_name(ReconMethod::smoother);
+  bool unmasked = false, fixed_prior = false, no_param_uncertainty = false, no_model_error = false;
+  int starts = 0;
+  std::uint64_t seed = 1;
+  CLI::Option* o_start = nullptr;
+  CLI::Option* o_starts = nullptr;
+  // Filled by resolve_episode_options:
+  Mlp net;
+  Grid weights_grid;
+};
+
+/// Declares the shared options on app.
+void add_episode_options(CLI::App& app, EpisodeOptions& o);
+/// After parsing: names to enums, defaults that depend on the reconstruction, the weights read,
+/// everything validated (UsageError / ParameterError / InputError naming the option or file).
+void resolve_episode_options(EpisodeOptions& o);
+/// Checks the options against the field (the weights' grid, the dqn planner's windows and
+/// distances) and returns the starts (--start or --starts N); throws naming the option.
+std::vector<Cell> episode_starts(const EpisodeOptions& o, const io::FieldFile& field, const std::string& field_path);
+/// A new planner for episode i (its seed derived from --seed).
+std::unique_ptr<Planner> make_episode_planner(const EpisodeOptions& o, std::uint64_t seed);
+/// OUT.h5 -> OUT-007.h5 for episode 7 of many.
+std::string numbered_path(const std::string& out, int i);
+/// Runs job(i) for i in 0..n-1 on `threads` threads, logging progress every 10 (when n > 1); the
+/// first adfield::Error stops the rest and is rethrown.
+void run_episodes(int n, int threads, const std::function<void(int)>& job);
+
+}  // namespace adfield
