@@ -145,12 +145,19 @@ class SmootherMap {
       : p_(p),
         sm_(field.grid, field.ts, p.sigma, p.smoother),
         solver_(field.grid, start, field.ts),
-        zhat_(Frame::Zero(field.grid.rows, field.grid.cols)) {
+        zhat_(Frame::Zero(field.grid.rows, field.grid.cols)),
+        rows_(field.grid.rows),
+        cols_(field.grid.cols) {
     sm_.set_field_params(start);
     sm_.reserve(4 * (steps + 1));
   }
   void measure(int k, const std::array<Vec2, 4>& positions, const std::array<double, 4>& meas) {
-    sm_.add(k, std::vector<Vec2>(positions.begin(), positions.end()), std::vector<double>(meas.begin(), meas.end()));
+    // A localised position a little off the grid (high fidelity, a robot on the edge) is read at
+    // the edge, as the sensor does.
+    std::vector<Vec2> pos;
+    for (const Vec2& q : positions)
+      pos.emplace_back(std::clamp(q.x(), 0.0, rows_ - 1.0), std::clamp(q.y(), 0.0, cols_ - 1.0));
+    sm_.add(k, pos, std::vector<double>(meas.begin(), meas.end()));
   }
   /// The map at step k; last: the final step (solve and fit regardless of the schedule).
   /// force: solve now (a planner asks for the posterior); without a rerun or last step no prior fit.
@@ -231,6 +238,7 @@ class SmootherMap {
   Smoother sm_;
   Solver solver_;
   Frame zhat_;
+  double rows_, cols_;
   int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
   bool marginal_accepted_ = false;
 };

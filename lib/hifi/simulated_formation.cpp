@@ -104,8 +104,11 @@ FormationFix SimulatedFormation::place(Cell start) {
   const auto g = goals(start);
   robots_.clear();
   time_ = 0;
+  steps_ = 0;
+  if (log_) log_->initial.clear();
   for (size_t i = 0; i < 4; ++i) {
     const Pose2 pose{g[i].x(), g[i].y(), p_.start_yaw};
+    if (log_) log_->initial.push_back(pose);
     const std::uint64_t s = derive_seed(seed_, 100 + i);
     robots_.push_back(std::unique_ptr<Robot>(new Robot{DiffDrive(p_.robot, pose), Odometry(p_.odometry, derive_seed(s, 1)),
                                                        Lidar(p_.lidar, derive_seed(s, 2)), Localizer(matcher_, pose), pose,
@@ -130,6 +133,8 @@ FormationFix SimulatedFormation::move(Cell goal) {
   }
   for (size_t i = 0; i < 4; ++i)
     stats_.max_goal_miss = std::max(stats_.max_goal_miss, (robots_[i]->drive.pose().position() - g[i]).norm());
+  ++steps_;
+  if (progress_) progress_(steps_, stats_);
   return fix();
 }
 

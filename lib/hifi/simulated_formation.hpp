@@ -5,6 +5,7 @@
 // (one LiDAR scan per robot per tick), steering by their localised poses. The episode loop senses
 // the field at the true positions and is fed the localised ones (DESIGN, "High fidelity").
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -48,6 +49,8 @@ class SimulatedFormation : public Mobility {
   FormationFix move(Cell goal) override;
   std::string blocked(Cell goal) const override;
   const HifiStats& stats() const { return stats_; }
+  /// Called after every decision step with its number (1, 2, ...) and the running statistics.
+  void set_progress(std::function<void(int, const HifiStats&)> fn) { progress_ = std::move(fn); }
 
  private:
   struct Robot;
@@ -64,7 +67,9 @@ class SimulatedFormation : public Mobility {
   ScanMatcher matcher_;
   std::vector<std::unique_ptr<Robot>> robots_;
   double time_ = 0;
+  int steps_ = 0;
   HifiStats stats_;
+  std::function<void(int, const HifiStats&)> progress_;
 };
 
 }  // namespace adfield

@@ -23,8 +23,8 @@ struct IcpParams {
   double trim_sigma = 3.0;           ///< the gate: this times the residual RMSE of the last iteration
   int min_points = 30;               ///< valid beams needed to try
   int min_inliers = 30;              ///< matched points needed to trust the result
-  double converged_translation = 1e-5;  ///< m: converged when a step is below this ...
-  double converged_rotation = 1e-5;     ///< rad: ... and below this
+  double converged_translation = 1e-4;  ///< m: converged when a step is below this ...
+  double converged_rotation = 1e-4;     ///< rad: ... and below this
   double max_jump = 0.5;             ///< m: further from the guess is "diverged"
   double min_constraint = 0.02;      ///< below this smallest eigenvalue of mean(n n^T): "degenerate"
   double map_resolution = 0.01;      ///< m: wall sampling for the KD-tree

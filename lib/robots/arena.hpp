@@ -48,5 +48,8 @@ class Arena {
 Arena read_arena_file(const std::string& path);
 /// The same from TOML text (source names it in messages).
 Arena parse_arena(const std::string& text, const std::string& source);
+/// The built-in default (configs/arena-default.toml, compiled in).
+const char* default_arena_toml();
+Arena default_arena();
 
 }  // namespace adfield

@@ -1,0 +1,162 @@
+// diffdrive-sim: the planners of episode-run driving four simulated differential-drive robots with
+// odometry, LiDAR and ICP localisation through an arena, in closed loop; writes the episode file
+// (episode-run's schema plus the robots' poses) and a scan log that icp-localize replays.
+#include <spdlog/spdlog.h>
+
+#include <mutex>
+
+#include "cli/tool.hpp"
+#include "common/errors.hpp"
+#include "episode/episode_file.hpp"
+#include "episode_cli/episode_options.hpp"
+#include "hifi/simulated_formation.hpp"
+#include "io/budget.hpp"
+#include "io/field_file.hpp"
+#include "io/h5.hpp"
+
+using namespace adfield;
+
+namespace {
+std::string scan_log_path(const std::string& out, int i, int n) { return n == 1 ? out : numbered_path(out, i); }
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Run the formation's planner (the same options and config as episode-run) on four simulated\n"
+      "differential-drive robots in an arena: go-to-goal control, drifting wheel odometry, a 2-D LiDAR and\n"
+      "scan-to-map ICP. The field is sensed at the true positions; the filter, the map and the planner are fed\n"
+      "the localised ones. Writes the episode file (docs/hdf5.md, with group robots) and, with --scan-log, every\n"
+      "scan for icp-localize. With --starts N the outputs are numbered like episode-run's."};
+  cli::init_app(app, "diffdrive-sim");
+  app.set_config("--config", "", "read options from a TOML/INI file (keys are the long option names)");
+  std::string field_path, out_path, arena_path, log_path;
+  int threads = 2;
+  bool quiet = false;
+  EpisodeOptions o;
+  EpisodeParams& p = o.p;
+  HifiParams hp;
+  app.add_option("-f,--field", field_path, "true field file (adfield-gen output)")->required();
+  app.add_option("-o,--out", out_path, "output episode file (.h5)")->required();
+  add_episode_options(app, o);
+  app.add_option("--arena", arena_path, "arena file (configs/arena-*.toml; default: the built-in arena-default)")
+      ->group("high fidelity");
+  app.add_option("--scan-log", log_path, "also write every scan, the odometry and the true poses here (.h5)")
+      ->group("high fidelity");
+  app.add_option("--ticks", hp.ticks, "control ticks (one LiDAR scan per robot each) per decision step")
+      ->capture_default_str()->group("high fidelity");
+  app.add_flag("--dead-reckoning", hp.dead_reckoning,
+               "steer and feed the episode by odometry alone (no ICP), to compare")
+      ->group("high fidelity");
+  std::string alphas = "0.002,0.002,0.002,0.002", scales = "1.004,0.996", lidar_range = "0.1,6";
+  app.add_option("--odometry-alpha", alphas,
+                 "alpha1..alpha4: sd(rot1) = sqrt(a1 rot1^2 + a2 trans^2), sd(trans) = sqrt(a3 trans^2 + a4 (rot1^2 + "
+                 "rot2^2)), sd(rot2) likewise (Probabilistic Robotics, table 5.6)")
+      ->capture_default_str()->group("high fidelity");
+  app.add_option("--wheel-scale", scales, "LEFT,RIGHT: assumed / true wheel radius (systematic odometry error)")
+      ->capture_default_str()->group("high fidelity");
+  app.add_option("--max-wheel-speed", hp.robot.max_wheel_speed, "rad/s")->capture_default_str()->group("high fidelity");
+  app.add_option("--max-wheel-accel", hp.robot.max_wheel_accel, "rad/s^2")->capture_default_str()->group("high fidelity");
+  app.add_option("--goal-tolerance", hp.control.position_tolerance, "m: a robot at its goal within this")
+      ->capture_default_str()->group("high fidelity");
+  app.add_option("--turn-threshold", hp.control.turn_threshold, "rad: turn in place while the heading error exceeds this")
+      ->capture_default_str()->group("high fidelity");
+  app.add_option("--lidar-beams", hp.lidar.beams, "beams over 360 degrees")->capture_default_str()->group("high fidelity");
+  app.add_option("--lidar-range", lidar_range, "MIN,MAX in m")->capture_default_str()->group("high fidelity");
+  app.add_option("--lidar-rate", hp.lidar.rate, "Hz (a tick lasts 1 / rate)")->capture_default_str()->group("high fidelity");
+  app.add_option("--lidar-range-sd", hp.lidar.range_sd, "m, Gaussian range noise")->capture_default_str()->group("high fidelity");
+  app.add_option("--icp-max-iterations", hp.icp.max_iterations, "ICP iteration cap (reaching it is a failure)")
+      ->capture_default_str()->group("high fidelity");
+  app.add_option("--icp-max-correspondence", hp.icp.max_correspondence, "m: ICP's first outlier gate")
+      ->capture_default_str()->group("high fidelity");
+  app.add_option("--icp-min-correspondence", hp.icp.min_correspondence, "m: the gate never shrinks below this")
+      ->capture_default_str()->group("high fidelity");
+  app.add_option("--threads", threads, "episodes run in parallel")->capture_default_str();
+  app.add_flag("-q,--quiet", quiet, "no progress messages");
+  cli::Limits limits;
+  cli::add_limit_options(app, limits, "field and reconstruction frames, scans", "the episode files and scan logs");
+
+  return cli::run(app, argc, argv, [&] {
+    cli::setup_logging("diffdrive-sim", quiet);
+    io::install_interrupt_cleanup();
+    if (threads < 1) throw UsageError("--threads: must be >= 1");
+    resolve_episode_options(o);
+    const std::vector<double> a = cli::parse_numbers("--odometry-alpha", alphas, "four numbers A1,A2,A3,A4");
+    if (a.size() != 4) throw UsageError("--odometry-alpha: expected four numbers A1,A2,A3,A4 (got '" + alphas + "')");
+    hp.odometry.alpha1 = a[0], hp.odometry.alpha2 = a[1], hp.odometry.alpha3 = a[2], hp.odometry.alpha4 = a[3];
+    cli::parse_pair("--wheel-scale", scales, hp.odometry.left_scale, hp.odometry.right_scale);
+    cli::parse_pair("--lidar-range", lidar_range, hp.lidar.range_min, hp.lidar.range_max);
+    hp.validate("options");
+    const Arena arena = arena_path.empty() ? default_arena() : read_arena_file(arena_path);
+    const bool smoother = p.recon == ReconMethod::smoother;
+
+    const io::FieldShape shape = io::field_file_shape(field_path);
+    const int t_shape = p.steps < 0 ? static_cast<int>(shape.steps) : p.steps;
+    const double saved = (p.save_every > 0 ? t_shape / p.save_every + 2.0 : 0.0) + 1.0 +
+                         (smoother ? t_shape / p.uncertainty_every + 2.0 : 0.0);
+    const int n_episodes = o.o_starts->count() ? o.starts : 1;
+    const double m_meas = 4.0 * (t_shape + 1.0);
+    const double smoother_bytes = smoother ? 2.0 * m_meas * m_meas * 8.0 : 0.0;
+    // Each scan: its ranges in single precision, a time, a robot index and two poses.
+    const double scans = 4.0 * (1.0 + hp.ticks * static_cast<double>(t_shape));
+    const double log_bytes = log_path.empty() ? 0.0 : scans * (4.0 * hp.lidar.beams + 8.0 * 8);
+    io::check_memory(shape.bytes() + std::min(threads, n_episodes) * ((saved + 6.0) * shape.frame_bytes() + smoother_bytes + log_bytes),
+                     limits.max_memory_gib, field_path + " and the scans");
+    io::check_output_size(out_path, n_episodes * (saved * shape.frame_bytes() + log_bytes), limits.max_output_gib,
+                          std::to_string(n_episodes) + " episode files and scan logs");
+    const io::FieldFile field = io::read_field_file(field_path);
+    const std::vector<Cell> cells = episode_starts(o, field, field_path);
+    const int n = static_cast<int>(cells.size());
+    // Refuse a start inside a wall before any work.
+    for (const Cell& c : cells) {
+      SimulatedFormation probe(arena, field.grid, p.formation, hp, 0, nullptr);
+      const std::string why = probe.blocked(c);
+      if (!why.empty())
+        throw ParameterError((o.o_start->count() ? "--start " + o.start_text
+                                                 : "start (" + std::to_string(c.row) + ", " + std::to_string(c.col) + ")") +
+                             ": " + why);
+    }
+    io::check_output_path(n == 1 ? out_path : numbered_path(out_path, 0));
+    if (!log_path.empty()) io::check_output_path(scan_log_path(log_path, 0, n));
+
+    EpisodeMeta meta;
+    meta.tool = "diffdrive-sim";
+    meta.field_path = field_path;
+    meta.field_name = field.name;
+    meta.field_id = io::field_id(field);
+    meta.field_params = field.params;
+    meta.grid = field.grid;
+    meta.ts = field.ts;
+    meta.arena = arena.name();
+    meta.cell_m = arena.cell();
+    meta.ticks_per_step = hp.ticks;
+    meta.tick_s = hp.tick_s();
+    meta.status_names = std::string(kIcpStatusNames) + "; -1 dead reckoning";
+    for (int i = 0; i < argc; ++i) meta.options += (i ? " " : "") + std::string(argv[i]);
+    const int t_max = p.steps < 0 ? field.steps : p.steps;
+    std::mutex mu;
+
+    run_episodes(n, threads, [&](int i) {
+      const std::uint64_t s = derive_seed(o.seed, static_cast<std::uint64_t>(i));
+      std::unique_ptr<Planner> pl = make_episode_planner(o, s);
+      ScanLog log;
+      SimulatedFormation sim(arena, field.grid, p.formation, hp, derive_seed(s, 7), log_path.empty() ? nullptr : &log);
+      if (n == 1)
+        sim.set_progress([&](int k, const HifiStats& st) {
+          if (k % 50 != 0) return;
+          std::lock_guard<std::mutex> lock(mu);
+          spdlog::info("step {}/{}: {} scans, {} ICP failures, ICP {:.2f} s", k, t_max, st.scans, st.icp_failures,
+                       st.seconds_icp);
+        });
+      const EpisodeRecord rec = run_episode(field, p, *pl, cells[static_cast<size_t>(i)], s, &sim);
+      write_episode_file(n == 1 ? out_path : numbered_path(out_path, i), rec, p, meta);
+      if (!log_path.empty()) write_scan_log(scan_log_path(log_path, i, n), log, "diffdrive-sim", meta.options);
+      const HifiStats& st = sim.stats();
+      std::lock_guard<std::mutex> lock(mu);
+      spdlog::info("episode {}: {} steps ({}), {} scans, {} ICP failures, largest goal miss {:.3f} m", i, rec.steps(),
+                   rec.end_reason, st.scans, st.icp_failures, st.max_goal_miss);
+    });
+    if (n == 1) spdlog::info("wrote {}{}", out_path, log_path.empty() ? "" : " and " + log_path);
+    else spdlog::info("wrote {} ... {}", numbered_path(out_path, 0), numbered_path(out_path, n - 1));
+    return 0;
+  });
+}

@@ -1,0 +1,144 @@
+// icp-localize: replay a scan log against an arena map with scan-to-map ICP; write the localised
+// poses and, when the log holds true poses, print the errors of ICP and of odometry alone.
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include "cli/tool.hpp"
+#include "common/errors.hpp"
+#include "hifi/scan_log.hpp"
+#include "io/h5.hpp"
+#include "localization/localizer.hpp"
+#include "localization/trajectory_error.hpp"
+
+using namespace adfield;
+
+namespace {
+
+constexpr const char* kLocalizationSchema = "adfield.localization";
+
+void print_errors(const char* name, const TrajectoryError& e) {
+  std::printf("%-9s %8d %10.4f %10.4f %10.3f %10.3f %10.4f %10.4f %10.3f\n", name, e.poses, e.position_rmse,
+              e.position_max, e.heading_rmse * 180 / M_PI, e.heading_max * 180 / M_PI, e.ate, e.rpe_translation,
+              e.rpe_rotation * 180 / M_PI);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Replay a scan log (docs/hdf5.md, adfield.scanlog: diffdrive-sim's, or a real robot's converted as\n"
+      "docs/hifi.md shows) against an arena with scan-to-map ICP, odometry as the initial guess. Writes the\n"
+      "localised poses with ICP's status, iterations, inliers, residual and covariance per scan. When the log\n"
+      "holds true poses, prints on stdout the position and heading errors (RMSE, max), ATE and RPE of ICP and of\n"
+      "odometry alone."};
+  cli::init_app(app, "icp-localize");
+  app.set_config("--config", "", "read options from a TOML/INI file (keys are the long option names)");
+  std::string log_path, arena_path, out_path;
+  int lag = 10;
+  bool quiet = false;
+  IcpParams ip;
+  app.add_option("-l,--log", log_path, "scan log (.h5)")->required();
+  app.add_option("--arena", arena_path, "arena file (configs/arena-*.toml; default: the arena stored in the log)");
+  app.add_option("-o,--out", out_path, "output: localised poses (.h5)")->required();
+  app.add_option("--rpe-lag", lag, "RPE between poses this many scans apart (per robot)")->capture_default_str();
+  app.add_option("--icp-max-iterations", ip.max_iterations, "iteration cap (reaching it is a failure)")
+      ->capture_default_str()->group("icp");
+  app.add_option("--icp-max-correspondence", ip.max_correspondence, "m: the first outlier gate")
+      ->capture_default_str()->group("icp");
+  app.add_option("--icp-min-correspondence", ip.min_correspondence, "m: the gate never shrinks below this")
+      ->capture_default_str()->group("icp");
+  app.add_option("--icp-min-points", ip.min_points, "valid beams needed to try")->capture_default_str()->group("icp");
+  app.add_option("--icp-max-jump", ip.max_jump, "m: further from the guess is a failure")->capture_default_str()->group("icp");
+  app.add_flag("-q,--quiet", quiet, "no progress messages");
+
+  return cli::run(app, argc, argv, [&] {
+    cli::setup_logging("icp-localize", quiet);
+    io::install_interrupt_cleanup();
+    if (lag < 1) throw UsageError("--rpe-lag: must be >= 1");
+    ip.validate("options");
+    const ScanLog log = read_scan_log(log_path);
+    if (arena_path.empty() && log.arena_toml.empty())
+      throw UsageError(log_path + " holds no arena: give --arena FILE");
+    const Arena arena = arena_path.empty() ? parse_arena(log.arena_toml, log_path + " (its arena)") : read_arena_file(arena_path);
+    io::check_output_path(out_path);
+    const ScanMatcher matcher(arena, ip);
+    std::vector<Localizer> loc;
+    for (const Pose2& p : log.initial) loc.emplace_back(matcher, p);
+
+    const size_t n = log.scans();
+    std::vector<double> pose(3 * n), map_odom(3 * n), rmse(n), cov(9 * n), constraint(n);
+    std::vector<long long> status(n), fallback(n), iterations(n), inliers(n), points(n);
+    std::vector<std::vector<Pose2>> est(static_cast<size_t>(log.robots)), odo(est), truth(est);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (size_t i = 0; i < n; ++i) {
+      const size_t r = static_cast<size_t>(log.robot[i]);
+      const Localized l = loc[r].update(
+          scan_points(log.ranges_of(i), log.angle_min, log.angle_increment, log.range_min, log.range_max), log.odometry[i]);
+      const Pose2 mo = l.map_odom;
+      std::copy_n(std::array<double, 3>{l.pose.x, l.pose.y, l.pose.yaw}.data(), 3, &pose[3 * i]);
+      std::copy_n(std::array<double, 3>{mo.x, mo.y, mo.yaw}.data(), 3, &map_odom[3 * i]);
+      status[i] = static_cast<long long>(l.icp.status);
+      fallback[i] = l.fallback ? 1 : 0;
+      iterations[i] = l.icp.iterations;
+      inliers[i] = l.icp.inliers;
+      points[i] = l.icp.points;
+      rmse[i] = l.icp.ok() ? l.icp.rmse : NAN;
+      for (int j = 0; j < 9; ++j) cov[9 * i + static_cast<size_t>(j)] = l.icp.ok() ? l.icp.covariance(j / 3, j % 3) : NAN;
+      constraint[i] = l.icp.ok() ? l.icp.constraint : NAN;
+      est[r].push_back(l.pose);
+      odo[r].push_back(log.initial[r] * log.odometry[i]);
+      if (!log.truth.empty()) truth[r].push_back(log.truth[i]);
+      if ((i + 1) % 5000 == 0) spdlog::info("{}/{} scans", i + 1, n);
+    }
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    long long failed = 0;
+    for (long long f : fallback) failed += f;
+    spdlog::info("{} scans in {:.2f} s ({:.0f} scans/s, one core); {} fell back to odometry", n, secs, n / secs, failed);
+
+    io::OutFile out(out_path, kLocalizationSchema, 1, "icp-localize");
+    H5::Group& root = out.root();
+    io::set_attr(root, "scan_log", log_path);
+    io::set_attr(root, "arena", arena.name());
+    io::set_attr(root, "robots", log.robots);
+    std::string options;
+    for (int i = 0; i < argc; ++i) options += (i ? " " : "") + std::string(argv[i]);
+    io::set_attr(root, "options", options);
+    const hsize_t N = n;
+    io::write_doubles(root, "time", log.time.data(), {N}, "s");
+    std::vector<long long> robot(log.robot.begin(), log.robot.end());
+    io::write_ints(root, "robot", robot.data(), {N}, "robot index");
+    H5::DataSet ps = io::write_doubles(root, "pose", pose.data(), {N, 3}, "m, m, rad");
+    io::set_attr(ps, "frame", "map -> laser (ICP's, or odometry through the last map -> odom where fallback = 1)");
+    io::write_doubles(root, "map_to_odom", map_odom.data(), {N, 3}, "m, m, rad");
+    H5::DataSet st = io::write_ints(root, "status", status.data(), {N}, "ICP status");
+    io::set_attr(st, "names", kIcpStatusNames);
+    io::write_ints(root, "fallback", fallback.data(), {N}, "1: ICP failed, pose from odometry");
+    io::write_ints(root, "iterations", iterations.data(), {N}, "Gauss-Newton steps");
+    io::write_ints(root, "inliers", inliers.data(), {N}, "matched points");
+    io::write_ints(root, "points", points.data(), {N}, "valid beams");
+    io::write_doubles(root, "rmse", rmse.data(), {N}, "m (point-to-line residual; NaN on failure)");
+    io::write_doubles(root, "covariance", cov.data(), {N, 3, 3}, "m^2, m rad, rad^2 (of x, y, yaw; NaN on failure)");
+    io::write_doubles(root, "constraint", constraint.data(), {N},
+                      "1: smallest eigenvalue of mean(n n^T) over the matched walls' normals (0: a corridor)");
+    io::set_attr(root, "scans_per_second", n / secs);
+    out.commit();
+    spdlog::info("wrote {}", out_path);
+
+    if (!log.truth.empty()) {
+      std::vector<TrajectoryError> ei, eo;
+      for (size_t r = 0; r < est.size(); ++r) {
+        if (est[r].empty()) continue;
+        ei.push_back(trajectory_error(est[r], truth[r], lag));
+        eo.push_back(trajectory_error(odo[r], truth[r], lag));
+      }
+      std::printf("# %s: %zu scans of %d robots; RPE over %d scans\n", log_path.c_str(), n, log.robots, lag);
+      std::printf("%-9s %8s %10s %10s %10s %10s %10s %10s %10s\n", "source", "poses", "pos_rmse_m", "pos_max_m",
+                  "yaw_rmse_d", "yaw_max_d", "ate_m", "rpe_m", "rpe_deg");
+      print_errors("icp", pool_errors(ei));
+      print_errors("odometry", pool_errors(eo));
+    }
+    return 0;
+  });
+}
