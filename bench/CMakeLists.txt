@@ -8,3 +8,17 @@ if(ADFIELD_WITH_TORCH)
 endif()
 add_executable(bench-smoother smoother/bench_smoother.cpp)
 target_link_libraries(bench-smoother PRIVATE adfield::episode adfield::rl)
+# bench-icp compares with PCL, a bench-only dependency (Debian libpcl-dev; make bench-icp installs it).
+# Debian's PCL config loads VTK, whose targets name MPI::MPI_C: find MPI first.
+enable_language(C)
+find_package(MPI QUIET COMPONENTS C)
+find_package(PCL 1.10 QUIET COMPONENTS common kdtree registration)
+if(PCL_FOUND)
+  add_executable(bench-icp icp/bench_icp.cpp)
+  target_include_directories(bench-icp SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  # GCC 12 warns inside Eigen as PCL instantiates it (array-bounds false positives): not our code.
+  target_compile_options(bench-icp PRIVATE -Wno-array-bounds -Wno-stringop-overflow -Wno-maybe-uninitialized)
+  target_link_libraries(bench-icp PRIVATE adfield::localization ${PCL_LIBRARIES})
+else()
+  message(STATUS "PCL not found: bench-icp is not built (make bench-icp installs libpcl-dev)")
+endif()
