@@ -9,7 +9,7 @@ DATA    ?= data
 FIELDS  := field-1 field-2 field-3 test-field-1 test-field-2
 SEED    ?= 1
 
-.PHONY: all setup build test test-asan test-slow demo fields train episodes sweep models bench bench-field bench-episode bench-dqn bench-smoother clean
+.PHONY: all setup build test test-asan test-slow demo fields train episodes hifi sweep sweep-hifi models bench bench-field bench-episode bench-dqn bench-smoother bench-icp clean
 
 all: build
 
@@ -42,7 +42,7 @@ STARTS  ?= 30
 # field-1 with the fast preset; the full algorithm (dqn), dqn-only and the baseline planners from
 # 30 random starts of field-1 with the smoother (the default), and dqn with the source's insert
 # reconstruction beside it, evaluated, with figures; all under data/.
-demo: fields train episodes
+demo: fields train episodes hifi
 
 train: build fields
 	@mkdir -p $(DATA)/dqn
@@ -73,6 +73,22 @@ episodes: build fields train
 	  | tee $(DATA)/episodes/summary.txt
 	@echo "episodes: $(DATA)/episodes/ (episode files, metrics, errors.png, recon-errors.png, summary.txt)"
 
+# High fidelity (docs/hifi.md): the full algorithm (dqn) on four simulated differential-drive robots
+# in the default arena from one field-1 start, its scan log replayed by icp-localize (errors of ICP
+# and of odometry alone in hifi/localization.txt), the same start on the grid beside it, and figures.
+HIFI_START ?= 30,40
+hifi: build fields train
+	@mkdir -p $(DATA)/hifi
+	$(BIN)/diffdrive-sim -f $(DATA)/fields/field-1.h5 --planner dqn --weights $(DATA)/dqn/fast.h5 --start $(HIFI_START) \
+	  --seed $(SEED) --save-every 50 -o $(DATA)/hifi/dqn.h5 --scan-log $(DATA)/hifi/dqn-scans.h5
+	$(BIN)/episode-run -q -f $(DATA)/fields/field-1.h5 --planner dqn --weights $(DATA)/dqn/fast.h5 --start $(HIFI_START) \
+	  --seed $(SEED) --save-every 50 -o $(DATA)/hifi/dqn-grid.h5
+	$(BIN)/icp-localize -l $(DATA)/hifi/dqn-scans.h5 -o $(DATA)/hifi/dqn-localized.h5 | tee $(DATA)/hifi/localization.txt
+	$(BIN)/recon-eval $(DATA)/hifi/dqn.h5 $(DATA)/hifi/dqn-grid.h5 | tee $(DATA)/hifi/summary.txt
+	$(PYTHON) scripts/plot-hifi.py $(DATA)/hifi/dqn.h5 $(DATA)/hifi/dqn-scans.h5 -o $(DATA)/hifi/dqn-robots.png
+	$(PYTHON) scripts/plot-episode.py $(DATA)/hifi/dqn.h5 -o $(DATA)/hifi/dqn-episode.png
+	@echo "hifi: $(DATA)/hifi/ (episode, scan log, localisation, dqn-robots.png, dqn-episode.png)"
+
 # The quality sweep behind docs/estimation.md: fast models for fields 1-3, every planner from 30
 # starts on each of the five fields (the test fields with the field-3 model), with the
 # identification each trajectory allows and with the true parameters; summaries under data/sweep/.
@@ -87,6 +103,14 @@ sweep: build fields models
 	BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) bash scripts/sweep.sh $(DATA)/sweep/insert-known-params --recon insert --known-params
 	@echo "sweep: summaries in $(DATA)/sweep/*/*/summary.txt"
 
+# The high-fidelity sweep behind docs/hifi.md: dqn and the lawnmower from the same 30 starts of
+# field-1 in high fidelity (about 7 minutes on two cores).
+sweep-hifi: build fields models
+	TOOL=diffdrive-sim FIELDS=field-1 PLANNERS="dqn lawnmower" BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) \
+	  bash scripts/sweep.sh $(DATA)/sweep/hifi
+	TOOL=episode-run FIELDS=field-1 PLANNERS="dqn lawnmower" BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) \
+	  bash scripts/sweep.sh $(DATA)/sweep/hifi-grid
+
 fields: build
 	@mkdir -p $(DATA)/fields
 	@for f in $(FIELDS); do \
@@ -95,7 +119,14 @@ fields: build
 	  echo "fields: $(DATA)/fields/$$f.h5 $(DATA)/fields/$$f.png"; \
 	done
 
-bench: bench-field bench-episode bench-dqn bench-smoother
+bench: bench-field bench-episode bench-dqn bench-smoother bench-icp
+
+# PCL is a bench-only dependency: installed here, not by the default setup.
+bench-icp: build
+	@bash scripts/setup-deps.sh --bench
+	cmake -S . -B $(BUILD) >/dev/null
+	cmake --build $(BUILD) -j $(JOBS) --target bench-icp
+	$(BUILD)/bench/bench-icp 2000 3
 
 bench-smoother: build fields train
 	$(BUILD)/bench/bench-smoother $(DATA)/fields/field-1.h5 30 $(DATA)/dqn/fast.h5

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs from Debian everything adfield's build, tests and figures need.
 # Idempotent: returns in well under a second when all packages are present.
+# usage: setup-deps.sh [--bench]
 # Reports which BLAS implementation libtorch will load through libblas.so.3.
 set -euo pipefail
 
@@ -12,6 +13,11 @@ PACKAGES=(
   libdnnl-dev  # oneDNN's headers: dqn-train's GEMMs (the library itself comes with libtorch)
   python3 python3-h5py python3-matplotlib python3-numpy python3-torch
 )
+
+# --bench: also what the benchmarks compare with (PCL for bench/icp), not needed to build or test.
+if [ "${1:-}" = "--bench" ]; then
+  PACKAGES+=(libpcl-dev)
+fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -237,6 +237,7 @@ EpisodeSummary read_episode_summary(const std::string& path) {
   s.field_name = in.attr_string("field_name");
   s.field_id = in.attr_string("field_id");
   s.end_reason = in.attr_string("end_reason");
+  if (in.has_attr("tool")) s.tool = in.attr_string("tool");
   s.true_theta = in.attr_double("field_theta");
   const auto v = in.attr_doubles("field_v");
   const auto st = in.attr_doubles("start");

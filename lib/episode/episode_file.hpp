@@ -36,6 +36,7 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
 /// What recon-eval needs from an episode file.
 struct EpisodeSummary {
   std::string path, planner, field_name, field_id, end_reason;
+  std::string tool = "episode-run";  ///< what wrote it (diffdrive-sim: high fidelity)
   Cell start;
   int steps = 0;
   double true_theta = 0;

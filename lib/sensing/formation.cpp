@@ -51,11 +51,11 @@ std::array<double, 4> Sensor::measure_at(const Eigen::Ref<const Frame>& z, const
   std::array<double, 4> p{};
   for (size_t i = 0; i < 4; ++i) {
     const Vec2& raw = positions[i];
+    if (!raw.allFinite())
+      throw ParameterError("Sensor::measure: robot " + std::to_string(i) + " has no finite position");
+    // The field is zero on and beyond the boundary ring (Dirichlet): a robot off the grid (high
+    // fidelity, steering by drifting odometry) reads the nearest edge cell, which is 0.
     const double rmax = static_cast<double>(z.rows() - 1), cmax = static_cast<double>(z.cols() - 1);
-    if (!(raw.x() >= -0.5 && raw.x() <= rmax + 0.5 && raw.y() >= -0.5 && raw.y() <= cmax + 0.5))
-      throw ParameterError("Sensor::measure: robot " + std::to_string(i) + " at (" + fmt_num(raw.x()) + ", " +
-                           fmt_num(raw.y()) + ") cells is outside the grid");
-    // Within half a cell of the grid a robot reads the edge cell.
     const Vec2 q(std::clamp(raw.x(), 0.0, rmax), std::clamp(raw.y(), 0.0, cmax));
     const Eigen::Index r0 = std::min<Eigen::Index>(static_cast<Eigen::Index>(q.x()), z.rows() - 1),
                         c0 = std::min<Eigen::Index>(static_cast<Eigen::Index>(q.y()), z.cols() - 1);

@@ -52,7 +52,8 @@ class Sensor {
   Sensor(double sigma, std::uint64_t seed);
   std::array<double, 4> measure(const Eigen::Ref<const Frame>& z, const std::array<Cell, 4>& robots);
   /// The same at positions in cells (row, col), read bilinearly between cell centres (exactly
-  /// the cell's value at a whole position, so that it equals measure() on the grid).
+  /// the cell's value at a whole position, so that it equals measure() on the grid). Off the grid
+  /// a robot reads the nearest edge cell (the boundary ring, 0).
   std::array<double, 4> measure_at(const Eigen::Ref<const Frame>& z, const std::array<Vec2, 4>& positions);
   double sigma() const { return sigma_; }
   /// Generator state as text (engine and distribution), for checkpoints.

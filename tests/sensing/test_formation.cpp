@@ -63,3 +63,29 @@ TEST_CASE("measurements are the field plus seeded Gaussian noise", "[sensing]") 
   CHECK_THROWS_AS(exact.measure(z, robot_cells(FormationParams{5}, Cell{2, 10})), ParameterError);
   CHECK_THROWS_AS(Sensor(-0.1, 1), ParameterError);
 }
+
+TEST_CASE("measure_at equals measure on the cells and is bilinear between them", "[sensing]") {
+  Frame z(20, 30);
+  for (int r = 0; r < 20; ++r)
+    for (int c = 0; c < 30; ++c) z(r, c) = std::sin(0.3 * r) + 0.1 * c * c;
+  FormationParams f;
+  f.h_cells = 3;
+  const Cell centre{8, 12};
+  const auto cells = robot_cells(f, centre);
+  std::array<Vec2, 4> pos;
+  for (size_t i = 0; i < 4; ++i) pos[i] = Vec2(cells[i].row, cells[i].col);
+  Sensor a(0.1, 42), b(0.1, 42);
+  for (int k = 0; k < 5; ++k) CHECK(a.measure(z, cells) == b.measure_at(z, pos));
+  // Exact for a bilinear field; off the grid the edge cell.
+  Frame lin(20, 30);
+  for (int r = 0; r < 20; ++r)
+    for (int c = 0; c < 30; ++c) lin(r, c) = 2.0 + 0.5 * r - 0.25 * c + 0.01 * r * c;
+  Sensor exact(0.0, 1);
+  const std::array<Vec2, 4> q{Vec2(3.25, 4.5), Vec2(10.9, 0.1), Vec2(18.5, 28.75), Vec2(-3.0, 40.0)};
+  const auto m = exact.measure_at(lin, q);
+  for (size_t i = 0; i < 3; ++i) {
+    const double r = q[i].x(), c = q[i].y();
+    CHECK(m[i] == Approx(2.0 + 0.5 * r - 0.25 * c + 0.01 * r * c).epsilon(1e-12));
+  }
+  CHECK(m[3] == lin(0, 29));
+}

@@ -106,8 +106,11 @@ int main(int argc, char** argv) {
                     e.field_name.c_str(), start, e.steps, e.e_map.back(), e.e_map_norm.back(), e.theta_used, th_err, v,
                     v_err);
       }
-      // Episodes of the smoother are grouped apart from the same planner's insert ones.
-      Sum& s = by_planner[e.recon == "insert" ? e.planner : e.planner + "/" + e.recon];
+      // Episodes of the smoother are grouped apart from the same planner's insert ones, and
+      // high-fidelity ones (diffdrive-sim) apart from the grid's.
+      const std::string group = (e.recon == "insert" ? e.planner : e.planner + "/" + e.recon) +
+                                (e.tool == "diffdrive-sim" ? "/hifi" : "");
+      Sum& s = by_planner[group];
       ++s.n;
       if (!e.rmse.empty()) s.rmse += e.rmse.back();
       if (std::isfinite(e.coverage2)) ++s.n_cal, s.cover += e.coverage2, s.nlpd += e.nlpd;
