@@ -103,7 +103,8 @@ def main():
     ax.set_xlabel("k")
     ax.set_title("identification (dotted: true values; dots: accepted window estimates of any estimator)")
     ax.legend(loc="upper right", ncol=3)
-    fig.suptitle(f"{ep.attrs['planner']} on {ep.attrs['field_name']}, start {tuple(int(x) for x in ep.attrs['start'])}")
+    hifi = " (high fidelity: diffdrive-sim, localised positions)" if ep.attrs.get("tool") == "diffdrive-sim" else ""
+    fig.suptitle(f"{ep.attrs['planner']} on {ep.attrs['field_name']}, start {tuple(int(x) for x in ep.attrs['start'])}{hifi}")
     fig.tight_layout()
     save_atomic(fig, out, dpi=90)
 

@@ -10,6 +10,7 @@
 
 #include "cli/tool.hpp"
 #include "common/errors.hpp"
+#include "io/budget.hpp"
 #include "rl/dqn_planner.hpp"
 
 namespace adfield {
@@ -206,6 +207,31 @@ std::unique_ptr<Planner> make_episode_planner(const EpisodeOptions& o, std::uint
     return std::make_unique<FullPlanner>(std::make_unique<DqnOnlyPlanner>(o.net, !o.unmasked), o.fp, s, "dqn");
   if (o.planner == "dqn-only") return std::make_unique<DqnOnlyPlanner>(o.net, !o.unmasked);
   return make_baseline_planner(o.planner, s);
+}
+
+void check_episode_budget(const EpisodeOptions& o, const std::string& field_path, const std::string& out_path,
+                          int threads, const cli::Limits& limits, double extra_memory, double extra_output,
+                          const std::string& extra_what) {
+  const EpisodeParams& p = o.p;
+  const bool smoother = p.recon == ReconMethod::smoother;
+  // The field is read whole; each running episode keeps a few frames and its saved ones.
+  const io::FieldShape shape = io::field_file_shape(field_path);
+  const int t_shape = p.steps < 0 ? static_cast<int>(shape.steps) : p.steps;
+  const double saved = (p.save_every > 0 ? t_shape / p.save_every + 2.0 : 0.0) + 1.0 +  // + recon_final
+                       (smoother ? t_shape / p.uncertainty_every + 2.0 : 0.0);        // + uncertainty maps
+  const int n_episodes = o.o_starts->count() ? o.starts : 1;
+  // The smoother's factor: m = 4 (T + 1) measurements, an m x m matrix, and as much again while
+  // an uncertainty map is made.
+  const double m_meas = 4.0 * (t_shape + 1.0);
+  const double smoother_bytes = smoother ? 2.0 * m_meas * m_meas * 8.0 : 0.0;
+  const std::string extra = extra_what.empty() ? "" : " and " + extra_what;
+  io::check_memory(shape.bytes() + std::min(threads, n_episodes) *
+                                       ((saved + 6.0) * shape.frame_bytes() + smoother_bytes + extra_memory),
+                   limits.max_memory_gib,
+                   field_path + " (" + std::to_string(shape.rows) + "x" + std::to_string(shape.cols) + ", " +
+                       std::to_string(shape.steps + 1) + " frames)" + extra);
+  io::check_output_size(out_path, n_episodes * (saved * shape.frame_bytes() + extra_output), limits.max_output_gib,
+                        std::to_string(n_episodes) + " episode files of " + fmt_num(saved) + " frames" + extra);
 }
 
 std::string numbered_path(const std::string& out, int i) {

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/tool.hpp"
 #include "episode/episode.hpp"
 #include "io/field_file.hpp"
 #include "planning/full_planner.hpp"
@@ -44,6 +45,12 @@ void resolve_episode_options(EpisodeOptions& o);
 std::vector<Cell> episode_starts(const EpisodeOptions& o, const io::FieldFile& field, const std::string& field_path);
 /// A new planner for episode i (its seed derived from --seed).
 std::unique_ptr<Planner> make_episode_planner(const EpisodeOptions& o, std::uint64_t seed);
+/// Refuses a run above --max-memory-gib / --max-output-gib before any work: the field read
+/// whole, each running episode's frames and the smoother's factor, the saved frames; plus
+/// extra_memory per running episode and extra_output per episode (extra_what names them).
+void check_episode_budget(const EpisodeOptions& o, const std::string& field_path, const std::string& out_path,
+                          int threads, const cli::Limits& limits, double extra_memory = 0, double extra_output = 0,
+                          const std::string& extra_what = "");
 /// OUT.h5 -> OUT-007.h5 for episode 7 of many.
 std::string numbered_path(const std::string& out, int i);
 /// Runs job(i) for i in 0..n-1 on `threads` threads, logging progress every 10 (when n > 1); the

@@ -87,22 +87,11 @@ int main(int argc, char** argv) {
     cli::parse_pair("--lidar-range", lidar_range, hp.lidar.range_min, hp.lidar.range_max);
     hp.validate("options");
     const Arena arena = arena_path.empty() ? default_arena() : read_arena_file(arena_path);
-    const bool smoother = p.recon == ReconMethod::smoother;
-
-    const io::FieldShape shape = io::field_file_shape(field_path);
-    const int t_shape = p.steps < 0 ? static_cast<int>(shape.steps) : p.steps;
-    const double saved = (p.save_every > 0 ? t_shape / p.save_every + 2.0 : 0.0) + 1.0 +
-                         (smoother ? t_shape / p.uncertainty_every + 2.0 : 0.0);
-    const int n_episodes = o.o_starts->count() ? o.starts : 1;
-    const double m_meas = 4.0 * (t_shape + 1.0);
-    const double smoother_bytes = smoother ? 2.0 * m_meas * m_meas * 8.0 : 0.0;
     // Each scan: its ranges in single precision, a time, a robot index and two poses.
+    const int t_shape = p.steps < 0 ? static_cast<int>(io::field_file_shape(field_path).steps) : p.steps;
     const double scans = 4.0 * (1.0 + hp.ticks * static_cast<double>(t_shape));
     const double log_bytes = log_path.empty() ? 0.0 : scans * (4.0 * hp.lidar.beams + 8.0 * 8);
-    io::check_memory(shape.bytes() + std::min(threads, n_episodes) * ((saved + 6.0) * shape.frame_bytes() + smoother_bytes + log_bytes),
-                     limits.max_memory_gib, field_path + " and the scans");
-    io::check_output_size(out_path, n_episodes * (saved * shape.frame_bytes() + log_bytes), limits.max_output_gib,
-                          std::to_string(n_episodes) + " episode files and scan logs");
+    check_episode_budget(o, field_path, out_path, threads, limits, log_bytes, log_bytes, "scan logs");
     const io::FieldFile field = io::read_field_file(field_path);
     const std::vector<Cell> cells = episode_starts(o, field, field_path);
     const int n = static_cast<int>(cells.size());

@@ -6,7 +6,6 @@
 #include "common/errors.hpp"
 #include "episode/episode.hpp"
 #include "episode/episode_file.hpp"
-#include "io/budget.hpp"
 #include "io/field_file.hpp"
 #include "io/h5.hpp"
 #include "episode_cli/episode_options.hpp"
@@ -39,24 +38,8 @@ int main(int argc, char** argv) {
     io::install_interrupt_cleanup();
     if (threads < 1) throw UsageError("--threads: must be >= 1");
     resolve_episode_options(o);
-    const bool smoother = p.recon == ReconMethod::smoother;
 
-    // The field is read whole; each running episode keeps a few frames and its saved ones.
-    const io::FieldShape shape = io::field_file_shape(field_path);
-    const int t_shape = p.steps < 0 ? static_cast<int>(shape.steps) : p.steps;
-    // smoother: see above
-    const double saved = (p.save_every > 0 ? t_shape / p.save_every + 2.0 : 0.0) + 1.0 +  // + recon_final
-                         (smoother ? t_shape / p.uncertainty_every + 2.0 : 0.0);        // + uncertainty maps
-    const int n_episodes = o.o_starts->count() ? o.starts : 1;
-    // The smoother's factor: m = 4 (T + 1) measurements, an m x m matrix, and as much again while
-    // an uncertainty map is made.
-    const double m_meas = 4.0 * (t_shape + 1.0);
-    const double smoother_bytes = smoother ? 2.0 * m_meas * m_meas * 8.0 : 0.0;
-    io::check_memory(shape.bytes() + std::min(threads, n_episodes) * ((saved + 6.0) * shape.frame_bytes() + smoother_bytes), limits.max_memory_gib,
-                     field_path + " (" + std::to_string(shape.rows) + "x" + std::to_string(shape.cols) + ", " +
-                         std::to_string(shape.steps + 1) + " frames)");
-    io::check_output_size(out_path, n_episodes * saved * shape.frame_bytes(), limits.max_output_gib,
-                          std::to_string(n_episodes) + " episode files of " + fmt_num(saved) + " frames");
+    check_episode_budget(o, field_path, out_path, threads, limits);
     const io::FieldFile field = io::read_field_file(field_path);
     const std::vector<Cell> cells = episode_starts(o, field, field_path);
     // Fail on an unwritable destination before running anything.
