@@ -9,6 +9,7 @@
 
 #include "episode/episode_file.hpp"
 #include "hifi/scan_log.hpp"
+#include "robots/arena.hpp"
 #include "io/h5.hpp"
 #include "rejected.hpp"
 #include "run.hpp"
@@ -40,6 +41,12 @@ const Run& hifi_run() {
     return x;
   }();
   return r;
+}
+
+std::string numbered(const std::string& out, int i) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "-%03d.h5", i);
+  return out.substr(0, out.size() - 3) + buf;
 }
 
 std::vector<double> read(const std::string& path, const std::string& schema, int version, const std::string& name,
@@ -119,6 +126,39 @@ TEST_CASE("diffdrive-sim runs the planner on simulated robots and matches the gr
   REQUIRE(run_tool("diffdrive-sim", cmd).status == 0);
   CHECK(std::system(("cmp -s " + d + "/a1.h5 " + d + "/a.h5").c_str()) == 0);
   CHECK(std::system(("cmp -s " + d + "/s1.h5 " + d + "/s.h5").c_str()) == 0);
+}
+
+TEST_CASE("diffdrive-sim stops at walls and draws random starts clear of them", "[tools]") {
+  const Run& r = hifi_run();
+  const std::string d = fresh_dir("hifi_walls");
+  const std::string notch = " --arena " + kConfigs + "arena-notch.toml --recon insert -q -f " + r.field;
+  // From beside the notch a random walk soon sends a robot towards its wall: the episode ends
+  // there with -R_max, like leaving the grid.
+  REQUIRE(run_tool("diffdrive-sim", "--planner random --start 66,38 --seed 1 --steps 40" + notch + " -o " + d + "/w.h5")
+              .status == 0);
+  const EpisodeSummary w = read_episode_summary(d + "/w.h5");
+  CHECK(w.end_reason == "wall");
+  CHECK(w.steps < 41);
+  CHECK(w.episode_return < -900);
+  // Random starts skip those inside the notch; where the arena leaves the field free they are
+  // episode-run's.
+  REQUIRE(run_tool("diffdrive-sim", "--planner lawnmower --starts 8 --seed 5 --steps 2" + notch + " -o " + d + "/n.h5")
+              .status == 0);
+  const Arena arena = read_arena_file(kConfigs + "arena-notch.toml");
+  for (int i = 0; i < 8; ++i) {
+    const EpisodeSummary e = read_episode_summary(numbered(d + "/n.h5", i));
+    for (int dr : {-5, 5})
+      for (int dc : {-5, 5})
+        CHECK(arena.free(Eigen::Vector2d(e.start.row + dr, e.start.col + dc) * arena.cell(), 0.105));
+  }
+  REQUIRE(run_tool("diffdrive-sim", "--planner lawnmower --starts 3 --seed 5 --steps 2 --recon insert -q -f " + r.field +
+                                        " -o " + d + "/a.h5").status == 0);
+  REQUIRE(run_tool("episode-run", "--planner lawnmower --starts 3 --seed 5 --steps 2 --recon insert -q -f " + r.field +
+                                      " -o " + d + "/b.h5").status == 0);
+  for (int i = 0; i < 3; ++i) {
+    const Cell a = read_episode_summary(numbered(d + "/a.h5", i)).start, b = read_episode_summary(numbered(d + "/b.h5", i)).start;
+    CHECK((a.row == b.row && a.col == b.col));
+  }
 }
 
 TEST_CASE("icp-localize replays a scan log exactly and beats odometry", "[tools]") {

@@ -93,17 +93,25 @@ int main(int argc, char** argv) {
     const double log_bytes = log_path.empty() ? 0.0 : scans * (4.0 * hp.lidar.beams + 8.0 * 8);
     check_episode_budget(o, field_path, out_path, threads, limits, log_bytes, log_bytes, "scan logs");
     const io::FieldFile field = io::read_field_file(field_path);
-    const std::vector<Cell> cells = episode_starts(o, field, field_path);
-    const int n = static_cast<int>(cells.size());
-    // Refuse a start inside a wall before any work.
-    for (const Cell& c : cells) {
-      SimulatedFormation probe(arena, field.grid, p.formation, hp, 0, nullptr);
-      const std::string why = probe.blocked(c);
-      if (!why.empty())
-        throw ParameterError((o.o_start->count() ? "--start " + o.start_text
-                                                 : "start (" + std::to_string(c.row) + ", " + std::to_string(c.col) + ")") +
-                             ": " + why);
+    std::vector<Cell> cells = episode_starts(o, field, field_path);
+    const SimulatedFormation probe(arena, field.grid, p.formation, hp, 0, nullptr);
+    if (o.o_start->count()) {
+      // Refuse a start inside a wall before any work.
+      const std::string why = probe.blocked(cells[0]);
+      if (!why.empty()) throw ParameterError("--start " + o.start_text + ": " + why);
+    } else {
+      // Random starts: episode-run's sequence, skipping those that put a robot in a wall (the
+      // same starts as episode-run's where the arena leaves the whole field free).
+      const std::vector<Cell> pool = random_starts(field.grid, p.formation, 50 * o.starts, o.seed);
+      cells.clear();
+      for (size_t i = 0; i < pool.size() && static_cast<int>(cells.size()) < o.starts; ++i)
+        if (probe.blocked(pool[i]).empty()) cells.push_back(pool[i]);
+      if (static_cast<int>(cells.size()) < o.starts)
+        throw ParameterError("--starts " + std::to_string(o.starts) + ": only " + std::to_string(cells.size()) +
+                             " of " + std::to_string(pool.size()) + " random starts keep every robot clear of " +
+                             arena.name() + "'s walls");
     }
+    const int n = static_cast<int>(cells.size());
     io::check_output_path(n == 1 ? out_path : numbered_path(out_path, 0));
     if (!log_path.empty()) io::check_output_path(scan_log_path(log_path, 0, n));
 
