@@ -1,6 +1,7 @@
 #include "hifi/simulated_formation.hpp"
 
 #include <chrono>
+#include <random>
 
 #include "common/errors.hpp"
 #include "episode/episode.hpp"
@@ -21,6 +22,7 @@ void HifiParams::validate(const char* where) const {
   if (ticks < 1 || ticks > 10000)
     throw ParameterError(std::string(where) + ": ticks per step must be 1..10000 (got " + std::to_string(ticks) + ")");
   require_finite(where, "start_yaw", start_yaw);
+  require_finite_nonnegative(where, "wall_error", wall_error);
 }
 
 struct SimulatedFormation::Robot {
@@ -37,6 +39,21 @@ SimulatedFormation::SimulatedFormation(const Arena& arena, const Grid& grid, con
                                        const HifiParams& p, std::uint64_t seed, ScanLog* log)
     : arena_(arena), grid_(grid), f_(f), p_(p), seed_(seed), log_(log), matcher_(arena, p.icp) {
   p_.validate("high fidelity");
+  // The world: the map's polygons with every vertex moved by N(0, wall_error) (a closed polygon
+  // stays closed: its first and last vertex move together).
+  std::mt19937_64 rng(derive_seed(seed, 99));
+  std::normal_distribution<double> n(0.0, p_.wall_error);
+  auto moved = [&](std::vector<Eigen::Vector2d> poly) {
+    if (p_.wall_error > 0) {
+      for (size_t i = 0; i + 1 < poly.size(); ++i) poly[i] += Eigen::Vector2d(n(rng), n(rng));
+      poly.back() = poly.front();
+    }
+    return poly;
+  };
+  std::vector<std::vector<Eigen::Vector2d>> obstacles;
+  for (const auto& o : arena.obstacles()) obstacles.push_back(moved(o));
+  world_ = std::make_unique<Arena>(moved(arena.outline()), std::move(obstacles), arena.cell(), arena.name() + " (world)",
+                                   "high fidelity: --wall-error " + fmt_num(p_.wall_error));
   if (log_) {
     log_->robots = 4;
     log_->beams = p_.lidar.beams;
@@ -70,7 +87,11 @@ std::string SimulatedFormation::blocked(Cell goal) const {
 
 void SimulatedFormation::scan_and_localise(Robot& r, size_t i) {
   auto t0 = Clock::now();
-  std::vector<double> ranges = r.lidar.scan(arena_, r.drive.pose());
+  std::vector<Disc> others;
+  if (p_.robot_occlusion)
+    for (size_t j = 0; j < robots_.size(); ++j)
+      if (j != i) others.push_back(Disc{robots_[j]->drive.pose().position(), p_.robot.radius});
+  std::vector<double> ranges = r.lidar.scan(*world_, r.drive.pose(), others);
   // The localiser reads what the log keeps (single precision), so a replay repeats it exactly.
   for (double& d : ranges) d = static_cast<double>(static_cast<float>(d));
   stats_.seconds_lidar += since(t0);
@@ -113,8 +134,9 @@ FormationFix SimulatedFormation::place(Cell start) {
     robots_.push_back(std::unique_ptr<Robot>(new Robot{DiffDrive(p_.robot, pose), Odometry(p_.odometry, derive_seed(s, 1)),
                                                        Lidar(p_.lidar, derive_seed(s, 2)), Localizer(matcher_, pose), pose,
                                                        pose, 0}));
-    scan_and_localise(*robots_.back(), i);
   }
+  // Every robot stands before any scans (each sees the others).
+  for (size_t i = 0; i < 4; ++i) scan_and_localise(*robots_[i], i);
   return fix();
 }
 

@@ -27,6 +27,8 @@ struct HifiParams {
   int ticks = 10;               ///< control ticks (LiDAR scans) per decision step, at lidar.rate
   bool dead_reckoning = false;  ///< feed the odometry, not ICP, to the controllers and the episode
   double start_yaw = 0.0;       ///< rad, every robot's heading at the start
+  bool robot_occlusion = true;  ///< the other robots (discs of robot.radius) stop the beams
+  double wall_error = 0.0;      ///< m: the real walls' vertices are off the map's by N(0, this) per axis
 
   void validate(const char* where) const;
   double tick_s() const { return 1.0 / lidar.rate; }
@@ -58,7 +60,8 @@ class SimulatedFormation : public Mobility {
   FormationFix fix() const;
   void scan_and_localise(Robot& r, size_t i);
 
-  const Arena& arena_;
+  const Arena& arena_;     ///< the map: goals, ICP
+  std::unique_ptr<Arena> world_;  ///< the walls the LiDAR sees (the map's, moved by wall_error)
   Grid grid_;
   FormationParams f_;
   HifiParams p_;

@@ -1,5 +1,6 @@
 #include "robots/lidar.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -18,13 +19,25 @@ void LidarParams::validate(const char* where) const {
   require_finite_nonnegative(where, "lidar range_sd", range_sd);
 }
 
-std::vector<double> Lidar::scan(const Arena& arena, const Pose2& laser) {
+double ray_disc(const Eigen::Vector2d& origin, double angle, const Disc& d) {
+  const Eigen::Vector2d u(std::cos(angle), std::sin(angle)), w = origin - d.centre;
+  const double b = u.dot(w), c = w.squaredNorm() - d.radius * d.radius;
+  const double disc = b * b - c;
+  if (c <= 0 || disc < 0) return std::numeric_limits<double>::infinity();
+  const double t = -b - std::sqrt(disc);  // the nearer crossing
+  return t >= 0 ? t : std::numeric_limits<double>::infinity();
+}
+
+std::vector<double> Lidar::scan(const Arena& arena, const Pose2& laser, const std::vector<Disc>& obstacles) {
   std::vector<double> r(static_cast<size_t>(p_.beams));
   const double inc = p_.increment();
   const Eigen::Vector2d o = laser.position();
   for (int i = 0; i < p_.beams; ++i) {
     // Cast a little past range_max so that noise can carry a hit on either side of it.
-    double d = arena.raycast(o, laser.yaw + p_.angle_min + i * inc, p_.range_max + 5 * p_.range_sd);
+    const double ang = laser.yaw + p_.angle_min + i * inc;
+    double d = arena.raycast(o, ang, p_.range_max + 5 * p_.range_sd);
+    for (const Disc& disc : obstacles) d = std::min(d, ray_disc(o, ang, disc));
+    if (d > p_.range_max + 5 * p_.range_sd) d = std::numeric_limits<double>::infinity();
     if (std::isfinite(d)) {
       d += p_.range_sd * normal_(rng_);
       if (d > p_.range_max) d = std::numeric_limits<double>::infinity();

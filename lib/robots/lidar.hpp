@@ -12,6 +12,16 @@
 
 namespace adfield {
 
+/// A disc in the map (a robot's footprint as the other robots' LiDARs see it).
+struct Disc {
+  Eigen::Vector2d centre;
+  double radius;
+};
+
+/// Distance along the ray from origin in direction angle to the disc, or +inf when it misses (or
+/// the origin is inside it).
+double ray_disc(const Eigen::Vector2d& origin, double angle, const Disc& d);
+
 struct LidarParams {
   int beams = 720;
   double angle_min = -M_PI;           ///< rad, first beam
@@ -26,8 +36,9 @@ struct LidarParams {
 class Lidar {
  public:
   Lidar(const LidarParams& p, std::uint64_t seed) : p_(p), rng_(seed) {}
-  /// One scan from the laser pose in the map: ranges in metres.
-  std::vector<double> scan(const Arena& arena, const Pose2& laser);
+  /// One scan from the laser pose in the map: ranges in metres. obstacles: discs that also stop
+  /// the beams (the other robots), as (centre, radius).
+  std::vector<double> scan(const Arena& arena, const Pose2& laser, const std::vector<Disc>& obstacles = {});
   const LidarParams& params() const { return p_; }
 
  private:

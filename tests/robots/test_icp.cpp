@@ -106,3 +106,20 @@ TEST_CASE("ICP reports its failures", "[localization]") {
     CHECK(r.covariance(0, 0) > 100 * r.covariance(1, 1));  // along the corridor undetermined
   }
 }
+
+TEST_CASE("ICP rejects the other robots' returns as outliers", "[localization]") {
+  LidarParams lp;
+  Lidar lidar(lp, 8);
+  ScanMatcher m(arena(), IcpParams{});
+  // Three robots 0.5 m around the one localising (the formation), each a disc of 0.105 m.
+  const Pose2 truth{2.0, 2.5, 0.4};
+  const std::vector<Disc> others{{V(2.5, 2.5), 0.105}, {V(2.0, 3.0), 0.105}, {V(2.5, 3.0), 0.105}};
+  const auto ranges = lidar.scan(arena(), truth, others);
+  int on_robots = 0;
+  for (int i = 0; i < lp.beams; ++i) on_robots += ranges[static_cast<size_t>(i)] < 0.8;
+  CHECK(on_robots > 40);
+  const IcpResult r = m.match(points_of(ranges, lp), Pose2{2.03, 2.47, 0.43});
+  REQUIRE(r.ok());
+  CHECK(std::hypot(r.pose.x - truth.x, r.pose.y - truth.y) < 0.005);
+  CHECK(r.inliers <= r.points - on_robots + 5);
+}

@@ -155,3 +155,15 @@ TEST_CASE("odometry is exact without errors and drifts with the stated variance"
   CHECK_THAT(var / (0.04 * 0.01), WithinAbs(1.0, 0.1));
   CHECK_THAT(syy / n / (2 * 0.01 * 0.01), WithinAbs(1.0, 0.1));
 }
+
+TEST_CASE("rays meet discs where the closed form says", "[robots]") {
+  const Disc d{V(3.0, 1.0), 0.5};
+  CHECK_THAT(ray_disc(V(0, 1), 0.0, d), WithinAbs(2.5, 1e-12));
+  // A ray at angle a from the origin towards a disc centred on the x axis at distance c.
+  const double c = 4.0, r = 1.0, a = 0.1;
+  const double expect = c * std::cos(a) - std::sqrt(r * r - c * c * std::sin(a) * std::sin(a));
+  CHECK_THAT(ray_disc(V(0, 0), a, Disc{V(c, 0), r}), WithinAbs(expect, 1e-12));
+  CHECK(std::isinf(ray_disc(V(0, 0), 0.5, Disc{V(c, 0), r})));     // misses
+  CHECK(std::isinf(ray_disc(V(0, 0), M_PI, Disc{V(c, 0), r})));    // behind
+  CHECK(std::isinf(ray_disc(V(3.2, 1.0), 0.0, d)));                // from inside
+}

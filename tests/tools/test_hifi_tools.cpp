@@ -258,6 +258,7 @@ TEST_CASE("diffdrive-sim and icp-localize reject bad input with one line and no 
       {"diffdrive-sim", sim + "--lidar-range 6,0.1", 4, "range_max"},
       {"diffdrive-sim", sim + "--lidar-beams 2", 4, "beams"},
       {"diffdrive-sim", sim + "--wheel-scale 0,1", 4, "left_scale"},
+      {"diffdrive-sim", sim + "--wall-error -0.01", 4, "wall_error"},
       {"diffdrive-sim", sim + "--scan-log " + d + "/missing/s.h5", 5, "missing"},
       {"icp-localize", "-q -l " + d + "/short.h5", 3, "mismatched lengths: odometry"},
       {"icp-localize", "-q -l " + d + "/ranges.h5", 3, "mismatched lengths: ranges"},

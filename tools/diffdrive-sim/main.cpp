@@ -64,6 +64,13 @@ int main(int argc, char** argv) {
   app.add_option("--lidar-range", lidar_range, "MIN,MAX in m")->capture_default_str()->group("high fidelity");
   app.add_option("--lidar-rate", hp.lidar.rate, "Hz (a tick lasts 1 / rate)")->capture_default_str()->group("high fidelity");
   app.add_option("--lidar-range-sd", hp.lidar.range_sd, "m, Gaussian range noise")->capture_default_str()->group("high fidelity");
+  bool no_occlusion = false;
+  app.add_flag("--no-robot-occlusion", no_occlusion, "the other robots do not stop the LiDAR's beams")
+      ->group("high fidelity");
+  app.add_option("--wall-error", hp.wall_error,
+                 "m: the real walls' vertices are off the map's by N(0, this) per axis (the LiDAR sees them, ICP "
+                 "matches the map)")
+      ->capture_default_str()->group("high fidelity");
   app.add_option("--icp-max-iterations", hp.icp.max_iterations, "ICP iteration cap (reaching it is a failure)")
       ->capture_default_str()->group("high fidelity");
   app.add_option("--icp-max-correspondence", hp.icp.max_correspondence, "m: ICP's first outlier gate")
@@ -85,6 +92,7 @@ int main(int argc, char** argv) {
     hp.odometry.alpha1 = a[0], hp.odometry.alpha2 = a[1], hp.odometry.alpha3 = a[2], hp.odometry.alpha4 = a[3];
     cli::parse_pair("--wheel-scale", scales, hp.odometry.left_scale, hp.odometry.right_scale);
     cli::parse_pair("--lidar-range", lidar_range, hp.lidar.range_min, hp.lidar.range_max);
+    hp.robot_occlusion = !no_occlusion;
     hp.validate("options");
     const Arena arena = arena_path.empty() ? default_arena() : read_arena_file(arena_path);
     // Each scan: its ranges in single precision, a time, a robot index and two poses.
