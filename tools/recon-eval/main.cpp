@@ -17,12 +17,12 @@ using namespace adfield;
 namespace {
 
 void print_ident_header(const char* first) {
-  std::printf("%-22s %4s %6s %9s %9s %8s %10s %10s %8s %8s\n", first, "n", "ident", "v_err_med", "v_err_p90",
+  std::printf("%-24s %4s %6s %9s %9s %8s %10s %10s %8s %8s\n", first, "n", "ident", "v_err_med", "v_err_p90",
               "v<=0.05", "th_err_med", "th_err_p90", "th<=10%", "first_k");
 }
 
 void print_ident_row(const std::string& label, const IdentStats& s) {
-  std::printf("%-22s %4d %6.2f %9.4f %9.4f %8.2f %10.4f %10.4f %8.2f %8.0f\n", label.c_str(), s.n, s.identified,
+  std::printf("%-24s %4d %6.2f %9.4f %9.4f %8.2f %10.4f %10.4f %8.2f %8.0f\n", label.c_str(), s.n, s.identified,
               s.v_med, s.v_p90, s.v_within, s.theta_med, s.theta_p90, s.theta_within, s.first_k_med);
 }
 
@@ -125,19 +125,19 @@ int main(int argc, char** argv) {
       mean_final += e.e_map.back() / eps.size();
       mean_norm += e.e_map_norm.back() / eps.size();
     }
-    std::printf("%-20s %4s %14s %14s %14s %12s %12s%s\n", "planner", "n", "mean_final_e_M", "mean_e_M/sum",
+    std::printf("%-24s %4s %14s %14s %14s %12s %12s%s\n", "planner", "n", "mean_final_e_M", "mean_e_M/sum",
                 "mean_theta_err", "mean_v_err", "mean_return", scores.forecast.empty() ? "" : "  mean_forecast_err");
     for (const auto& [name, s] : by_planner) {
-      std::printf("%-20s %4d %14.2f %14.4f %14.4f %12.4f %12.1f", name.c_str(), s.n, s.e / s.n, s.en / s.n, s.te / s.n,
+      std::printf("%-24s %4d %14.2f %14.4f %14.4f %12.4f %12.1f", name.c_str(), s.n, s.e / s.n, s.en / s.n, s.te / s.n,
                   s.ve / s.n, s.ret / s.n);
       if (!scores.forecast.empty()) std::printf("  %17.4f", s.fc / s.n);
       std::printf("\n");
     }
     std::printf("reconstruction at the last step (coverage: share of interior cells within +-2 sd of the smoother; "
                 "nlpd: mean negative log predictive density, nats per cell)\n");
-    std::printf("%-20s %4s %12s %10s %10s\n", "planner", "n", "mean_rmse", "coverage2", "nlpd");
+    std::printf("%-24s %4s %12s %10s %10s\n", "planner", "n", "mean_rmse", "coverage2", "nlpd");
     for (const auto& [name, s] : by_planner) {
-      std::printf("%-20s %4d %12.4f", name.c_str(), s.n, s.rmse / s.n);
+      std::printf("%-24s %4d %12.4f", name.c_str(), s.n, s.rmse / s.n);
       if (s.n_cal > 0)
         std::printf(" %10.4f %10.4f\n", s.cover / s.n_cal, s.nlpd / s.n_cal);
       else
