@@ -116,11 +116,18 @@ IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const P
       // nearest sample may lie on the other wall).
       uint32_t idx[kNeighbours];
       double d2[kNeighbours];
-      const size_t found = ix.tree->knnSearch(q, kNeighbours, idx, d2);
-      if (found == 0 || d2[0] > gate * gate) continue;
+      // The search is bounded by the gate (plus the sampling step, since a wall within the gate
+      // has a sample within gate + resolution / 2): points far from every wall, such as returns
+      // from the other robots, end early.
+      nanoflann::KNNResultSet<double, uint32_t> found(kNeighbours);
+      found.init(idx, d2);
+      const double bound = gate + p_.map_resolution;
+      d2[kNeighbours - 1] = bound * bound;
+      ix.tree->findNeighbors(found, q, nanoflann::SearchParams());
+      if (found.size() == 0) continue;
       int w = ix.wall[idx[0]];
       double best = std::numeric_limits<double>::infinity();
-      for (size_t j = 0; j < found; ++j) {
+      for (size_t j = 0; j < found.size(); ++j) {
         const int wj = ix.wall[idx[j]];
         const double dj = segment_distance(V(q[0], q[1]), ix.walls[static_cast<size_t>(wj)]);
         if (dj < best) best = dj, w = wj;
