@@ -47,7 +47,7 @@ Pose2 arc_motion(double left, double right, double wheel_base);
 
 struct GoToGoalParams {
   double position_tolerance = 0.005;  ///< m: at the goal within this
-  double turn_threshold = 0.35;       ///< rad: turn in place while the heading error exceeds this
+  double turn_threshold = 1.2;        ///< rad: turn in place while the heading error exceeds this (else drive, slowed by cos e)
   double k_linear = 2.0;              ///< 1/s: forward speed = k * distance (slowing near the goal), capped
   double k_angular = 4.0;             ///< 1/s: turn rate = k * heading error, capped
 
