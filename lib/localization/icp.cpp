@@ -14,11 +14,6 @@ namespace adfield {
 namespace {
 using V = Eigen::Vector2d;
 constexpr size_t kNeighbours = 4;
-double segment_distance(const V& p, const Segment& s) {
-  const V d = s.b - s.a;
-  const double t = std::clamp((p - s.a).dot(d) / d.squaredNorm(), 0.0, 1.0);
-  return (s.a + t * d - p).norm();
-}
 }  // namespace
 
 void IcpParams::validate(const char* where) const {

@@ -1,5 +1,6 @@
 #include "robots/arena.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -24,12 +25,6 @@ bool segments_meet(const V& p, const V& q, const V& r, const V& s) {
            std::min(a.y(), b.y()) <= c.y() && c.y() <= std::max(a.y(), b.y());
   };
   return on(p, q, r, d1) || on(p, q, s, d2) || on(r, s, p, d3) || on(r, s, q, d4);
-}
-
-double segment_distance(const V& p, const Segment& s) {
-  const V d = s.b - s.a;
-  const double t = std::clamp((p - s.a).dot(d) / d.squaredNorm(), 0.0, 1.0);
-  return (s.a + t * d - p).norm();
 }
 
 /// Crossing-number test; the polygon is closed (last == first).
@@ -88,6 +83,12 @@ Arena::Arena(std::vector<V> outline, std::vector<std::vector<V>> obstacles, doub
   };
   add(outline_);
   for (const auto& o : obstacles_) add(o);
+}
+
+double segment_distance(const Eigen::Vector2d& p, const Segment& s) {
+  const Eigen::Vector2d d = s.b - s.a;
+  const double t = std::clamp((p - s.a).dot(d) / d.squaredNorm(), 0.0, 1.0);
+  return (s.a + t * d - p).norm();
 }
 
 double Arena::distance_to_walls(const V& p) const {

@@ -15,6 +15,9 @@ struct Segment {
   Eigen::Vector2d a, b;
 };
 
+/// Distance from p to the segment (to its nearer end beyond them).
+double segment_distance(const Eigen::Vector2d& p, const Segment& s);
+
 class Arena {
  public:
   /// outline and each obstacle: closed polygons, the last vertex repeating the first.
