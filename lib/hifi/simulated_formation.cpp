@@ -35,9 +35,9 @@ struct SimulatedFormation::Robot {
   int status = 0;
 };
 
-SimulatedFormation::SimulatedFormation(const Arena& arena, const Grid& grid, const FormationParams& f,
+SimulatedFormation::SimulatedFormation(const Arena& arena, const FormationParams& f,
                                        const HifiParams& p, std::uint64_t seed, ScanLog* log)
-    : arena_(arena), grid_(grid), f_(f), p_(p), seed_(seed), log_(log), matcher_(arena, p.icp) {
+    : arena_(arena), f_(f), p_(p), seed_(seed), log_(log), matcher_(arena, p.icp) {
   p_.validate("high fidelity");
   // The world: the map's polygons with every vertex moved by N(0, wall_error) (a closed polygon
   // stays closed: its first and last vertex move together).
@@ -68,22 +68,24 @@ SimulatedFormation::SimulatedFormation(const Arena& arena, const Grid& grid, con
 
 SimulatedFormation::~SimulatedFormation() = default;
 
-std::array<Eigen::Vector2d, 4> SimulatedFormation::goals(Cell centre) const {
+std::array<Eigen::Vector2d, 4> formation_positions(const Arena& arena, const FormationParams& f, Cell centre) {
   std::array<Eigen::Vector2d, 4> g;
-  const auto cells = robot_cells(f_, centre);
-  for (size_t i = 0; i < 4; ++i) g[i] = Eigen::Vector2d(cells[i].row, cells[i].col) * arena_.cell();
+  const auto cells = robot_cells(f, centre);
+  for (size_t i = 0; i < 4; ++i) g[i] = Eigen::Vector2d(cells[i].row, cells[i].col) * arena.cell();
   return g;
 }
 
-std::string SimulatedFormation::blocked(Cell goal) const {
-  const auto g = goals(goal);
+std::string formation_blocked(const Arena& arena, const FormationParams& f, double clearance, Cell centre) {
+  const auto g = formation_positions(arena, f, centre);
   for (size_t i = 0; i < 4; ++i)
-    if (!arena_.free(g[i], p_.robot.radius))
+    if (!arena.free(g[i], clearance))
       return "robot " + std::to_string(i) + " at (" + fmt_num(g[i].x()) + ", " + fmt_num(g[i].y()) +
-             ") m would be inside a wall of " + arena_.name() + " or within its radius " + fmt_num(p_.robot.radius) +
+             ") m would be inside a wall of " + arena.name() + " or within its radius " + fmt_num(clearance) +
              " m of one";
   return {};
 }
+
+std::string SimulatedFormation::blocked(Cell goal) const { return formation_blocked(arena_, f_, p_.robot.radius, goal); }
 
 void SimulatedFormation::scan_and_localise(Robot& r, size_t i) {
   auto t0 = Clock::now();
@@ -122,7 +124,7 @@ FormationFix SimulatedFormation::place(Cell start) {
   const std::string why = blocked(start);
   if (!why.empty())
     throw ParameterError("start (" + std::to_string(start.row) + ", " + std::to_string(start.col) + "): " + why);
-  const auto g = goals(start);
+  const auto g = formation_positions(arena_, f_, start);
   robots_.clear();
   time_ = 0;
   steps_ = 0;
@@ -141,7 +143,7 @@ FormationFix SimulatedFormation::place(Cell start) {
 }
 
 FormationFix SimulatedFormation::move(Cell goal) {
-  const auto g = goals(goal);
+  const auto g = formation_positions(arena_, f_, goal);
   const double dt = p_.tick_s();
   for (int t = 0; t < p_.ticks; ++t) {
     time_ += dt;

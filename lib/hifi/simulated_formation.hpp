@@ -9,7 +9,6 @@
 #include <memory>
 #include <vector>
 
-#include "field/types.hpp"
 #include "hifi/scan_log.hpp"
 #include "localization/localizer.hpp"
 #include "robots/diffdrive.hpp"
@@ -41,10 +40,16 @@ struct HifiStats {
   double max_goal_miss = 0;  ///< m: largest distance of a robot from its goal at the end of a step
 };
 
+/// The robots' positions (map frame, metres) when the formation is centred at the cell.
+std::array<Eigen::Vector2d, 4> formation_positions(const Arena& arena, const FormationParams& f, Cell centre);
+/// Why the formation centred at the cell cannot stand there (a robot inside a wall, or nearer one
+/// than clearance), or empty.
+std::string formation_blocked(const Arena& arena, const FormationParams& f, double clearance, Cell centre);
+
 class SimulatedFormation : public Mobility {
  public:
   /// log: where every scan goes (nullptr: none kept).
-  SimulatedFormation(const Arena& arena, const Grid& grid, const FormationParams& f, const HifiParams& p,
+  SimulatedFormation(const Arena& arena, const FormationParams& f, const HifiParams& p,
                      std::uint64_t seed, ScanLog* log);
   ~SimulatedFormation() override;
   FormationFix place(Cell start) override;
@@ -56,13 +61,11 @@ class SimulatedFormation : public Mobility {
 
  private:
   struct Robot;
-  std::array<Eigen::Vector2d, 4> goals(Cell centre) const;
   FormationFix fix() const;
   void scan_and_localise(Robot& r, size_t i);
 
   const Arena& arena_;     ///< the map: goals, ICP
   std::unique_ptr<Arena> world_;  ///< the walls the LiDAR sees (the map's, moved by wall_error)
-  Grid grid_;
   FormationParams f_;
   HifiParams p_;
   std::uint64_t seed_;

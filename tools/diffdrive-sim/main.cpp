@@ -102,10 +102,10 @@ int main(int argc, char** argv) {
     check_episode_budget(o, field_path, out_path, threads, limits, log_bytes, log_bytes, "scan logs");
     const io::FieldFile field = io::read_field_file(field_path);
     std::vector<Cell> cells = episode_starts(o, field, field_path);
-    const SimulatedFormation probe(arena, field.grid, p.formation, hp, 0, nullptr);
+    auto blocked = [&](Cell c) { return formation_blocked(arena, p.formation, hp.robot.radius, c); };
     if (o.o_start->count()) {
       // Refuse a start inside a wall before any work.
-      const std::string why = probe.blocked(cells[0]);
+      const std::string why = blocked(cells[0]);
       if (!why.empty()) throw ParameterError("--start " + o.start_text + ": " + why);
     } else {
       // Random starts: episode-run's sequence, skipping those that put a robot in a wall (the
@@ -113,7 +113,7 @@ int main(int argc, char** argv) {
       const std::vector<Cell> pool = random_starts(field.grid, p.formation, 50 * o.starts, o.seed);
       cells.clear();
       for (size_t i = 0; i < pool.size() && static_cast<int>(cells.size()) < o.starts; ++i)
-        if (probe.blocked(pool[i]).empty()) cells.push_back(pool[i]);
+        if (blocked(pool[i]).empty()) cells.push_back(pool[i]);
       if (static_cast<int>(cells.size()) < o.starts)
         throw ParameterError("--starts " + std::to_string(o.starts) + ": only " + std::to_string(cells.size()) +
                              " of " + std::to_string(pool.size()) + " random starts keep every robot clear of " +
@@ -144,7 +144,7 @@ int main(int argc, char** argv) {
       const std::uint64_t s = derive_seed(o.seed, static_cast<std::uint64_t>(i));
       std::unique_ptr<Planner> pl = make_episode_planner(o, s);
       ScanLog log;
-      SimulatedFormation sim(arena, field.grid, p.formation, hp, derive_seed(s, 7), log_path.empty() ? nullptr : &log);
+      SimulatedFormation sim(arena, p.formation, hp, derive_seed(s, 7), log_path.empty() ? nullptr : &log);
       if (n == 1)
         sim.set_progress([&](int k, const HifiStats& st) {
           if (k % 50 != 0) return;
