@@ -129,9 +129,12 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
   app.add_option("--save-every", o.p.save_every, "keep every N-th reconstructed frame (0: none)")
       ->capture_default_str()
       ->group("output");
+  app.add_option("--threads", o.threads, "episodes run in parallel")->capture_default_str();
+  app.add_flag("-q,--quiet", o.quiet, "no progress messages");
 }
 
 void resolve_episode_options(EpisodeOptions& o) {
+  if (o.threads < 1) throw UsageError("--threads: must be >= 1");
   if (o.view_scope == "oracle")
     o.p.view_scope = ViewScopeMode::oracle;
   else if (o.view_scope != "estimate")
@@ -210,7 +213,7 @@ std::unique_ptr<Planner> make_episode_planner(const EpisodeOptions& o, std::uint
 }
 
 void check_episode_budget(const EpisodeOptions& o, const std::string& field_path, const std::string& out_path,
-                          int threads, const cli::Limits& limits, double extra_memory, double extra_output,
+                          const cli::Limits& limits, double extra_memory, double extra_output,
                           const std::string& extra_what) {
   const EpisodeParams& p = o.p;
   const bool smoother = p.recon == ReconMethod::smoother;
@@ -225,7 +228,7 @@ void check_episode_budget(const EpisodeOptions& o, const std::string& field_path
   const double m_meas = 4.0 * (t_shape + 1.0);
   const double smoother_bytes = smoother ? 2.0 * m_meas * m_meas * 8.0 : 0.0;
   const std::string extra = extra_what.empty() ? "" : " and " + extra_what;
-  io::check_memory(shape.bytes() + std::min(threads, n_episodes) *
+  io::check_memory(shape.bytes() + std::min(o.threads, n_episodes) *
                                        ((saved + 6.0) * shape.frame_bytes() + smoother_bytes + extra_memory),
                    limits.max_memory_gib,
                    field_path + " (" + std::to_string(shape.rows) + "x" + std::to_string(shape.cols) + ", " +
@@ -234,7 +237,8 @@ void check_episode_budget(const EpisodeOptions& o, const std::string& field_path
                         std::to_string(n_episodes) + " episode files of " + fmt_num(saved) + " frames" + extra);
 }
 
-std::string numbered_path(const std::string& out, int i) {
+std::string numbered_path(const std::string& out, int i, int n) {
+  if (n == 1) return out;
   const auto dot = out.rfind(".h5");
   const std::string stem = dot != std::string::npos && dot + 3 == out.size() ? out.substr(0, dot) : out;
   char buf[16];

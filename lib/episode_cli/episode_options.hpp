@@ -28,6 +28,8 @@ struct EpisodeOptions {
   bool unmasked = false, fixed_prior = false, no_param_uncertainty = false, no_model_error = false;
   int starts = 0;
   std::uint64_t seed = 1;
+  int threads = 2;      ///< episodes run in parallel
+  bool quiet = false;   ///< no progress messages
   CLI::Option* o_start = nullptr;
   CLI::Option* o_starts = nullptr;
   // Filled by resolve_episode_options:
@@ -35,7 +37,7 @@ struct EpisodeOptions {
   Grid weights_grid;
 };
 
-/// Declares the shared options on app.
+/// Declares the shared options on app (--threads and -q among them).
 void add_episode_options(CLI::App& app, EpisodeOptions& o);
 /// After parsing: names to enums, defaults that depend on the reconstruction, the weights read,
 /// everything validated (UsageError / ParameterError / InputError naming the option or file).
@@ -49,10 +51,10 @@ std::unique_ptr<Planner> make_episode_planner(const EpisodeOptions& o, std::uint
 /// whole, each running episode's frames and the smoother's factor, the saved frames; plus
 /// extra_memory per running episode and extra_output per episode (extra_what names them).
 void check_episode_budget(const EpisodeOptions& o, const std::string& field_path, const std::string& out_path,
-                          int threads, const cli::Limits& limits, double extra_memory = 0, double extra_output = 0,
+                          const cli::Limits& limits, double extra_memory = 0, double extra_output = 0,
                           const std::string& extra_what = "");
-/// OUT.h5 -> OUT-007.h5 for episode 7 of many.
-std::string numbered_path(const std::string& out, int i);
+/// Episode i of n's output: OUT.h5 itself when n = 1, else OUT-007.h5 for i = 7.
+std::string numbered_path(const std::string& out, int i, int n);
 /// Runs job(i) for i in 0..n-1 on `threads` threads, logging progress every 10 (when n > 1); the
 /// first adfield::Error stops the rest and is rethrown.
 void run_episodes(int n, int threads, const std::function<void(int)>& job);

@@ -16,10 +16,6 @@
 
 using namespace adfield;
 
-namespace {
-std::string scan_log_path(const std::string& out, int i, int n) { return n == 1 ? out : numbered_path(out, i); }
-}  // namespace
-
 int main(int argc, char** argv) {
   CLI::App app{
       "Run the formation's planner (the same options and config as episode-run) on four simulated\n"
@@ -30,8 +26,6 @@ int main(int argc, char** argv) {
   cli::init_app(app, "diffdrive-sim");
   app.set_config("--config", "", "read options from a TOML/INI file (keys are the long option names)");
   std::string field_path, out_path, arena_path, log_path;
-  int threads = 2;
-  bool quiet = false;
   EpisodeOptions o;
   EpisodeParams& p = o.p;
   HifiParams hp;
@@ -77,15 +71,12 @@ int main(int argc, char** argv) {
       ->capture_default_str()->group("high fidelity");
   app.add_option("--icp-min-correspondence", hp.icp.min_correspondence, "m: the gate never shrinks below this")
       ->capture_default_str()->group("high fidelity");
-  app.add_option("--threads", threads, "episodes run in parallel")->capture_default_str();
-  app.add_flag("-q,--quiet", quiet, "no progress messages");
   cli::Limits limits;
   cli::add_limit_options(app, limits, "field and reconstruction frames, scans", "the episode files and scan logs");
 
   return cli::run(app, argc, argv, [&] {
-    cli::setup_logging("diffdrive-sim", quiet);
+    cli::setup_logging("diffdrive-sim", o.quiet);
     io::install_interrupt_cleanup();
-    if (threads < 1) throw UsageError("--threads: must be >= 1");
     resolve_episode_options(o);
     const std::vector<double> a = cli::parse_numbers("--odometry-alpha", alphas, "four numbers A1,A2,A3,A4");
     if (a.size() != 4) throw UsageError("--odometry-alpha: expected four numbers A1,A2,A3,A4 (got '" + alphas + "')");
@@ -99,7 +90,7 @@ int main(int argc, char** argv) {
     const int t_shape = p.steps < 0 ? static_cast<int>(io::field_file_shape(field_path).steps) : p.steps;
     const double scans = 4.0 * (1.0 + hp.ticks * static_cast<double>(t_shape));
     const double log_bytes = log_path.empty() ? 0.0 : scans * (4.0 * hp.lidar.beams + 8.0 * 8);
-    check_episode_budget(o, field_path, out_path, threads, limits, log_bytes, log_bytes, "scan logs");
+    check_episode_budget(o, field_path, out_path, limits, log_bytes, log_bytes, "scan logs");
     const io::FieldFile field = io::read_field_file(field_path);
     std::vector<Cell> cells = episode_starts(o, field, field_path);
     auto blocked = [&](Cell c) { return formation_blocked(arena, p.formation, hp.robot.radius, c); };
@@ -120,8 +111,8 @@ int main(int argc, char** argv) {
                              arena.name() + "'s walls");
     }
     const int n = static_cast<int>(cells.size());
-    io::check_output_path(n == 1 ? out_path : numbered_path(out_path, 0));
-    if (!log_path.empty()) io::check_output_path(scan_log_path(log_path, 0, n));
+    io::check_output_path(numbered_path(out_path, 0, n));
+    if (!log_path.empty()) io::check_output_path(numbered_path(log_path, 0, n));
 
     EpisodeMeta meta;
     meta.tool = "diffdrive-sim";
@@ -140,7 +131,7 @@ int main(int argc, char** argv) {
     const int t_max = p.steps < 0 ? field.steps : p.steps;
     std::mutex mu;
 
-    run_episodes(n, threads, [&](int i) {
+    run_episodes(n, o.threads, [&](int i) {
       const std::uint64_t s = derive_seed(o.seed, static_cast<std::uint64_t>(i));
       std::unique_ptr<Planner> pl = make_episode_planner(o, s);
       ScanLog log;
@@ -153,15 +144,15 @@ int main(int argc, char** argv) {
                        st.seconds_icp);
         });
       const EpisodeRecord rec = run_episode(field, p, *pl, cells[static_cast<size_t>(i)], s, &sim);
-      write_episode_file(n == 1 ? out_path : numbered_path(out_path, i), rec, p, meta);
-      if (!log_path.empty()) write_scan_log(scan_log_path(log_path, i, n), log, "diffdrive-sim", meta.options);
+      write_episode_file(numbered_path(out_path, i, n), rec, p, meta);
+      if (!log_path.empty()) write_scan_log(numbered_path(log_path, i, n), log, "diffdrive-sim", meta.options);
       const HifiStats& st = sim.stats();
       std::lock_guard<std::mutex> lock(mu);
       spdlog::info("episode {}: {} steps ({}), {} scans, {} ICP failures, largest goal miss {:.3f} m", i, rec.steps(),
                    rec.end_reason, st.scans, st.icp_failures, st.max_goal_miss);
     });
     if (n == 1) spdlog::info("wrote {}{}", out_path, log_path.empty() ? "" : " and " + log_path);
-    else spdlog::info("wrote {} ... {}", numbered_path(out_path, 0), numbered_path(out_path, n - 1));
+    else spdlog::info("wrote {} ... {}", numbered_path(out_path, 0, n), numbered_path(out_path, n - 1, n));
     return 0;
   });
 }

@@ -21,29 +21,24 @@ int main(int argc, char** argv) {
   cli::init_app(app, "episode-run");
   app.set_config("--config", "", "read options from a TOML/INI file (keys are the long option names)");
   std::string field_path, out_path;
-  int threads = 2;
-  bool quiet = false;
   EpisodeOptions o;
   EpisodeParams& p = o.p;
   app.add_option("-f,--field", field_path, "true field file (adfield-gen output)")->required();
   app.add_option("-o,--out", out_path, "output episode file (.h5)")->required();
   add_episode_options(app, o);
-  app.add_option("--threads", threads, "episodes run in parallel")->capture_default_str();
-  app.add_flag("-q,--quiet", quiet, "no progress messages");
   cli::Limits limits;
   cli::add_limit_options(app, limits, "field and reconstruction frames", "the episode files");
 
   return cli::run(app, argc, argv, [&] {
-    cli::setup_logging("episode-run", quiet);
+    cli::setup_logging("episode-run", o.quiet);
     io::install_interrupt_cleanup();
-    if (threads < 1) throw UsageError("--threads: must be >= 1");
     resolve_episode_options(o);
 
-    check_episode_budget(o, field_path, out_path, threads, limits);
+    check_episode_budget(o, field_path, out_path, limits);
     const io::FieldFile field = io::read_field_file(field_path);
     const std::vector<Cell> cells = episode_starts(o, field, field_path);
     // Fail on an unwritable destination before running anything.
-    io::check_output_path(cells.size() == 1 ? out_path : numbered_path(out_path, 0));
+    io::check_output_path(numbered_path(out_path, 0, static_cast<int>(cells.size())));
 
     EpisodeMeta meta;
     meta.field_path = field_path;
@@ -55,14 +50,14 @@ int main(int argc, char** argv) {
     for (int i = 0; i < argc; ++i) meta.options += (i ? " " : "") + std::string(argv[i]);
 
     const int n = static_cast<int>(cells.size());
-    run_episodes(n, threads, [&](int i) {
+    run_episodes(n, o.threads, [&](int i) {
       const std::uint64_t s = derive_seed(o.seed, static_cast<std::uint64_t>(i));
       std::unique_ptr<Planner> pl = make_episode_planner(o, s);
       const EpisodeRecord rec = run_episode(field, p, *pl, cells[static_cast<size_t>(i)], s);
-      write_episode_file(n == 1 ? out_path : numbered_path(out_path, i), rec, p, meta);
+      write_episode_file(numbered_path(out_path, i, n), rec, p, meta);
     });
     if (n == 1) spdlog::info("wrote {}", out_path);
-    else spdlog::info("wrote {} ... {}", numbered_path(out_path, 0), numbered_path(out_path, n - 1));
+    else spdlog::info("wrote {} ... {}", numbered_path(out_path, 0, n), numbered_path(out_path, n - 1, n));
     return 0;
   });
 }
