@@ -51,14 +51,16 @@ void ScanLog::check(const std::string& where) const {
     if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.yaw))) bad("initial_pose is not finite");
 }
 
-namespace {
-std::vector<double> flatten(const std::vector<Pose2>& p) {
-  std::vector<double> out;
-  out.reserve(3 * p.size());
-  for (const Pose2& q : p) out.insert(out.end(), {q.x, q.y, q.yaw});
-  return out;
+H5::DataSet write_poses(H5::Group& g, const std::string& name, const std::vector<Pose2>& poses, const std::string& frame) {
+  std::vector<double> v;
+  v.reserve(3 * poses.size());
+  for (const Pose2& q : poses) v.insert(v.end(), {q.x, q.y, q.yaw});
+  H5::DataSet d = io::write_doubles(g, name, v.data(), {poses.size(), 3}, "m, m, rad");
+  if (!frame.empty()) io::set_attr(d, "frame", frame);
+  return d;
 }
-std::vector<Pose2> poses(const io::InFile& in, const std::string& name) {
+
+std::vector<Pose2> read_poses(const io::InFile& in, const std::string& name) {
   std::vector<hsize_t> dims;
   const std::vector<double> v = in.read_doubles(name, dims, 2);
   if (dims[1] != 3) throw InputError(in.path() + ": " + name + " must be N x 3 (x, y, yaw)");
@@ -66,8 +68,6 @@ std::vector<Pose2> poses(const io::InFile& in, const std::string& name) {
   for (size_t i = 0; i < out.size(); ++i) out[i] = Pose2{v[3 * i], v[3 * i + 1], v[3 * i + 2]};
   return out;
 }
-constexpr const char* kPoseUnits = "m, m, rad";
-}  // namespace
 
 void write_scan_log(const std::string& path, const ScanLog& log, const std::string& tool, const std::string& options) {
   log.check(path);
@@ -88,17 +88,9 @@ void write_scan_log(const std::string& path, const ScanLog& log, const std::stri
   io::write_ints(root, "robot", r.data(), {n}, "robot index");
   H5::DataSet rd = io::write_floats(root, "ranges", log.ranges.data(), {n, static_cast<hsize_t>(log.beams)}, "m");
   io::set_attr(rd, "invalid", "+inf: no return within range_max, -inf: nearer than range_min, NaN: invalid");
-  const auto od = flatten(log.odometry);
-  H5::DataSet o = io::write_doubles(root, "odometry", od.data(), {n, 3}, kPoseUnits);
-  io::set_attr(o, "frame", "odom -> laser, each robot's own odom frame");
-  const auto in = flatten(log.initial);
-  H5::DataSet ip = io::write_doubles(root, "initial_pose", in.data(), {static_cast<hsize_t>(log.robots), 3}, kPoseUnits);
-  io::set_attr(ip, "frame", "map -> odom of each robot at its first scan");
-  if (!log.truth.empty()) {
-    const auto tr = flatten(log.truth);
-    H5::DataSet t = io::write_doubles(root, "true_pose", tr.data(), {n, 3}, kPoseUnits);
-    io::set_attr(t, "frame", "map -> laser");
-  }
+  write_poses(root, "odometry", log.odometry, "odom -> laser, each robot's own odom frame");
+  write_poses(root, "initial_pose", log.initial, "map -> odom of each robot at its first scan");
+  if (!log.truth.empty()) write_poses(root, "true_pose", log.truth, "map -> laser");
   out.commit();
 }
 
@@ -121,9 +113,9 @@ ScanLog read_scan_log(const std::string& path) {
   if (log.beams >= 1 && dims[1] != static_cast<hsize_t>(log.beams))
     throw InputError(path + ": ranges has " + std::to_string(dims[1]) + " beams per scan, the attribute beams says " +
                      std::to_string(log.beams));
-  log.odometry = poses(in, "odometry");
-  log.initial = poses(in, "initial_pose");
-  if (in.has_dataset("true_pose")) log.truth = poses(in, "true_pose");
+  log.odometry = read_poses(in, "odometry");
+  log.initial = read_poses(in, "initial_pose");
+  if (in.has_dataset("true_pose")) log.truth = read_poses(in, "true_pose");
   log.check(path);
   return log;
 }

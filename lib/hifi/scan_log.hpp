@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "io/h5.hpp"
 #include "robots/lidar.hpp"
 #include "robots/pose.hpp"
 
@@ -32,6 +33,11 @@ struct ScanLog {
   /// Throws InputError "<where>: ..." when the lengths or values do not fit together.
   void check(const std::string& where) const;
 };
+
+/// Poses as an N x 3 dataset (x, y, yaw; units "m, m, rad"), with a `frame` attribute when given.
+H5::DataSet write_poses(H5::Group& g, const std::string& name, const std::vector<Pose2>& poses, const std::string& frame = "");
+/// Reads an N x 3 dataset of poses; InputError naming the file unless it is N x 3.
+std::vector<Pose2> read_poses(const io::InFile& in, const std::string& name);
 
 void write_scan_log(const std::string& path, const ScanLog& log, const std::string& tool, const std::string& options);
 /// Reads and checks a scan log; InputError names the file and what is wrong.

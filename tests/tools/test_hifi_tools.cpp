@@ -70,14 +70,9 @@ void write_raw_log(const std::string& path, const ScanLog& log, bool with_arena 
   std::vector<long long> rb(log.robot.begin(), log.robot.end());
   io::write_ints(g, "robot", rb.data(), {rb.size()}, "");
   io::write_floats(g, "ranges", log.ranges.data(), {log.ranges.size() / static_cast<size_t>(log.beams), static_cast<hsize_t>(log.beams)}, "m");
-  auto poses = [&](const char* name, const std::vector<Pose2>& p) {
-    std::vector<double> v;
-    for (const Pose2& q : p) v.insert(v.end(), {q.x, q.y, q.yaw});
-    io::write_doubles(g, name, v.data(), {p.size(), 3}, "m, m, rad");
-  };
-  poses("odometry", log.odometry);
-  poses("initial_pose", log.initial);
-  if (!log.truth.empty()) poses("true_pose", log.truth);
+  write_poses(g, "odometry", log.odometry);
+  write_poses(g, "initial_pose", log.initial);
+  if (!log.truth.empty()) write_poses(g, "true_pose", log.truth);
   out.commit();
 }
 }  // namespace

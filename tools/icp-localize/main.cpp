@@ -68,7 +68,8 @@ int main(int argc, char** argv) {
     for (const Pose2& p : log.initial) loc.emplace_back(matcher, p);
 
     const size_t n = log.scans();
-    std::vector<double> pose(3 * n), map_odom(3 * n), rmse(n), cov(9 * n), constraint(n);
+    std::vector<Pose2> pose(n), map_odom(n);
+    std::vector<double> rmse(n), cov(9 * n), constraint(n);
     std::vector<long long> status(n), fallback(n), iterations(n), inliers(n), points(n);
     std::vector<std::vector<Pose2>> est(static_cast<size_t>(log.robots)), odo(est), truth(est);
     const auto t0 = std::chrono::steady_clock::now();
@@ -76,9 +77,8 @@ int main(int argc, char** argv) {
       const size_t r = static_cast<size_t>(log.robot[i]);
       const Localized l = loc[r].update(
           scan_points(log.ranges_of(i), log.angle_min, log.angle_increment, log.range_min, log.range_max), log.odometry[i]);
-      const Pose2 mo = l.map_odom;
-      std::copy_n(std::array<double, 3>{l.pose.x, l.pose.y, l.pose.yaw}.data(), 3, &pose[3 * i]);
-      std::copy_n(std::array<double, 3>{mo.x, mo.y, mo.yaw}.data(), 3, &map_odom[3 * i]);
+      pose[i] = l.pose;
+      map_odom[i] = l.map_odom;
       status[i] = static_cast<long long>(l.icp.status);
       fallback[i] = l.fallback ? 1 : 0;
       iterations[i] = l.icp.iterations;
@@ -109,9 +109,8 @@ int main(int argc, char** argv) {
     io::write_doubles(root, "time", log.time.data(), {N}, "s");
     std::vector<long long> robot(log.robot.begin(), log.robot.end());
     io::write_ints(root, "robot", robot.data(), {N}, "robot index");
-    H5::DataSet ps = io::write_doubles(root, "pose", pose.data(), {N, 3}, "m, m, rad");
-    io::set_attr(ps, "frame", "map -> laser (ICP's, or odometry through the last map -> odom where fallback = 1)");
-    io::write_doubles(root, "map_to_odom", map_odom.data(), {N, 3}, "m, m, rad");
+    write_poses(root, "pose", pose, "map -> laser (ICP's, or odometry through the last map -> odom where fallback = 1)");
+    write_poses(root, "map_to_odom", map_odom);
     H5::DataSet st = io::write_ints(root, "status", status.data(), {N}, "ICP status");
     io::set_attr(st, "names", kIcpStatusNames);
     io::write_ints(root, "fallback", fallback.data(), {N}, "1: ICP failed, pose from odometry");
