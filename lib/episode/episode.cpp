@@ -272,8 +272,7 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
   Mobility& mob = mobility ? *mobility : grid_mobility;
   FormationFix fix = mob.place(start);
   Cell centre = start;
-  auto mean_of = [](const std::array<Vec2, 4>& q) { return Vec2(0.25 * (q[0] + q[1] + q[2] + q[3])); };
-  Vec2 last_position = mean_of(fix.estimate);  // the formation's centre as it believes, cells
+  Vec2 last_position = formation_centre(fix.estimate);  // the formation's centre as it believes, cells
   double theta_used = std::clamp(p.identifier.theta0, 0.0, p.identifier.theta_max);
   Vec2 v_used = Vec2::Zero();
   if (p.known_params) {
@@ -330,8 +329,8 @@ EpisodeRecord run_episode(const FieldSeries& field, const EpisodeParams& p, Plan
     // (the same on the grid).
     const std::array<double, 4> meas = sensor.measure_at(z, fix.truth);
     if (smap) smap->measure(k, fix.estimate, meas);
-    const Vec2 position = mean_of(fix.estimate);
-    centre = nearest_centre(fix.estimate);
+    const Vec2 position = formation_centre(fix.estimate);
+    centre = nearest_cell(position);
     Vec2 delta = Vec2::Zero();
     if (k == 0) {
       kf.init(meas);

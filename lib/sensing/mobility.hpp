@@ -5,6 +5,7 @@
 // the field at the true positions and feeds the estimated ones to the filter, the map and the
 // planner.
 #include <array>
+#include <cmath>
 #include <optional>
 #include <string>
 
@@ -53,10 +54,11 @@ class GridMobility : public Mobility {
   FormationParams f_;
 };
 
-/// The centre of four positions rounded to the nearest cell.
-inline Cell nearest_centre(const std::array<Vec2, 4>& pos) {
-  const Vec2 m = 0.25 * (pos[0] + pos[1] + pos[2] + pos[3]);
-  return Cell{static_cast<int>(std::lround(m.x())), static_cast<int>(std::lround(m.y()))};
+/// The centre of the four positions (their mean), in cells.
+inline Vec2 formation_centre(const std::array<Vec2, 4>& pos) { return 0.25 * (pos[0] + pos[1] + pos[2] + pos[3]); }
+/// The cell nearest to a position in cells.
+inline Cell nearest_cell(const Vec2& p) {
+  return Cell{static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y()))};
 }
 
 }  // namespace adfield
