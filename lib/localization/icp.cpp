@@ -104,6 +104,10 @@ IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const P
     scatter.setZero();
     sse = 0;
     n = 0;
+    // The search is bounded by the gate (plus the sampling step, since a wall within the gate has
+    // a sample within gate + resolution / 2): points far from every wall, such as returns from
+    // the other robots, end early.
+    const double bound = gate + p_.map_resolution;
     for (const Eigen::Vector2d& pl : points) {
       const Eigen::Vector2d rel(c * pl.x() - s * pl.y(), s * pl.x() + c * pl.y());  // R p
       const double q[2] = {x + rel.x(), y + rel.y()};
@@ -111,12 +115,8 @@ IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const P
       // nearest sample may lie on the other wall).
       uint32_t idx[kNeighbours];
       double d2[kNeighbours];
-      // The search is bounded by the gate (plus the sampling step, since a wall within the gate
-      // has a sample within gate + resolution / 2): points far from every wall, such as returns
-      // from the other robots, end early.
       nanoflann::KNNResultSet<double, uint32_t> found(kNeighbours);
       found.init(idx, d2);
-      const double bound = gate + p_.map_resolution;
       d2[kNeighbours - 1] = bound * bound;
       ix.tree->findNeighbors(found, q, nanoflann::SearchParams());
       if (found.size() == 0) continue;
