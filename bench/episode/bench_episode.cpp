@@ -5,12 +5,12 @@
 // RLS refreshes, the window estimators, the mapping error, the planner, and writing the files.
 // Targets: 30 lawnmower episodes < 1 s; 30 dqn episodes < 2 s.
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <memory>
 #include <string>
 #include <unistd.h>
 
+#include "common/clock.hpp"
 #include "episode/episode.hpp"
 #include "episode/episode_file.hpp"
 #include "io/field_file.hpp"
@@ -18,10 +18,8 @@
 #include "rl/dqn_planner.hpp"
 
 using namespace adfield;
-using Clock = std::chrono::steady_clock;
 
 namespace {
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 void bench(const char* label, const io::FieldFile& field, int n, double target_s,
            const std::function<std::unique_ptr<Planner>(std::uint64_t)>& make) {

@@ -17,11 +17,11 @@
 #include <string>
 #include <vector>
 
+#include "common/clock.hpp"
 #include "localization/icp.hpp"
 #include "robots/lidar.hpp"
 
 using namespace adfield;
-using Clock = std::chrono::steady_clock;
 
 namespace {
 
@@ -92,7 +92,7 @@ int main(int argc, char** argv) {
       o.poses.push_back(res.pose);
       o.failed += !res.ok();
     }
-    t_ours.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+    t_ours.push_back(since(t0));
     o_ours = std::move(o);
   }
 
@@ -138,7 +138,7 @@ int main(int argc, char** argv) {
         o.poses.push_back(Pose2{T(0, 3), T(1, 3), std::atan2(T(1, 0), T(0, 0))});
         o.failed += !icp.hasConverged();
       }
-      times.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+      times.push_back(since(t0));
       out = std::move(o);
     }
     return out;

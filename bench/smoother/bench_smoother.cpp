@@ -10,7 +10,6 @@
 //     lawnmower and, with a weights file, the full algorithm: total, split, and the ratios.
 // Targets (issue 11): one solve <= 0.1 s; 30 smoother episodes <= 10 s.
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -20,6 +19,7 @@
 
 #include <Eigen/Cholesky>
 
+#include "common/clock.hpp"
 #include "episode/episode.hpp"
 #include "episode/episode_file.hpp"
 #include "field/initial.hpp"
@@ -30,10 +30,8 @@
 #include "recon/smoother.hpp"
 
 using namespace adfield;
-using Clock = std::chrono::steady_clock;
 
 namespace {
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];

@@ -1,18 +1,13 @@
 #include "episode/episode.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <optional>
 
 #include "common/errors.hpp"
+#include "common/clock.hpp"
 
 namespace adfield {
-
-namespace {
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-}  // namespace
 
 void EpisodeParams::validate(const char* where) const {
   formation.validate(where);

@@ -1,17 +1,12 @@
 #include "hifi/simulated_formation.hpp"
 
-#include <chrono>
 #include <random>
 
 #include "common/errors.hpp"
+#include "common/clock.hpp"
 #include "episode/episode.hpp"
 
 namespace adfield {
-
-namespace {
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-}  // namespace
 
 void HifiParams::validate(const char* where) const {
   robot.validate(where);

@@ -5,19 +5,17 @@
 #include <algorithm>
 #include <array>
 #include <limits>
-#include <chrono>
 #include <cmath>
 #include <string>
 
 #include "common/errors.hpp"
+#include "common/clock.hpp"
 #include "recon/dense.hpp"
 #include "recon/propagator.hpp"
 
 namespace adfield {
 
 namespace {
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 constexpr double kLog2Pi = 1.8378770664093453;
 
 Eigen::MatrixXd se_kernel(int n, double length) {
