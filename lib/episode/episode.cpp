@@ -140,9 +140,7 @@ class SmootherMap {
       : p_(p),
         sm_(field.grid, field.ts, p.sigma, p.smoother),
         solver_(field.grid, start, field.ts),
-        zhat_(Frame::Zero(field.grid.rows, field.grid.cols)),
-        rows_(field.grid.rows),
-        cols_(field.grid.cols) {
+        zhat_(Frame::Zero(field.grid.rows, field.grid.cols)) {
     sm_.set_field_params(start);
     sm_.reserve(4 * (steps + 1));
   }
@@ -151,7 +149,7 @@ class SmootherMap {
     // the edge, as the sensor does.
     std::vector<Vec2> pos;
     for (const Vec2& q : positions)
-      pos.emplace_back(std::clamp(q.x(), 0.0, rows_ - 1.0), std::clamp(q.y(), 0.0, cols_ - 1.0));
+      pos.emplace_back(std::clamp(q.x(), 0.0, solver_.grid().rows - 1.0), std::clamp(q.y(), 0.0, solver_.grid().cols - 1.0));
     sm_.add(k, pos, std::vector<double>(meas.begin(), meas.end()));
   }
   /// The map at step k; last: the final step (solve and fit regardless of the schedule).
@@ -233,7 +231,6 @@ class SmootherMap {
   Smoother sm_;
   Solver solver_;
   Frame zhat_;
-  double rows_, cols_;
   int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
   bool marginal_accepted_ = false;
 };
