@@ -46,7 +46,6 @@ void check_same_field(const std::vector<EpisodeSummary>& eps, bool allow_mixed) 
                        eps.front().path + " (pass --allow-mixed to aggregate them anyway)");
 }
 
-namespace {
 double quantile(std::vector<double> x, double q) {
   if (x.empty()) return NAN;
   std::sort(x.begin(), x.end());
@@ -55,7 +54,6 @@ double quantile(std::vector<double> x, double q) {
   const double f = pos - static_cast<double>(i);
   return i + 1 < x.size() ? x[i] * (1 - f) + x[i + 1] * f : x[i];
 }
-}  // namespace
 
 IdentScore ident_score(const EpisodeSummary& e, Method v_method, Method theta_method) {
   IdentScore s;

@@ -18,6 +18,9 @@ Aggregate aggregate(const std::vector<EpisodeSummary>& eps);
 /// Throws InputError naming two files of different true fields, unless allow_mixed.
 void check_same_field(const std::vector<EpisodeSummary>& eps, bool allow_mixed);
 
+/// The q-quantile of x with linear interpolation between order statistics (NaN when empty).
+double quantile(std::vector<double> x, double q);
+
 /// How well one episode identified theta and v with a method pair: its final combined estimate
 /// (estimators.hpp) against the true parameters. An episode that never passed the gate counts
 /// with what the reconstruction then uses: v = 0 and theta = 0.

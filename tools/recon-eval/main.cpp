@@ -7,6 +7,7 @@
 
 #include "cli/tool.hpp"
 #include "common/errors.hpp"
+#include "episode/comparison.hpp"
 #include "episode/metrics.hpp"
 #include "io/budget.hpp"
 #include "io/field_file.hpp"
@@ -24,6 +25,41 @@ void print_ident_header(const char* first) {
 void print_ident_row(const std::string& label, const IdentStats& s) {
   std::printf("%-24s %4d %6.2f %9.4f %9.4f %8.2f %10.4f %10.4f %8.2f %8.0f\n", label.c_str(), s.n, s.identified,
               s.v_med, s.v_p90, s.v_within, s.theta_med, s.theta_p90, s.theta_within, s.first_k_med);
+}
+
+struct CompareOptions {
+  bool table = false, require_all = false;
+  std::string csv, h5, baseline;
+  double tolerance = 3;
+  bool wanted() const { return table || !csv.empty() || !h5.empty() || !baseline.empty(); }
+};
+
+// The comparison table on stdout (Markdown) and to files, then the gate against --baseline.
+int compare(const CompareOptions& c, const std::vector<EpisodeSummary>& eps, const EpisodeScores& scores) {
+  // Read the reference first: a bad one should fail before anything is written.
+  const std::vector<ComparisonRow> reference = c.baseline.empty() ? std::vector<ComparisonRow>{} : read_comparison(c.baseline);
+  const std::vector<ComparisonRow> rows = compare_episodes(eps, scores.ident);
+  std::fputs(comparison_markdown(rows).c_str(), stdout);
+  if (!c.csv.empty()) write_comparison_csv(c.csv, rows);
+  if (!c.h5.empty()) write_comparison_h5(c.h5, rows, scores.options);
+  if (c.baseline.empty()) return 0;
+  GateOptions g;
+  g.tolerance = c.tolerance;
+  g.require_all = c.require_all;
+  const std::vector<Regression> regs = gate(reference, rows, g);
+  for (const auto& r : regs) {
+    if (r.why == "worse")
+      spdlog::error("regression: {} | {}: {:.4g} -> {:.4g}, allowed change {:.3g}", r.key, r.metric, r.old_value,
+                    r.new_value, r.allowed);
+    else if (r.metric == "row")
+      spdlog::error("regression: {}: {}", r.key, r.why);
+    else
+      spdlog::error("regression: {} | {}: {} (reference {:.4g}, now {:.4g})", r.key, r.metric, r.why, r.old_value,
+                    r.new_value);
+  }
+  std::fprintf(stderr, "recon-eval: gate against %s: %zu rows, %zu metrics regressed (tolerance %g standard errors)\n",
+               c.baseline.c_str(), rows.size(), regs.size(), c.tolerance);
+  return regs.empty() ? 0 : static_cast<int>(ExitCode::regression);
 }
 
 }  // namespace
@@ -54,6 +90,24 @@ int main(int argc, char** argv) {
   app.add_option("--max-final-error", max_final, "exit 6 when the mean final e_M exceeds this")->group("regression");
   app.add_option("--max-final-error-norm", max_final_norm, "exit 6 when the mean final e_M / sum|z| exceeds this")
       ->group("regression");
+  CompareOptions cmp;
+  app.add_flag("--table", cmp.table,
+               "print one comparison table over fields, planners and reconstructions (Markdown) instead of the "
+               "per-planner tables; episodes of different fields are then allowed")
+      ->group("comparison");
+  app.add_option("--table-csv", cmp.csv, "write the comparison table as CSV (value and _se columns)")->group("comparison");
+  app.add_option("--table-h5", cmp.h5, "write the comparison table as HDF5 (schema adfield.comparison)")
+      ->group("comparison");
+  app.add_option("--baseline", cmp.baseline,
+                 "compare with a stored table (--table-csv/--table-h5 output): exit 6 naming every metric that got "
+                 "worse by more than --tolerance standard errors")
+      ->group("comparison");
+  app.add_option("--tolerance", cmp.tolerance,
+                 "allowed change, in standard errors of the reference (x sqrt 2: two estimates' difference)")
+      ->capture_default_str()
+      ->group("comparison");
+  app.add_flag("--require-all", cmp.require_all, "with --baseline: every reference row must be in this run")
+      ->group("comparison");
   app.add_flag("-q,--quiet", quiet, "print only the summaries");
   cli::Limits limits;
   cli::add_limit_options(app, limits, "--truth frames", "");
@@ -66,12 +120,15 @@ int main(int argc, char** argv) {
                                       {"--max-final-error-norm", max_final_norm}})
       if (std::isnan(value) || value == INFINITY)
         throw ParameterError(std::string(name) + ": must be a finite number (got " + fmt_num(value) + ")");
+    if (cmp.wanted() && (max_final >= 0 || max_final_norm >= 0))
+      throw UsageError("--max-final-error*: not with the comparison table; gate it with --baseline");
     std::vector<EpisodeSummary> eps;
     for (const auto& f : files) eps.push_back(read_episode_summary(f));
-    check_same_field(eps, allow_mixed);
+    // The comparison is across fields; the k-wise aggregate of --out-h5/--out-csv is not.
+    check_same_field(eps, allow_mixed || (cmp.wanted() && out_h5.empty() && out_csv.empty()));
     // Validate every output location before writing any of them.
-    if (!out_h5.empty()) io::check_output_path(out_h5);
-    if (!out_csv.empty()) io::check_output_path(out_csv);
+    for (const std::string* p : {&out_h5, &out_csv, &cmp.csv, &cmp.h5})
+      if (!p->empty()) io::check_output_path(*p);
     const Aggregate agg = aggregate(eps);
     EpisodeScores scores;
     scores.horizon = horizon;
@@ -83,6 +140,12 @@ int main(int argc, char** argv) {
       for (const auto& e : eps) scores.forecast.push_back(forecast_error(e, read_final_reconstruction(e.path), truth, horizon));
     }
 
+    if (cmp.wanted()) {
+      const int status = compare(cmp, eps, scores);
+      if (!out_h5.empty()) write_metrics_h5(out_h5, agg, eps, scores);
+      if (!out_csv.empty()) write_metrics_csv(out_csv, agg);
+      return status;
+    }
     if (!quiet)
       std::printf("%-40s %-10s %-13s %-9s %5s %11s %8s %8s %8s %16s %7s\n", "file", "planner", "field", "start", "steps",
                   "final_e_M", "e_M/sum", "theta", "theta_e", "v", "v_err");
