@@ -9,7 +9,9 @@ DATA    ?= data
 FIELDS  := field-1 field-2 field-3 test-field-1 test-field-2
 SEED    ?= 1
 
-.PHONY: all setup build test test-asan test-slow demo fields train episodes hifi sweep sweep-hifi models bench bench-field bench-episode bench-dqn bench-smoother bench-icp clean
+.PHONY: all setup build test test-asan test-slow test-page demo fields models episodes eval figures thesis sweep hifi \
+  hifi-graph sweep-hifi regress regress-update graph-fields graph-models graph-episodes graph-eval graph-figures \
+  bench bench-field bench-episode bench-dqn bench-smoother bench-gate bench-icp clean
 
 all: build
 
@@ -35,91 +37,191 @@ test-asan: setup
 	cmake --build $(ASAN) -j $(JOBS)
 	cd $(ASAN) && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j $(JOBS)
 
-PLANNERS := dqn dqn-only lawnmower gradient random
+# ---------------------------------------------------------------------------------------------
+# The experiment graph (docs/experiments.md): every result is a file made from the files it
+# depends on, so `make -j2 thesis` resumes after an interruption and a changed config or model
+# reruns only what depends on it. Each stage target builds the tools first, then runs the graph
+# in a sub-make (where the tools are plain files) and prints its wall time.
+PLANNERS     := dqn dqn-only lawnmower gradient random
+RECONS       := smoother insert
+TRAIN_FIELDS := field-1 field-2 field-3
 STARTS  ?= 30
+FIG     := $(DATA)/figures
+SUBMAKE := $(MAKE) --no-print-directory
+STAGE   := bash scripts/stage.sh
 
-# The main job on built-in defaults: the five fields and their pictures; the DQN trained on
-# field-1 with the fast preset; the full algorithm (dqn), dqn-only and the baseline planners from
-# 30 random starts of field-1 with the smoother (the default), and dqn with the source's insert
-# reconstruction beside it, evaluated, with figures; all under data/.
-demo: fields train episodes hifi
+# The model a field's dqn runs use: its own for the training fields, field-3's for the test
+# fields (as the source does).
+model_of = $(DATA)/models/fast-$(if $(filter $(1),$(TRAIN_FIELDS)),$(1),field-3).h5
+cell     = $(DATA)/episodes/$(1)/$(2)/$(3)/metrics.h5
+CELLS    := $(foreach r,$(RECONS),$(foreach f,$(FIELDS),$(foreach p,$(PLANNERS),$(call cell,$(r),$(f),$(p))))) \
+            $(foreach f,$(FIELDS),$(call cell,known,$(f),dqn))
+MODELS   := $(foreach f,$(TRAIN_FIELDS),$(DATA)/models/fast-$(f).h5)
+FIELD_H5 := $(foreach f,$(FIELDS),$(DATA)/fields/$(f).h5)
+EVAL     := $(DATA)/eval/comparison.csv
 
-train: build fields
-	@mkdir -p $(DATA)/dqn
-	$(BIN)/dqn-train -f $(DATA)/fields/field-1.h5 --preset fast -o $(DATA)/dqn/fast.h5
-	$(PYTHON) scripts/plot-training.py $(DATA)/dqn/fast-log.h5 -o $(DATA)/dqn/fast-training.png
-	@echo "demo: outputs in $(DATA)/"
+fields: build
+	+@$(STAGE) fields $(SUBMAKE) graph-fields
+models: build
+	+@$(STAGE) models $(SUBMAKE) graph-models
+episodes: build
+	+@$(STAGE) episodes $(SUBMAKE) graph-episodes
+eval: build
+	+@$(STAGE) eval $(SUBMAKE) graph-eval
+figures: build
+	+@$(STAGE) figures $(SUBMAKE) graph-figures
+# Everything, stage by stage: the five fields, the three models, 5 fields x 5 planners x 30
+# starts with the smoother and with insert plus dqn with the true parameters, the comparison
+# table, the figures and their page, and docs/results.md regenerated from them.
+thesis: build
+	+@$(STAGE) fields $(SUBMAKE) graph-fields
+	+@$(STAGE) models $(SUBMAKE) graph-models
+	+@$(STAGE) episodes $(SUBMAKE) graph-episodes
+	+@$(STAGE) eval $(SUBMAKE) graph-eval
+	+@$(STAGE) figures $(SUBMAKE) graph-figures
+	+@$(STAGE) results $(SUBMAKE) docs/results.md
+	@echo "thesis: $(EVAL), $(FIG)/index.html, docs/results.md"
+# The former sweep is the episode stage of the graph plus its comparison.
+sweep: eval
 
-episodes: build fields train
-	@for p in $(PLANNERS); do \
-	  rm -rf $(DATA)/episodes/$$p && mkdir -p $(DATA)/episodes/$$p || exit 1; \
-	  $(BIN)/episode-run -q -f $(DATA)/fields/field-1.h5 --planner $$p --starts $(STARTS) --seed $(SEED) \
-	    --weights $(DATA)/dqn/fast.h5 --save-every 50 -o $(DATA)/episodes/$$p/ep.h5 || exit 1; \
-	  $(BIN)/recon-eval -q $(DATA)/episodes/$$p/ep-*.h5 --out-h5 $(DATA)/episodes/$$p-metrics.h5 \
-	    --out-csv $(DATA)/episodes/$$p-metrics.csv || exit 1; \
-	  $(PYTHON) scripts/plot-episode.py $(DATA)/episodes/$$p/ep-000.h5 -o $(DATA)/episodes/$$p-000.png || exit 1; \
-	done
-	@rm -rf $(DATA)/episodes/dqn-insert && mkdir -p $(DATA)/episodes/dqn-insert
-	$(BIN)/episode-run -q -f $(DATA)/fields/field-1.h5 --planner dqn --recon insert --starts $(STARTS) --seed $(SEED) \
-	  --weights $(DATA)/dqn/fast.h5 --save-every 50 -o $(DATA)/episodes/dqn-insert/ep.h5
-	$(BIN)/recon-eval -q $(DATA)/episodes/dqn-insert/ep-*.h5 --out-h5 $(DATA)/episodes/dqn-insert-metrics.h5
-	$(PYTHON) scripts/plot-recon.py $(DATA)/episodes/dqn-insert/ep-000.h5 $(DATA)/episodes/dqn/ep-000.h5 \
-	  -o $(DATA)/episodes/dqn-recon-000.png
-	@$(PYTHON) scripts/plot-errors.py $(foreach p,$(PLANNERS),$(DATA)/episodes/$(p)-metrics.h5) --norm \
-	  -o $(DATA)/episodes/errors.png
-	@$(PYTHON) scripts/plot-errors.py $(DATA)/episodes/dqn-insert-metrics.h5 $(DATA)/episodes/dqn-metrics.h5 --norm \
-	  -o $(DATA)/episodes/recon-errors.png
-	@$(BIN)/recon-eval -q $(foreach p,$(PLANNERS),$(DATA)/episodes/$(p)/ep-*.h5) $(DATA)/episodes/dqn-insert/ep-*.h5 \
-	  | tee $(DATA)/episodes/summary.txt
-	@echo "episodes: $(DATA)/episodes/ (episode files, metrics, errors.png, recon-errors.png, summary.txt)"
+graph-fields: $(FIELD_H5) $(FIELD_H5:.h5=.png)
+graph-models: $(MODELS) $(MODELS:.h5=-training.png)
+graph-episodes: $(CELLS)
+graph-eval: $(EVAL)
+
+$(DATA)/fields/%.h5: configs/%.toml $(BIN)/adfield-gen
+	@mkdir -p $(@D)
+	$(BIN)/adfield-gen -q -c $< -o $@
+$(DATA)/fields/%.png: $(DATA)/fields/%.h5 scripts/plot-field.py
+	@$(PYTHON) scripts/plot-field.py $< -o $@
+
+$(DATA)/models/fast-%.h5: $(DATA)/fields/%.h5 $(BIN)/dqn-train
+	@mkdir -p $(@D)
+	$(BIN)/dqn-train -q -f $< --preset fast -o $@
+$(DATA)/models/%-training.png: $(DATA)/models/%.h5 scripts/plot-training.py
+	@$(PYTHON) scripts/plot-training.py $(DATA)/models/$*-log.h5 -o $@
+
+# A cell: $(DATA)/episodes/RECON/FIELD/PLANNER/metrics.h5. The dqn planners depend on their
+# model, every cell on its field and the two tools it runs.
+.SECONDEXPANSION:
+cell_recon   = $(word 1,$(subst /, ,$(1)))
+cell_field   = $(word 2,$(subst /, ,$(1)))
+cell_planner = $(word 3,$(subst /, ,$(1)))
+cell_model   = $(if $(filter dqn dqn-only,$(call cell_planner,$(1))),$(call model_of,$(call cell_field,$(1))))
+$(DATA)/episodes/%/metrics.h5: $(DATA)/fields/$$(call cell_field,$$*).h5 $$(call cell_model,$$*) \
+    $(BIN)/episode-run $(BIN)/recon-eval scripts/run-cell.sh
+	@BIN=$(BIN) STARTS=$(STARTS) SEED=$(SEED) MODEL=$(call model_of,$(call cell_field,$*)) \
+	  bash scripts/run-cell.sh $(DATA) $(call cell_recon,$*) $(call cell_field,$*) $(call cell_planner,$*)
+
+# The comparison over every cell: Markdown, CSV (the target) and HDF5.
+$(EVAL): $(CELLS)
+	@mkdir -p $(@D)
+	@$(BIN)/recon-eval --table $(foreach c,$(CELLS),$(dir $(c))ep-*.h5) --table-h5 $(DATA)/eval/comparison.h5 \
+	  --table-csv $@.tmp.csv > $(DATA)/eval/comparison.md
+	@mv $@.tmp.csv $@
+	@cat $(DATA)/eval/comparison.md
+
+# Figures (PNG, matplotlib) and the page that shows them, $(FIG)/index.html.
+ep = $(DATA)/episodes/$(1)/$(2)/$(3)
+FIGURES := $(foreach f,$(FIELDS),$(FIG)/field-$(f).png $(FIG)/episode-$(f)-000.png $(FIG)/episode-$(f)-001.png \
+             $(FIG)/recon-$(f).png $(FIG)/band-$(f).png $(FIG)/planners-$(f).png $(FIG)/insert-smoother-$(f).png) \
+           $(foreach f,$(TRAIN_FIELDS),$(FIG)/training-$(f).png) $(FIG)/identification.png $(FIG)/calibration.png
+graph-figures: $(FIG)/index.html
+
+$(FIG)/field-%.png: $(DATA)/fields/%.png
+	@mkdir -p $(@D) && cp $< $@.tmp && mv $@.tmp $@
+$(FIG)/training-%.png: $(DATA)/models/fast-%-training.png
+	@mkdir -p $(@D) && cp $< $@.tmp && mv $@.tmp $@
+$(FIG)/episode-%-000.png: $$(call cell,smoother,$$*,dqn) scripts/plot-episode.py
+	@mkdir -p $(@D) && $(PYTHON) scripts/plot-episode.py $(call ep,smoother,$*,dqn)/ep-000.h5 -o $@
+$(FIG)/episode-%-001.png: $$(call cell,smoother,$$*,dqn) scripts/plot-episode.py
+	@mkdir -p $(@D) && $(PYTHON) scripts/plot-episode.py $(call ep,smoother,$*,dqn)/ep-001.h5 -o $@
+$(FIG)/recon-%.png: $$(call cell,smoother,$$*,dqn) $$(call cell,insert,$$*,dqn) scripts/plot-recon.py
+	@mkdir -p $(@D) && $(PYTHON) scripts/plot-recon.py $(call ep,insert,$*,dqn)/ep-000.h5 \
+	  $(call ep,smoother,$*,dqn)/ep-000.h5 -o $@
+$(FIG)/band-%.png: $$(call cell,insert,$$*,dqn) $$(call cell,smoother,$$*,dqn) scripts/plot-errors.py
+	@mkdir -p $(@D) && $(PYTHON) scripts/plot-errors.py --norm --title "$*: dqn, mean and min-max over $(STARTS) starts" \
+	  --labels "dqn insert (the source's),dqn smoother" $(filter %.h5,$^) -o $@
+$(FIG)/planners-%.png: $$(foreach p,$(PLANNERS),$$(call cell,smoother,$$*,$$(p))) scripts/plot-errors.py
+	@mkdir -p $(@D) && $(PYTHON) scripts/plot-errors.py --norm --no-band --title "$*: every planner, smoother (mean of $(STARTS))" \
+	  --labels "$(subst $(space),$(comma),$(PLANNERS))" $(filter %.h5,$^) -o $@
+$(FIG)/insert-smoother-%.png: $$(foreach r,$(RECONS),$$(foreach p,$(PLANNERS),$$(call cell,$$(r),$$*,$$(p)))) scripts/plot-errors.py
+	@mkdir -p $(@D) && $(PYTHON) scripts/plot-errors.py --norm --no-band --dash-second-half \
+	  --title "$*: smoother (solid) against insert (dashed), mean of $(STARTS)" \
+	  --labels "$(subst $(space),$(comma),$(foreach r,$(RECONS),$(addsuffix /$(r),$(PLANNERS))))" $(filter %.h5,$^) -o $@
+$(FIG)/identification.png: $(CELLS) scripts/plot-ident.py
+	@mkdir -p $(@D) && $(PYTHON) scripts/plot-ident.py $(DATA)/episodes -o $@
+$(FIG)/calibration.png: $(CELLS) scripts/plot-calibration.py
+	@mkdir -p $(@D) && $(PYTHON) scripts/plot-calibration.py $(DATA)/episodes -o $@
+$(FIG)/index.html: $(FIGURES) $(EVAL) scripts/figures-page.py
+	@$(PYTHON) scripts/figures-page.py $(FIG) --table $(DATA)/eval/comparison.md $(notdir $(FIGURES))
+
+# docs/results.md is generated from the run's own table and figures, never typed by hand.
+docs/results.md: $(EVAL) $(FIG)/index.html $(MODELS) scripts/results-page.py
+	$(PYTHON) scripts/results-page.py --data $(DATA) -o $@
+
+comma := ,
+space := $(subst ,, )
+
+# The main job on built-in defaults, a slice of the graph: the five fields, field-1's model,
+# every planner from 30 starts of field-1 with the smoother and dqn with insert, their table and
+# figures, and one high-fidelity episode. `make thesis` afterwards reuses all of it.
+DEMO_CELLS := $(foreach p,$(PLANNERS),$(call cell,smoother,field-1,$(p))) $(call cell,insert,field-1,dqn)
+DEMO_FIGS  := $(FIG)/episode-field-1-000.png $(FIG)/recon-field-1.png $(FIG)/band-field-1.png \
+              $(FIG)/planners-field-1.png $(FIG)/training-field-1.png
+demo: build
+	+@$(STAGE) fields $(SUBMAKE) graph-fields
+	+@$(STAGE) model $(SUBMAKE) $(DATA)/models/fast-field-1.h5 $(DATA)/models/fast-field-1-training.png
+	+@$(STAGE) episodes $(SUBMAKE) $(DEMO_CELLS)
+	+@$(STAGE) eval $(SUBMAKE) $(DATA)/eval/demo.md
+	+@$(STAGE) figures $(SUBMAKE) $(DEMO_FIGS)
+	+@$(STAGE) hifi $(SUBMAKE) hifi-graph
+	@echo "demo: $(DATA)/eval/demo.md, figures in $(FIG)/, high fidelity in $(DATA)/hifi/"
+$(DATA)/eval/demo.md: $(DEMO_CELLS)
+	@mkdir -p $(@D)
+	$(BIN)/recon-eval --table $(foreach c,$(DEMO_CELLS),$(dir $(c))ep-*.h5) > $@.tmp && mv $@.tmp $@
+	@cat $@
 
 # High fidelity (docs/hifi.md): the full algorithm (dqn) on four simulated differential-drive robots
 # in the default arena from one field-1 start, its scan log replayed by icp-localize (errors of ICP
 # and of odometry alone in hifi/localization.txt), the same start on the grid beside it, and figures.
 HIFI_START ?= 30,40
-hifi: build fields train
+HIFI_MODEL := $(DATA)/models/fast-field-1.h5
+hifi: build
+	+@$(STAGE) hifi $(SUBMAKE) hifi-graph
+hifi-graph: $(DATA)/hifi/summary.txt
+$(DATA)/hifi/summary.txt: $(DATA)/fields/field-1.h5 $(HIFI_MODEL) $(BIN)/diffdrive-sim $(BIN)/icp-localize
 	@mkdir -p $(DATA)/hifi
-	$(BIN)/diffdrive-sim -f $(DATA)/fields/field-1.h5 --planner dqn --weights $(DATA)/dqn/fast.h5 --start $(HIFI_START) \
+	$(BIN)/diffdrive-sim -f $(DATA)/fields/field-1.h5 --planner dqn --weights $(HIFI_MODEL) --start $(HIFI_START) \
 	  --seed $(SEED) --save-every 50 -o $(DATA)/hifi/dqn.h5 --scan-log $(DATA)/hifi/dqn-scans.h5
-	$(BIN)/episode-run -q -f $(DATA)/fields/field-1.h5 --planner dqn --weights $(DATA)/dqn/fast.h5 --start $(HIFI_START) \
+	$(BIN)/episode-run -q -f $(DATA)/fields/field-1.h5 --planner dqn --weights $(HIFI_MODEL) --start $(HIFI_START) \
 	  --seed $(SEED) --save-every 50 -o $(DATA)/hifi/dqn-grid.h5
 	$(BIN)/icp-localize -l $(DATA)/hifi/dqn-scans.h5 -o $(DATA)/hifi/dqn-localized.h5 | tee $(DATA)/hifi/localization.txt
-	$(BIN)/recon-eval $(DATA)/hifi/dqn.h5 $(DATA)/hifi/dqn-grid.h5 | tee $(DATA)/hifi/summary.txt
 	$(PYTHON) scripts/plot-hifi.py $(DATA)/hifi/dqn.h5 $(DATA)/hifi/dqn-scans.h5 -o $(DATA)/hifi/dqn-robots.png
 	$(PYTHON) scripts/plot-episode.py $(DATA)/hifi/dqn.h5 -o $(DATA)/hifi/dqn-episode.png
-	@echo "hifi: $(DATA)/hifi/ (episode, scan log, localisation, dqn-robots.png, dqn-episode.png)"
-
-# The quality sweep behind docs/estimation.md: fast models for fields 1-3, every planner from 30
-# starts on each of the five fields (the test fields with the field-3 model), with the
-# identification each trajectory allows and with the true parameters; summaries under data/sweep/.
-models: build fields
-	@for f in field-1 field-2 field-3; do \
-	  test -f $(DATA)/dqn/fast-$$f.h5 || $(BIN)/dqn-train -q -f $(DATA)/fields/$$f.h5 --preset fast -o $(DATA)/dqn/fast-$$f.h5 || exit 1; \
-	done
-
-sweep: build fields models
-	BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) bash scripts/sweep.sh $(DATA)/sweep/smoother
-	BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) bash scripts/sweep.sh $(DATA)/sweep/insert --recon insert
-	BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) bash scripts/sweep.sh $(DATA)/sweep/insert-known-params --recon insert --known-params
-	@echo "sweep: summaries in $(DATA)/sweep/*/*/summary.txt"
+	$(BIN)/recon-eval $(DATA)/hifi/dqn.h5 $(DATA)/hifi/dqn-grid.h5 > $@.tmp && mv $@.tmp $@
+	@cat $@
 
 # The high-fidelity sweep behind docs/hifi.md: dqn and the lawnmower from the same 30 starts of
 # field-1 in high fidelity (about 7 minutes on two cores).
-sweep-hifi: build fields models
+sweep-hifi: build
+	+@$(SUBMAKE) $(DATA)/fields/field-1.h5 $(DATA)/models/fast-field-1.h5
 	TOOL=diffdrive-sim FIELDS=field-1 PLANNERS="dqn lawnmower" BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) \
 	  bash scripts/sweep.sh $(DATA)/sweep/hifi
 	TOOL=episode-run FIELDS=field-1 PLANNERS="dqn lawnmower" BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) \
 	  bash scripts/sweep.sh $(DATA)/sweep/hifi-grid
 
-fields: build
-	@mkdir -p $(DATA)/fields
-	@for f in $(FIELDS); do \
-	  $(BIN)/adfield-gen -q -c configs/$$f.toml -o $(DATA)/fields/$$f.h5 || exit 1; \
-	  $(PYTHON) scripts/plot-field.py $(DATA)/fields/$$f.h5 -o $(DATA)/fields/$$f.png || exit 1; \
-	  echo "fields: $(DATA)/fields/$$f.h5 $(DATA)/fields/$$f.png"; \
-	done
+# The regression gate (docs/experiments.md): dqn (smoother) and the lawnmower (insert) from 30
+# fixed starts on each of the five fields with the committed model, against the committed
+# references, and the speed ratios of bench-gate; exit 6 names what regressed.
+regress: build
+	BIN=$(BIN) BENCH=$(BUILD)/bench OUT=$(DATA)/regress JOBS=$(JOBS) bash scripts/regress.sh
+# The one command that changes the references: rerun the gate and write this run's table and
+# ratios to tests/regress/. Commit them on their own, saying why the numbers moved.
+regress-update: build
+	BIN=$(BIN) BENCH=$(BUILD)/bench OUT=$(DATA)/regress JOBS=$(JOBS) bash scripts/regress.sh --update
 
-bench: bench-field bench-episode bench-dqn bench-smoother bench-icp
+bench: bench-field bench-episode bench-dqn bench-smoother bench-gate bench-icp
 
 # PCL is a bench-only dependency: installed here, not by the default setup.
 bench-icp: build
@@ -128,14 +230,21 @@ bench-icp: build
 	cmake --build $(BUILD) -j $(JOBS) --target bench-icp
 	$(BUILD)/bench/bench-icp 2000 3
 
-bench-smoother: build fields train
-	$(BUILD)/bench/bench-smoother $(DATA)/fields/field-1.h5 30 $(DATA)/dqn/fast.h5
+bench-smoother: build
+	+@$(SUBMAKE) $(DATA)/fields/field-1.h5 $(DATA)/models/fast-field-1.h5
+	$(BUILD)/bench/bench-smoother $(DATA)/fields/field-1.h5 30 $(DATA)/models/fast-field-1.h5
 
 bench-dqn: build
 	$(PYTHON) bench/dqn/compare.py $(BUILD)/bench/bench-dqn
 
-bench-episode: build fields train
-	$(BUILD)/bench/bench-episode $(DATA)/fields/field-1.h5 $(DATA)/dqn/fast.h5
+bench-episode: build
+	+@$(SUBMAKE) $(DATA)/fields/field-1.h5 $(DATA)/models/fast-field-1.h5
+	$(BUILD)/bench/bench-episode $(DATA)/fields/field-1.h5 $(DATA)/models/fast-field-1.h5
+
+# The speed ratios the regression gate holds, on their own.
+bench-gate: build
+	+@$(SUBMAKE) $(DATA)/fields/field-1.h5
+	$(BUILD)/bench/bench-gate $(DATA)/fields/field-1.h5 3
 
 bench-field: build
 	$(PYTHON) bench/field/compare.py $(BUILD)/bench/bench-field

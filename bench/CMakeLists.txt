@@ -22,3 +22,6 @@ if(PCL_FOUND)
 else()
   message(STATUS "PCL not found: bench-icp is not built (make bench-icp installs libpcl-dev)")
 endif()
+# The speed ratios make regress holds (bench/gate/bench_gate.cpp).
+add_executable(bench-gate gate/bench_gate.cpp)
+target_link_libraries(bench-gate PRIVATE adfield::episode)

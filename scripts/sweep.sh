@@ -17,8 +17,8 @@ PLANNERS=${PLANNERS:-"dqn dqn-only lawnmower gradient random"}
 FIELDS=${FIELDS:-"field-1 field-2 field-3 test-field-1 test-field-2"}
 for f in $FIELDS; do
   case $f in
-    field-1|field-2|field-3) w=$DATA/dqn/fast-$f.h5 ;;
-    *) w=$DATA/dqn/fast-field-3.h5 ;;
+    field-1|field-2|field-3) w=$DATA/models/fast-$f.h5 ;;
+    *) w=$DATA/models/fast-field-3.h5 ;;
   esac
   for p in $PLANNERS; do
     d=$out/$f/$p

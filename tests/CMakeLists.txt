@@ -42,3 +42,10 @@ if(ADFIELD_WITH_TORCH)
   add_dependencies(test_tools_dqn dqn-train episode-run adfield-gen)
 endif()
 adfield_test(test_robots SOURCES robots/test_robots.cpp robots/test_icp.cpp LIBS adfield::localization)
+# The regression gate fails on a deliberate break (identification off) and passes without it.
+# Not under the sanitizers: its references are those of the optimised build.
+if(NOT ADFIELD_SANITIZE)
+  add_test(NAME regress_gate_catches_a_break
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/regress/break.sh $<TARGET_FILE_DIR:episode-run>)
+  set_tests_properties(regress_gate_catches_a_break PROPERTIES LABELS regress TIMEOUT 600)
+endif()

@@ -1,0 +1,54 @@
+#!/usr/bin/python3
+"""Draw the calibration of the smoother's uncertainty map: the share of interior cells whose true
+value lies within +-2 sd of the map (coverage2, at every step that has an uncertainty map), mean
+over the episodes per planner, pooled over the fields, against the target band 0.90-0.98 and the
+Gaussian 0.9545; from the experiment graph's smoother cells (DATA/episodes/smoother/FIELD/PLANNER).
+
+usage: plot-calibration.py EPISODES_DIR [-o OUT.png]
+"""
+import argparse
+import glob
+import os
+import sys
+
+import numpy as np
+
+from adfield_plot import open_checked, plt, save_atomic
+
+PLANNERS = ["dqn", "dqn-only", "lawnmower", "gradient", "random"]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("episodes")
+    ap.add_argument("-o", "--out", default="calibration.png")
+    a = ap.parse_args()
+    per = {}  # planner -> {k: [coverage]}
+    for recon in ("smoother", "known"):
+        for path in sorted(glob.glob(os.path.join(a.episodes, recon, "*", "*", "ep-*.h5"))):
+            planner = path.split(os.sep)[-2] + ("" if recon == "smoother" else " (true theta, v)")
+            f = open_checked("plot-calibration", path, "adfield.episode")
+            if "coverage2" not in f:
+                continue
+            for k, c in zip(f["uncertainty_k"][:], f["coverage2"][:]):
+                per.setdefault(planner, {}).setdefault(int(k), []).append(float(c))
+    if not per:
+        sys.exit(f"plot-calibration: {a.episodes}: no smoother episodes with an uncertainty map")
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.axhspan(0.90, 0.98, color="grey", alpha=0.15, label="target 0.90-0.98")
+    ax.axhline(0.9545, color="grey", lw=0.8, ls=":")
+    names = [p for p in PLANNERS if p in per] + sorted(p for p in per if p not in PLANNERS)
+    for p in names:
+        ks = sorted(per[p])
+        ax.plot(ks, [np.mean(per[p][k]) for k in ks], marker="o", label=f"{p} (n = {len(per[p][ks[-1]])})",
+                ls="--" if "true" in p else "-")
+    ax.set_xlabel("k")
+    ax.set_ylabel("share of cells within +-2 sd (mean over episodes)")
+    ax.set_title("calibration of the uncertainty map, all fields pooled")
+    ax.legend(fontsize="small")
+    fig.tight_layout()
+    save_atomic(fig, a.out, dpi=100)
+
+
+if __name__ == "__main__":
+    main()
