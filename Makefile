@@ -9,8 +9,8 @@ DATA    ?= data
 FIELDS  := field-1 field-2 field-3 test-field-1 test-field-2
 SEED    ?= 1
 
-.PHONY: all setup build test test-asan test-slow test-page demo fields models episodes eval figures thesis sweep hifi \
-  hifi-graph sweep-hifi regress regress-update graph-fields graph-models graph-episodes graph-eval graph-figures \
+.PHONY: all setup build tools test test-asan test-slow test-page demo fields models episodes eval figures thesis sweep hifi \
+  hifi-graph thesis-model sweep-hifi regress regress-update graph-fields graph-models graph-episodes graph-eval graph-figures \
   bench bench-field bench-episode bench-dqn bench-smoother bench-gate bench-icp clean
 
 all: build
@@ -23,6 +23,11 @@ $(BUILD)/CMakeCache.txt: | setup
 
 build: setup $(BUILD)/CMakeCache.txt
 	cmake --build $(BUILD) -j $(JOBS)
+
+# Only the six tools (the experiments need no tests or benches built).
+TOOLS := adfield-gen dqn-train episode-run recon-eval diffdrive-sim icp-localize
+tools: setup $(BUILD)/CMakeCache.txt
+	cmake --build $(BUILD) -j $(JOBS) --target $(TOOLS)
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
@@ -60,20 +65,20 @@ MODELS   := $(foreach f,$(TRAIN_FIELDS),$(DATA)/models/fast-$(f).h5)
 FIELD_H5 := $(foreach f,$(FIELDS),$(DATA)/fields/$(f).h5)
 EVAL     := $(DATA)/eval/comparison.csv
 
-fields: build
+fields: tools
 	+@$(STAGE) fields $(SUBMAKE) graph-fields
-models: build
+models: tools
 	+@$(STAGE) models $(SUBMAKE) graph-models
-episodes: build
+episodes: tools
 	+@$(STAGE) episodes $(SUBMAKE) graph-episodes
-eval: build
+eval: tools
 	+@$(STAGE) eval $(SUBMAKE) graph-eval
-figures: build
+figures: tools
 	+@$(STAGE) figures $(SUBMAKE) graph-figures
 # Everything, stage by stage: the five fields, the three models, 5 fields x 5 planners x 30
 # starts with the smoother and with insert plus dqn with the true parameters, the comparison
 # table, the figures and their page, and docs/results.md regenerated from them.
-thesis: build
+thesis: tools
 	+@$(STAGE) fields $(SUBMAKE) graph-fields
 	+@$(STAGE) models $(SUBMAKE) graph-models
 	+@$(STAGE) episodes $(SUBMAKE) graph-episodes
@@ -156,9 +161,36 @@ $(FIG)/calibration.png: $(CELLS) scripts/plot-calibration.py
 $(FIG)/index.html: $(FIGURES) $(EVAL) scripts/figures-page.py
 	@$(PYTHON) scripts/figures-page.py $(FIG) --table $(DATA)/eval/comparison.md $(notdir $(FIGURES))
 
+# The figures page opened in a real headless browser (chromium, installed when missing): every
+# image loads, no broken link. A test outside the default run.
+test-page:
+	bash scripts/check-page.sh $(FIG)/index.html
+
 # docs/results.md is generated from the run's own table and figures, never typed by hand.
 docs/results.md: $(EVAL) $(FIG)/index.html $(MODELS) scripts/results-page.py
 	$(PYTHON) scripts/results-page.py --data $(DATA) -o $@
+
+# The source's own training, once, outside `thesis` (4 M steps, about 1.5 h on two cores): the
+# thesis preset on field-3, resumed from its checkpoint when interrupted; then dqn with it on the
+# five fields (30 starts, smoother), tabled beside the fast models' rows in data/eval/thesis-model.md.
+THESIS_MODEL := $(DATA)/models/thesis-field-3.h5
+THESIS_CELLS := $(foreach f,$(FIELDS),$(DATA)/thesis-model/episodes/smoother/$(f)/dqn/metrics.h5)
+thesis-model: tools
+	+@$(STAGE) thesis-model $(SUBMAKE) $(DATA)/eval/thesis-model.md
+$(THESIS_MODEL): $(DATA)/fields/field-3.h5
+	@mkdir -p $(@D)
+	$(BIN)/dqn-train -f $< --preset thesis --checkpoint-every 200000 -o $@ \
+	  $(if $(wildcard $(DATA)/models/thesis-field-3-ckpt.h5),--resume $(DATA)/models/thesis-field-3-ckpt.h5)
+$(DATA)/thesis-model/episodes/smoother/%/dqn/metrics.h5: $(DATA)/fields/%.h5 $(THESIS_MODEL) $(BIN)/episode-run
+	@BIN=$(BIN) STARTS=$(STARTS) SEED=$(SEED) MODEL=$(THESIS_MODEL) FIELD_DIR=$(DATA)/fields \
+	  bash scripts/run-cell.sh $(DATA)/thesis-model smoother $* dqn
+$(DATA)/eval/thesis-model.md: $(THESIS_CELLS) $(foreach f,$(FIELDS),$(call cell,smoother,$(f),dqn))
+	@mkdir -p $(@D)
+	@{ echo "thesis preset (data/models/thesis-field-3.h5) on every field:"; \
+	   $(BIN)/recon-eval --table $(foreach c,$(THESIS_CELLS),$(dir $(c))ep-*.h5); \
+	   echo; echo "fast models (the graph's cells):"; \
+	   $(BIN)/recon-eval --table $(foreach f,$(FIELDS),$(DATA)/episodes/smoother/$(f)/dqn/ep-*.h5); } > $@.tmp
+	@mv $@.tmp $@ && cat $@
 
 comma := ,
 space := $(subst ,, )
@@ -169,7 +201,7 @@ space := $(subst ,, )
 DEMO_CELLS := $(foreach p,$(PLANNERS),$(call cell,smoother,field-1,$(p))) $(call cell,insert,field-1,dqn)
 DEMO_FIGS  := $(FIG)/episode-field-1-000.png $(FIG)/recon-field-1.png $(FIG)/band-field-1.png \
               $(FIG)/planners-field-1.png $(FIG)/training-field-1.png
-demo: build
+demo: tools
 	+@$(STAGE) fields $(SUBMAKE) graph-fields
 	+@$(STAGE) model $(SUBMAKE) $(DATA)/models/fast-field-1.h5 $(DATA)/models/fast-field-1-training.png
 	+@$(STAGE) episodes $(SUBMAKE) $(DEMO_CELLS)
@@ -187,7 +219,7 @@ $(DATA)/eval/demo.md: $(DEMO_CELLS)
 # and of odometry alone in hifi/localization.txt), the same start on the grid beside it, and figures.
 HIFI_START ?= 30,40
 HIFI_MODEL := $(DATA)/models/fast-field-1.h5
-hifi: build
+hifi: tools
 	+@$(STAGE) hifi $(SUBMAKE) hifi-graph
 hifi-graph: $(DATA)/hifi/summary.txt
 $(DATA)/hifi/summary.txt: $(DATA)/fields/field-1.h5 $(HIFI_MODEL) $(BIN)/diffdrive-sim $(BIN)/icp-localize
@@ -204,7 +236,7 @@ $(DATA)/hifi/summary.txt: $(DATA)/fields/field-1.h5 $(HIFI_MODEL) $(BIN)/diffdri
 
 # The high-fidelity sweep behind docs/hifi.md: dqn and the lawnmower from the same 30 starts of
 # field-1 in high fidelity (about 7 minutes on two cores).
-sweep-hifi: build
+sweep-hifi: tools
 	+@$(SUBMAKE) $(DATA)/fields/field-1.h5 $(DATA)/models/fast-field-1.h5
 	TOOL=diffdrive-sim FIELDS=field-1 PLANNERS="dqn lawnmower" BIN=$(BIN) DATA=$(DATA) STARTS=$(STARTS) SEED=$(SEED) \
 	  bash scripts/sweep.sh $(DATA)/sweep/hifi
@@ -214,11 +246,13 @@ sweep-hifi: build
 # The regression gate (docs/experiments.md): dqn (smoother) and the lawnmower (insert) from 30
 # fixed starts on each of the five fields with the committed model, against the committed
 # references, and the speed ratios of bench-gate; exit 6 names what regressed.
-regress: build
+regress: tools
+	cmake --build $(BUILD) -j $(JOBS) --target bench-gate
 	BIN=$(BIN) BENCH=$(BUILD)/bench OUT=$(DATA)/regress JOBS=$(JOBS) bash scripts/regress.sh
 # The one command that changes the references: rerun the gate and write this run's table and
 # ratios to tests/regress/. Commit them on their own, saying why the numbers moved.
-regress-update: build
+regress-update: tools
+	cmake --build $(BUILD) -j $(JOBS) --target bench-gate
 	BIN=$(BIN) BENCH=$(BUILD)/bench OUT=$(DATA)/regress JOBS=$(JOBS) bash scripts/regress.sh --update
 
 bench: bench-field bench-episode bench-dqn bench-smoother bench-gate bench-icp

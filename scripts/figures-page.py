@@ -96,7 +96,17 @@ def main():
     parts += ["<h2 id=\"table\">The comparison table</h2>",
               "<p>30 starts per row, seed 1; final and area columns are e_M/sum|z|; shares of episodes; "
               "coverage of the +-2 sd band at the last step; docs/experiments.md defines every column.</p>",
-              table_html(md), "</body></html>"]
+              table_html(md),
+              # For scripts/check-page.sh: after loading, the page states how many images decoded.
+              "<p id=\"image-check\"></p>",
+              "<script>window.addEventListener('load', function () {"
+              " var imgs = document.images, ok = 0, bad = [];"
+              " for (var i = 0; i < imgs.length; i++) {"
+              "  if (imgs[i].complete && imgs[i].naturalWidth > 0) ok++; else bad.push(imgs[i].getAttribute('src')); }"
+              " document.getElementById('image-check').textContent ="
+              "  'images loaded: ' + ok + ' of ' + imgs.length + (bad.length ? '; broken: ' + bad.join(' ') : '');"
+              "});</script>",
+              "</body></html>"]
     out = os.path.join(a.fig_dir, "index.html")
     tmp = out + ".tmp"
     with open(tmp, "w", encoding="utf-8") as fh:

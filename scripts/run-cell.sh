@@ -6,13 +6,15 @@
 #   scripts/run-cell.sh DATA RECON FIELD PLANNER
 # RECON: smoother (episode-run's default) | insert (--recon insert) | known (the smoother with
 # --known-params, the upper bound). Environment: BIN, STARTS (30), SEED (1), SAVE_EVERY (300;
-# the dqn cells keep frames 0, 100, 200, 300 for the figures), MODEL (the weights file).
+# the dqn cells keep frames 0, 100, 200, 300 for the figures), MODEL (the weights file),
+# FIELD_DIR (DATA/fields).
 set -euo pipefail
 data=$1 recon=$2 field=$3 planner=$4
 BIN=${BIN:-build/tools}
 STARTS=${STARTS:-30}
 SEED=${SEED:-1}
 MODEL=${MODEL:?MODEL: the weights file}
+FIELD_DIR=${FIELD_DIR:-$data/fields}
 case $recon in
   smoother) opts=() ;;
   insert) opts=(--recon insert) ;;
@@ -26,7 +28,7 @@ tmp=$dir.tmp-$$
 trap 'rm -rf "$tmp"' EXIT
 rm -rf "$tmp" && mkdir -p "$tmp"
 t0=$(date +%s.%N)
-"$BIN/episode-run" -q -f "$data/fields/$field.h5" --planner "$planner" --weights "$MODEL" --starts "$STARTS" \
+"$BIN/episode-run" -q -f "$FIELD_DIR/$field.h5" --planner "$planner" --weights "$MODEL" --starts "$STARTS" \
   --seed "$SEED" --threads 1 --save-every "$save" -o "$tmp/ep.h5" "${opts[@]}"
 rm -rf "$dir" && mv "$tmp" "$dir"
 "$BIN/recon-eval" -q "$dir"/ep-*.h5 --out-h5 "$dir/metrics.h5" --out-csv "$dir/metrics.csv" > "$dir/summary.txt"
