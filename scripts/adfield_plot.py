@@ -10,6 +10,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402,F401  (re-exported for the scripts)
 
 
+# The planners in the order the figures list them.
+PLANNERS = ["dqn", "dqn-only", "lawnmower", "gradient", "random"]
+
+
 def open_checked(tool, path, schema):
     """Opens an HDF5 file and checks its root schema attribute; exits with a one-line error."""
     try:

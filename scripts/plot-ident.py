@@ -13,9 +13,7 @@ import sys
 
 import numpy as np
 
-from adfield_plot import open_checked, plt, save_atomic
-
-PLANNERS = ["dqn", "dqn-only", "lawnmower", "gradient", "random"]
+from adfield_plot import PLANNERS, open_checked, plt, save_atomic
 
 
 def main():

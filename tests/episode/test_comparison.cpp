@@ -52,15 +52,20 @@ void fill(std::vector<EpisodeSummary>& eps, std::vector<IdentScore>& id, const s
   }
 }
 
-}  // namespace
-
-TEST_CASE("the comparison groups by field, planner and reconstruction with standard errors", "[episode]") {
+// The dqn row of fill() and one insert lawnmower episode on field-2 that never identified.
+std::vector<ComparisonRow> two_rows() {
   std::vector<EpisodeSummary> eps;
   std::vector<IdentScore> id;
   fill(eps, id, "dqn", 0);
   eps.push_back(episode("field-2", "lawnmower", "insert", {0.9, 0.8}));
   id.push_back(ident(0.3, 0.5, -1));
-  const auto rows = compare_episodes(eps, id);
+  return compare_episodes(eps, id);
+}
+
+}  // namespace
+
+TEST_CASE("the comparison groups by field, planner and reconstruction with standard errors", "[episode]") {
+  const auto rows = two_rows();
   REQUIRE(rows.size() == 2);
   const ComparisonRow& r = rows[0];
   CHECK(r.key() == "field-1 | dqn | smoother");
@@ -184,12 +189,7 @@ TEST_CASE("rows missing from either side are reported, not skipped", "[episode]"
 }
 
 TEST_CASE("the comparison table round-trips through CSV and HDF5", "[episode]") {
-  std::vector<EpisodeSummary> eps;
-  std::vector<IdentScore> id;
-  fill(eps, id, "dqn", 0);
-  eps.push_back(episode("field-2", "lawnmower", "insert", {0.9, 0.8}));
-  id.push_back(ident(0.3, 0.5, -1));
-  const auto rows = compare_episodes(eps, id);
+  const auto rows = two_rows();
   const std::string dir = "/tmp/adfield-test-comparison-" + std::to_string(getpid());
   REQUIRE(std::system(("mkdir -p " + dir).c_str()) == 0);
   write_comparison_csv(dir + "/t.csv", rows);
