@@ -39,8 +39,8 @@ DIFFERENCES = [
     "**Training.** The fast preset (8 restarts × 100 000 steps, the best greedy evaluation kept) replaces the "
     "source's 4 M-step run for every model of the graph (docs/dqn.md); the reward's a and R_max are this "
     "project's (0.01, 1000): the source gives neither, so its returns are not on the same scale.",
-    "**Fields.** The five fields are this project's reconstructions of the source's from its figures "
-    "(DESIGN.md), not its data.",
+    "**Fields.** The five fields were made to resemble the source's (peaks, widths, drifts; DESIGN.md); they are "
+    "not its data, so its numbers compare in kind, not digit for digit.",
 ]
 
 
@@ -64,9 +64,10 @@ def true_params(field_h5):
 
 
 def rise(curve):
-    """The largest rise of a curve above its running minimum (0: monotonically non-increasing)."""
-    run_min = np.minimum.accumulate(curve)
-    return float(np.max(curve - run_min))
+    """The largest rise of a curve above its running minimum (0: monotonically non-increasing) and
+    the step where it peaks."""
+    above = curve - np.minimum.accumulate(curve)
+    return float(np.max(above)), int(np.argmax(above))
 
 
 def main():
@@ -115,17 +116,22 @@ def main():
             "(its Figs. 31-33, 40-41). Below: the largest rise of the 30-start mean above its running minimum, for "
             "e_M itself (the source's measure) and for e_M/Σ|z| (which does not fall merely because mass leaves the "
             "domain); 0 means monotone.", "",
-            "| field | dqn insert: rise of e_M | of e_M/Σ\\|z\\| | dqn smoother: rise of e_M | of e_M/Σ\\|z\\| |",
-            "|---|---:|---:|---:|---:|"]
+            "| field | dqn insert: rise of e_M | of e_M/Σ\\|z\\| | dqn smoother: rise of e_M | of e_M/Σ\\|z\\| "
+            "| smoother: first v (median k) |",
+            "|---|---:|---:|---:|---:|---:|"]
     for fld in FIELDS:
-        vals = []
+        vals, firsts = [], []
         for recon in ("insert", "smoother"):
             with h5py.File(os.path.join(a.data, "episodes", recon, fld, "dqn", "metrics.h5"), "r") as f:
                 e, n = f["e_map_mean"][:], f["e_map_norm_mean"][:]
-            vals += [f"{rise(e):.1f} ({rise(e) / e[0]:.1%} of e_M(0))", f"{rise(n):.3f}"]
-        out.append(f"| {fld} | " + " | ".join(vals) + " |")
-    out += ["", "Where the smoother's curve rises, it is before θ and v are identified (docs/recon.md, "
-            "shared/notes/honest-map-measured.md): the map then explains a moving plume with v = 0.", ""]
+            (re, ke), (rn, kn) = rise(e), rise(n)
+            first = by.get((fld, "dqn", recon), {}).get("first_k", "nan")
+            vals += [f"{re:.0f} ({re / e[0]:.1%} of e_M(0)) at k = {ke}", f"{rn:.3f} at k = {kn}"]
+            firsts.append(f"{float(first):.0f}")
+        out.append(f"| {fld} | " + " | ".join(vals) + f" | {firsts[1]} |")
+    out += ["", "The last column is the median step at which the smoother runs first accepted v (the comparison "
+            "table's first_k): the smoother's rises sit before or at it, while its map explains a moving plume "
+            "with v = 0 (docs/recon.md).", ""]
 
     out += ["## Training returns", "",
             "The source's training returns (its Figs. 10-12) against the best greedy evaluation of each fast model "
