@@ -144,6 +144,11 @@ TEST_CASE("episode-run: the bad-input corpus", "[tools]") {
 
 TEST_CASE("recon-eval: the bad-input corpus", "[tools]") {
   const Inputs& in = inputs();
+  // A valid comparison table of the episode, one that has the header only, and one of another layout.
+  const std::string table = in.dir + "/table.csv", header_only = in.dir + "/header.csv", foreign = in.dir + "/foreign.csv";
+  REQUIRE(run_tool("recon-eval", "-q --table " + in.episode + " --table-csv " + table).status == 0);
+  REQUIRE(std::system(("head -n 1 " + table + " > " + header_only).c_str()) == 0);
+  std::ofstream(foreign) << "field,planner,final\nfield-1,dqn,0.1\n";
   const struct {
     std::string args;
     int status;
@@ -161,6 +166,14 @@ TEST_CASE("recon-eval: the bad-input corpus", "[tools]") {
       {in.episode + " --truth " + in.episode, 3, "expected 'adfield.field'"},
       {in.episode + " --out-csv /proc/m.csv", 5, "cannot"},
       {in.episode + " --out-h5 " + in.dir + "/no/m.h5", 5, "does not exist"},
+      {in.episode + " --baseline " + in.dir + "/none.csv", 3, "none.csv"},
+      {in.episode + " --baseline " + in.text, 3, "not an HDF5 file"},
+      {in.episode + " --baseline " + foreign, 3, "not a comparison table"},
+      {in.episode + " --baseline " + header_only + " --table-csv " + in.dir + "/t2.csv", 3, "has no row"},
+      {in.episode + " --baseline " + table + " --tolerance 0", 4, "--tolerance"},
+      {in.episode + " --baseline " + table + " --tolerance nan", 4, "--tolerance"},
+      {in.episode + " --table --max-final-error 1", 2, "--max-final-error"},
+      {in.episode + " --table-csv /proc/t.csv", 5, "cannot"},
   };
   for (const auto& c : cases) {
     const RunResult r = run_tool("recon-eval", "-q " + c.args);
@@ -170,6 +183,9 @@ TEST_CASE("recon-eval: the bad-input corpus", "[tools]") {
     CHECK(r.stderr_text.find(c.says) != std::string::npos);
     CHECK(std::count(r.stderr_text.begin(), r.stderr_text.end(), '\n') == 1);
   }
+  CHECK_FALSE(std::ifstream(in.dir + "/t2.csv").good());  // the failed gate wrote no table
+  // The episode gates as its own reference.
+  CHECK(run_tool("recon-eval", "-q --table " + in.episode + " --baseline " + table).status == 0);
   // The metrics file records what produced it.
   REQUIRE(run_tool("recon-eval", "-q " + in.episode + " --out-h5 " + in.dir + "/m.h5").status == 0);
   io::InFile m(in.dir + "/m.h5", "adfield.metrics");

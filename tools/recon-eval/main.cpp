@@ -34,19 +34,22 @@ struct CompareOptions {
   bool wanted() const { return table || !csv.empty() || !h5.empty() || !baseline.empty(); }
 };
 
-// The comparison table on stdout (Markdown) and to files, then the gate against --baseline.
+// The comparison table on stdout (Markdown) and to files, then the gate against --baseline. The
+// gate runs first, so that a reference that cannot be compared leaves no output behind; a run
+// that regressed still writes its table.
 int compare(const CompareOptions& c, const std::vector<EpisodeSummary>& eps, const EpisodeScores& scores) {
-  // Read the reference first: a bad one should fail before anything is written.
-  const std::vector<ComparisonRow> reference = c.baseline.empty() ? std::vector<ComparisonRow>{} : read_comparison(c.baseline);
   const std::vector<ComparisonRow> rows = compare_episodes(eps, scores.ident);
+  std::vector<Regression> regs;
+  if (!c.baseline.empty()) {
+    GateOptions g;
+    g.tolerance = c.tolerance;
+    g.require_all = c.require_all;
+    regs = gate(read_comparison(c.baseline), rows, g);
+  }
   std::fputs(comparison_markdown(rows).c_str(), stdout);
   if (!c.csv.empty()) write_comparison_csv(c.csv, rows);
   if (!c.h5.empty()) write_comparison_h5(c.h5, rows, scores.options);
   if (c.baseline.empty()) return 0;
-  GateOptions g;
-  g.tolerance = c.tolerance;
-  g.require_all = c.require_all;
-  const std::vector<Regression> regs = gate(reference, rows, g);
   for (const auto& r : regs) {
     if (r.why == "worse")
       spdlog::error("regression: {} | {}: {:.4g} -> {:.4g}, allowed change {:.3g}", r.key, r.metric, r.old_value,
@@ -120,6 +123,8 @@ int main(int argc, char** argv) {
                                       {"--max-final-error-norm", max_final_norm}})
       if (std::isnan(value) || value == INFINITY)
         throw ParameterError(std::string(name) + ": must be a finite number (got " + fmt_num(value) + ")");
+    if (!(cmp.tolerance > 0) || !std::isfinite(cmp.tolerance))
+      throw ParameterError("--tolerance: must be a finite number > 0 (got " + fmt_num(cmp.tolerance) + ")");
     if (cmp.wanted() && (max_final >= 0 || max_final_norm >= 0))
       throw UsageError("--max-final-error*: not with the comparison table; gate it with --baseline");
     std::vector<EpisodeSummary> eps;
