@@ -65,25 +65,14 @@ MODELS   := $(foreach f,$(TRAIN_FIELDS),$(DATA)/models/fast-$(f).h5)
 FIELD_H5 := $(foreach f,$(FIELDS),$(DATA)/fields/$(f).h5)
 EVAL     := $(DATA)/eval/comparison.csv
 
-fields: tools
-	+@$(STAGE) fields $(SUBMAKE) graph-fields
-models: tools
-	+@$(STAGE) models $(SUBMAKE) graph-models
-episodes: tools
-	+@$(STAGE) episodes $(SUBMAKE) graph-episodes
-eval: tools
-	+@$(STAGE) eval $(SUBMAKE) graph-eval
-figures: tools
-	+@$(STAGE) figures $(SUBMAKE) graph-figures
+STAGES := fields models episodes eval figures
+$(STAGES): tools
+	+@$(STAGE) $@ $(SUBMAKE) graph-$@
 # Everything, stage by stage: the five fields, the three models, 5 fields x 5 planners x 30
 # starts with the smoother and with insert plus dqn with the true parameters, the comparison
 # table, the figures and their page, and docs/results.md regenerated from them.
 thesis: tools
-	+@$(STAGE) fields $(SUBMAKE) graph-fields
-	+@$(STAGE) models $(SUBMAKE) graph-models
-	+@$(STAGE) episodes $(SUBMAKE) graph-episodes
-	+@$(STAGE) eval $(SUBMAKE) graph-eval
-	+@$(STAGE) figures $(SUBMAKE) graph-figures
+	+@for s in $(STAGES); do $(STAGE) $$s $(SUBMAKE) graph-$$s || exit 1; done
 	+@$(STAGE) results $(SUBMAKE) docs/results.md
 	@echo "thesis: $(EVAL), $(FIG)/index.html, docs/results.md"
 # The former sweep is the episode stage of the graph plus its comparison.
