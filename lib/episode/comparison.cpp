@@ -176,7 +176,7 @@ std::vector<Regression> gate(const std::vector<ComparisonRow>& reference, const 
     seen[r.key()] = true;
     const ComparisonRow& o = *it->second;
     if (o.n != r.n) {
-      out.push_back({r.key(), "n", double(o.n), double(r.n), 0, "another number of episodes"});
+      out.push_back({r.key(), "n", Regression::Kind::episodes, double(o.n), double(r.n), 0});
       continue;
     }
     for (size_t c = 0; c < defs.size(); ++c) {
@@ -188,15 +188,37 @@ std::vector<Regression> gate(const std::vector<ComparisonRow>& reference, const 
       const double se = std::max(a.se, 1e-3 * std::abs(a.value));
       const double allowed = opt.tolerance * std::sqrt(2.0) * se;
       if (!std::isfinite(b.value))
-        out.push_back({r.key(), defs[c].name, a.value, b.value, allowed, "undefined now"});
+        out.push_back({r.key(), defs[c].name, Regression::Kind::undefined, a.value, b.value, allowed});
       else if (worsening(defs[c], a.value, b.value) > allowed)
-        out.push_back({r.key(), defs[c].name, a.value, b.value, allowed, "worse"});
+        out.push_back({r.key(), defs[c].name, Regression::Kind::worse, a.value, b.value, allowed});
     }
   }
   if (opt.require_all)
     for (const auto& o : reference)
-      if (!seen.count(o.key())) out.push_back({o.key(), "row", NAN, NAN, 0, "missing from this run"});
+      if (!seen.count(o.key())) out.push_back({o.key(), "row", Regression::Kind::missing_row, NAN, NAN, 0});
   return out;
+}
+
+std::string describe(const Regression& r) {
+  char buf[256] = "";
+  switch (r.kind) {
+    case Regression::Kind::worse:
+      std::snprintf(buf, sizeof buf, "%s | %s: %.4g -> %.4g, allowed change %.3g", r.key.c_str(), r.metric.c_str(),
+                    r.old_value, r.new_value, r.allowed);
+      break;
+    case Regression::Kind::undefined:
+      std::snprintf(buf, sizeof buf, "%s | %s: undefined now (reference %.4g)", r.key.c_str(), r.metric.c_str(),
+                    r.old_value);
+      break;
+    case Regression::Kind::episodes:
+      std::snprintf(buf, sizeof buf, "%s: %.0f episodes, the reference has %.0f", r.key.c_str(), r.new_value,
+                    r.old_value);
+      break;
+    case Regression::Kind::missing_row:
+      std::snprintf(buf, sizeof buf, "%s: missing from this run", r.key.c_str());
+      break;
+  }
+  return buf;
 }
 
 }  // namespace adfield

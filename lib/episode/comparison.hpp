@@ -60,12 +60,22 @@ void write_comparison_h5(const std::string& path, const std::vector<ComparisonRo
 /// InputError names the file and what is wrong.
 std::vector<ComparisonRow> read_comparison(const std::string& path);
 
-/// One metric of one row that moved the wrong way by more than allowed.
+/// One metric of one row that moved the wrong way by more than allowed, or a row that no longer
+/// compares.
 struct Regression {
+  enum class Kind {
+    worse,        ///< the metric moved the wrong way by more than `allowed`
+    undefined,    ///< defined in the reference, NaN now
+    episodes,     ///< another number of episodes (metric "n")
+    missing_row,  ///< a reference row without episodes in this run (require_all)
+  };
   std::string key, metric;
+  Kind kind = Kind::worse;
   double old_value = 0, new_value = 0, allowed = 0;
-  std::string why;  ///< "worse by ...", "missing", "undefined now"
 };
+
+/// One line for the gate's report: "KEY | METRIC: OLD -> NEW, allowed change A" and the like.
+std::string describe(const Regression& r);
 
 struct GateOptions {
   double tolerance = 3;      ///< allowed change = tolerance * sqrt(2) * the reference's standard error

@@ -136,6 +136,7 @@ TEST_CASE("the gate names every metric that got worse beyond its standard errors
       CHECK(r.old_value == Approx(0.245));
       CHECK(r.new_value == Approx(0.395));
       CHECK(r.allowed == Approx(3 * std::sqrt(2.0) * ref[0].m[col("final_mean")].se));
+      CHECK(describe(r).rfind("field-1 | dqn | smoother | final_mean: 0.245 -> 0.395, allowed change ", 0) == 0);
     }
   // A tighter tolerance catches the small shift too.
   opt.tolerance = 1;
@@ -179,13 +180,16 @@ TEST_CASE("rows missing from either side are reported, not skipped", "[episode]"
   const auto regs = gate(ref, only_dqn, all);
   REQUIRE(regs.size() == 1);
   CHECK(regs[0].key == "field-1 | random | smoother");
-  CHECK(regs[0].why == "missing from this run");
+  CHECK(regs[0].kind == Regression::Kind::missing_row);
+  CHECK(describe(regs[0]) == "field-1 | random | smoother: missing from this run");
   // A run row the reference does not know is an input error: the reference must be updated on purpose.
   CHECK_THROWS_AS(gate(only_dqn, ref, {}), InputError);
   // Another number of episodes is not the same experiment.
   std::vector<ComparisonRow> fewer{ref[0]};
   fewer[0].n = 29;
-  CHECK(gate(only_dqn, fewer, {}).size() == 1);
+  const auto n_regs = gate(only_dqn, fewer, {});
+  REQUIRE(n_regs.size() == 1);
+  CHECK(describe(n_regs[0]) == "field-1 | dqn | smoother: 29 episodes, the reference has 30");
 }
 
 TEST_CASE("the comparison table round-trips through CSV and HDF5", "[episode]") {

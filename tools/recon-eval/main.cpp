@@ -50,16 +50,7 @@ int compare(const CompareOptions& c, const std::vector<EpisodeSummary>& eps, con
   if (!c.csv.empty()) write_comparison_csv(c.csv, rows);
   if (!c.h5.empty()) write_comparison_h5(c.h5, rows, scores.options);
   if (c.baseline.empty()) return 0;
-  for (const auto& r : regs) {
-    if (r.why == "worse")
-      spdlog::error("regression: {} | {}: {:.4g} -> {:.4g}, allowed change {:.3g}", r.key, r.metric, r.old_value,
-                    r.new_value, r.allowed);
-    else if (r.metric == "row")
-      spdlog::error("regression: {}: {}", r.key, r.why);
-    else
-      spdlog::error("regression: {} | {}: {} (reference {:.4g}, now {:.4g})", r.key, r.metric, r.why, r.old_value,
-                    r.new_value);
-  }
+  for (const auto& r : regs) spdlog::error("regression: {}", describe(r));
   std::fprintf(stderr, "recon-eval: gate against %s: %zu rows, %zu metrics regressed (tolerance %g standard errors)\n",
                c.baseline.c_str(), rows.size(), regs.size(), c.tolerance);
   return regs.empty() ? 0 : static_cast<int>(ExitCode::regression);
