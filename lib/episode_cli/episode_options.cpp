@@ -16,8 +16,10 @@
 namespace adfield {
 
 void add_episode_options(CLI::App& app, EpisodeOptions& o) {
-    app.add_option("--planner", o.planner, "lawnmower | gradient | random | dqn-only")->capture_default_str();
-  app.add_option("--weights", o.weights_path, "weights file (dqn-train output) for --planner dqn-only");
+  app.add_option("--planner", o.planner,
+                 "dqn (the full algorithm: DQN, stationary-state detector, identification, destinations, transit) | "
+                 "dqn-only | lawnmower | gradient | random (default: dqn with --weights, else lawnmower)");
+  app.add_option("--weights", o.weights_path, "weights file (dqn-train output) for --planner dqn and dqn-only");
   app.add_flag("--dqn-unmasked", o.unmasked,
                "dqn-only may pick a move that takes a robot off the grid (ending the episode with -R_max), as the "
                "network alone would; by default it is greedy over the moves that stay inside, like the baselines");
