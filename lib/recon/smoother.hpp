@@ -16,38 +16,25 @@
 //
 // Measurements are added step by step; the factor grows by rows (exact, no refactorisation)
 // until theta, v or the prior change, which rebuilds it from all measurements.
+//
+// This class is the posterior (the factor and its growth, the mean, the lattice variance); the
+// rest lives in one file per concern and works on the fit subset (subset.hpp):
+//   kernel.hpp            the prior's kernel and Gram products
+//   factor_vectors.hpp    (A^k)^T e by binary powers
+//   prior_fit.hpp         l, a, tau by the marginal likelihood (pattern search)
+//   marginal.hpp          theta, v by the marginal likelihood (Nelder-Mead)
+//   param_uncertainty.hpp their Laplace covariance and its share of the map (delta method)
 #include <cmath>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "field/types.hpp"
+#include "recon/marginal.hpp"
+#include "recon/smoother_params.hpp"
+#include "recon/subset.hpp"
 
 namespace adfield {
-
-struct SmootherParams {
-  double length = 14.0;           ///< prior correlation length l, cells (start of the search when fitting)
-  double amplitude = 10.0;        ///< prior standard deviation a, field units (likewise)
-  bool fit = true;                ///< choose l and a by the marginal likelihood
-  int fit_max_measurements = 300;  ///< the fit uses every q-th step so that at most this many enter
-  double fit_tolerance = 0.05;    ///< a fitted prior within this fraction of the current one is not applied
-  double length_min = 2.0, length_max = 60.0;        ///< search bounds, cells
-  double amplitude_min = 1e-3, amplitude_max = 1e4;  ///< search bounds
-  int variance_stride = 0;        ///< variance exact every s-th interior cell, bilinear between; 0: max(1, round(l / 4))
-  double model_sd = 0.0;          ///< tau: model error added to the noise, sigma^2 + tau^2 (start of the fit)
-  bool fit_model_error = true;    ///< fit tau with l and a (captures the error of theta_hat, v_hat and the prior)
-  double model_sd_min = 1e-3, model_sd_max = 1e3;  ///< search bounds of tau
-  double nugget = 1e-6;           ///< added to sigma^2 as a fraction of a^2 (keeps S positive definite at sigma = 0)
-
-  void validate(const char* where) const;
-};
-
-/// The prior's hyperparameters.
-struct SmootherPrior {
-  double length = 14.0;
-  double amplitude = 10.0;
-  double model_sd = 0.0;  ///< tau, added to the sensor noise
-};
 
 class Smoother {
  public:
@@ -75,12 +62,7 @@ class Smoother {
   /// The marginal likelihood as an estimator of theta and v: maximises log p(y | theta, v, l, a)
   /// over (log theta, v) by Nelder-Mead from start, with the current prior, on the fit subset
   /// (every q-th step). Leaves the smoother's own theta, v unchanged.
-  struct ParamFit {
-    FieldParams params;
-    double lml_start = NAN, lml = NAN;  ///< per measurement of the subset, at start and at the optimum
-    int evaluations = 0, measurements = 0;
-    bool converged = false;             ///< the simplex shrank below the tolerance (not the evaluation cap)
-  };
+  using ParamFit = adfield::ParamFit;
   /// The first simplex spans 0.3 in log theta and 0.15 in v, times simplex_scale.
   ParamFit fit_field_params(const FieldParams& start, double theta_max, double v_max, int max_evaluations = 120,
                             double simplex_scale = 1.0);
@@ -112,14 +94,8 @@ class Smoother {
   double seconds_factor = 0, seconds_mean = 0, seconds_variance = 0, seconds_fit = 0, seconds_marginal = 0;
 
  private:
-  struct Measurement {
-    int k, rf, cf;  // step, row factor, column factor
-    double y;
-  };
-  struct Factor {
-    int k;
-    double pos;
-  };
+  using Measurement = SmootherMeasurement;
+  using Factor = FactorKey;
   // A matrix with spare capacity that keeps its contents when it grows.
   struct Grow {
     Mat buf;
@@ -137,14 +113,8 @@ class Smoother {
   double noise_var() const;
   double cov(int j, int l) const;
   void lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var);
-  struct Subset {
-    std::vector<int> subset, rf, cf;  // measurements; their row and column factors (sorted, unique)
-    std::vector<int> lr, lc;          // each measurement's index into rf, cf
-  };
-  Subset fit_subset() const;
-  double subset_likelihood(const Subset& s, const Mat& Pr, const Mat& Pc, double a2, double nv, Mat* alpha) const;
-  double subset_lml(const Subset& s, double length, double amplitude, double model_sd, Mat* cache_r, Mat* cache_c);
-  double subset_eval(const FieldParams& fp, const Subset& s, int k, Frame* mean) const;
+  FitSubset fit_subset() const;
+  SubsetProblem subset_problem(const FitSubset& s) const;
 
   Grid grid_;
   double ts_, sigma_;

@@ -1,0 +1,49 @@
+#include "recon/factor_vectors.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "recon/dense.hpp"
+
+namespace adfield {
+
+void fill_factors(std::vector<Eigen::MatrixXd>& bins, const Eigen::MatrixXd& step, const std::vector<FactorKey>& keys,
+                  int n, Eigen::Ref<Eigen::MatrixXd> out) {
+  const int f = static_cast<int>(keys.size());
+  int kmax = 0;
+  for (int i = 0; i < f; ++i) {
+    const FactorKey& q = keys[static_cast<size_t>(i)];
+    auto col = out.col(i);
+    col.setZero();
+    const int i0 = static_cast<int>(std::floor(q.pos));
+    const double w = q.pos - i0;
+    for (int t = 0; t < 2; ++t) {
+      const int cell = i0 + t;
+      const double wt = t == 0 ? 1.0 - w : w;
+      if (wt != 0.0 && cell >= 1 && cell <= n) col(cell - 1) += wt;
+    }
+    kmax = std::max(kmax, q.k);
+  }
+  if (bins.empty()) bins.push_back(step);
+  std::vector<int> idx;
+  Eigen::MatrixXd in, res;
+  for (int j = 0; (kmax >> j) > 0; ++j) {
+    while (static_cast<int>(bins.size()) <= j) {
+      Eigen::MatrixXd sq(n, n);
+      dense::gemm(false, false, 1.0, bins.back(), bins.back(), 0.0, sq);
+      bins.push_back(std::move(sq));
+    }
+    idx.clear();
+    for (int i = 0; i < f; ++i)
+      if ((keys[static_cast<size_t>(i)].k >> j) & 1) idx.push_back(i);
+    if (idx.empty()) continue;
+    const int c = static_cast<int>(idx.size());
+    in.resize(n, c);
+    res.resize(n, c);
+    for (int t = 0; t < c; ++t) in.col(t) = out.col(idx[static_cast<size_t>(t)]);
+    dense::gemm(true, false, 1.0, bins[static_cast<size_t>(j)], in, 0.0, res);
+    for (int t = 0; t < c; ++t) out.col(idx[static_cast<size_t>(t)]) = res.col(t);
+  }
+}
+
+}  // namespace adfield

@@ -1,0 +1,23 @@
+#pragma once
+// Factor vectors of measurements (smoother.hpp): for a measurement at step k and position pos
+// along one axis, u = (A^k)^T e, e the unit vector of the cell (or its two bilinear weights;
+// cells on the boundary ring contribute nothing), A the axis's one-step propagator.
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace adfield {
+
+struct FactorKey {
+  int k;       ///< step
+  double pos;  ///< position along the axis, cells (0 and n + 1 are the boundary ring)
+};
+
+/// Writes the factor vectors of keys into columns [0, keys.size()) of out (n rows), as products
+/// of the binary powers A^(2^j) over the bits of k. bins holds those powers (bins[0] = step) and
+/// is filled as far as the largest k needs; pass the same vector again to reuse them. Batched:
+/// for each bit, one matrix product over every factor whose step has that bit set.
+void fill_factors(std::vector<Eigen::MatrixXd>& bins, const Eigen::MatrixXd& step, const std::vector<FactorKey>& keys,
+                  int n, Eigen::Ref<Eigen::MatrixXd> out);
+
+}  // namespace adfield

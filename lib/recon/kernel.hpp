@@ -1,0 +1,13 @@
+#pragma once
+// The smoother's prior kernel (smoother.hpp): the squared-exponential correlation of one axis
+// and the Gram products a block of factor vectors needs under it.
+#include <Eigen/Core>
+
+namespace adfield {
+
+/// K[i, j] = exp(-(i - j)^2 / (2 l^2)), n x n, l in cells.
+Eigen::MatrixXd se_kernel(int n, double length);
+/// KV = K V and P = V^T K V: a factor block's kernel products and Gram matrix.
+void gram(const Eigen::MatrixXd& K, const Eigen::MatrixXd& V, Eigen::MatrixXd& KV, Eigen::MatrixXd& P);
+
+}  // namespace adfield

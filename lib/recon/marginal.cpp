@@ -1,0 +1,73 @@
+#include "recon/marginal.hpp"
+
+#include <algorithm>
+#include <array>
+#include <limits>
+
+#include <Eigen/Core>
+
+namespace adfield {
+
+ParamFit fit_field_params(const LogLikelihood& loglik, int measurements, const FieldParams& start, double theta_max,
+                          double v_max, int max_evaluations, double simplex_scale) {
+  ParamFit out;
+  out.params = start;
+  out.measurements = measurements;
+  auto eval = [&](const Eigen::Vector3d& x) {
+    const FieldParams fp{std::exp(x(0)), Vec2(x(1), x(2))};
+    if (!(fp.theta <= theta_max) || fp.v.norm() > v_max) return -std::numeric_limits<double>::infinity();
+    ++out.evaluations;
+    return loglik(fp);
+  };
+  const double th0 = std::max(start.theta, 1e-3);
+  std::array<Eigen::Vector3d, 4> x;
+  x[0] = Eigen::Vector3d(std::log(th0), start.v.x(), start.v.y());
+  for (int i = 1; i < 4; ++i) {
+    x[static_cast<size_t>(i)] = x[0];
+    x[static_cast<size_t>(i)](i - 1) += simplex_scale * (i == 1 ? 0.3 : 0.15);
+  }
+  std::array<double, 4> f;
+  for (size_t i = 0; i < 4; ++i) f[i] = eval(x[i]);
+  out.lml_start = f[0] / out.measurements;
+  while (out.evaluations < max_evaluations) {
+    std::array<size_t, 4> o{0, 1, 2, 3};
+    std::sort(o.begin(), o.end(), [&](size_t a, size_t b) { return f[a] > f[b]; });
+    const size_t best = o[0], worst = o[3], second = o[2];
+    double size = 0;
+    for (size_t i = 1; i < 4; ++i) size = std::max(size, (x[o[i]] - x[best]).cwiseAbs().maxCoeff());
+    if (size < 3e-3 && std::abs(f[best] - f[worst]) < 1e-2) {
+      out.converged = true;
+      break;
+    }
+    const Eigen::Vector3d c = (x[o[0]] + x[o[1]] + x[o[2]]) / 3.0;
+    const Eigen::Vector3d xr = c + (c - x[worst]);
+    const double fr = eval(xr);
+    if (fr > f[best]) {
+      const Eigen::Vector3d xe = c + 2.0 * (c - x[worst]);
+      const double fe = eval(xe);
+      if (fe > fr) x[worst] = xe, f[worst] = fe;
+      else x[worst] = xr, f[worst] = fr;
+    } else if (fr > f[second]) {
+      x[worst] = xr, f[worst] = fr;
+    } else {
+      const Eigen::Vector3d xc = c + 0.5 * (x[worst] - c);
+      const double fc = eval(xc);
+      if (fc > f[worst]) {
+        x[worst] = xc, f[worst] = fc;
+      } else {
+        for (size_t i = 1; i < 4; ++i) {
+          x[o[i]] = x[best] + 0.5 * (x[o[i]] - x[best]);
+          f[o[i]] = eval(x[o[i]]);
+        }
+      }
+    }
+  }
+  size_t best = 0;
+  for (size_t i = 1; i < 4; ++i)
+    if (f[i] > f[best]) best = i;
+  out.params = FieldParams{std::exp(x[best](0)), Vec2(x[best](1), x[best](2))};
+  out.lml = f[best] / out.measurements;
+  return out;
+}
+
+}  // namespace adfield

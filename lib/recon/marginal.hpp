@@ -1,0 +1,26 @@
+#pragma once
+// The marginal likelihood as an estimator of theta and v (smoother.hpp): Nelder-Mead on
+// (log theta, vx, vy), maximising a log likelihood such as the fit subset's (SubsetProblem).
+#include <cmath>
+#include <functional>
+
+#include "field/types.hpp"
+
+namespace adfield {
+
+struct ParamFit {
+  FieldParams params;
+  double lml_start = NAN, lml = NAN;  ///< per measurement of the subset, at start and at the optimum
+  int evaluations = 0, measurements = 0;
+  bool converged = false;             ///< the simplex shrank below the tolerance (not the evaluation cap)
+};
+
+using LogLikelihood = std::function<double(const FieldParams&)>;
+
+/// Maximises loglik (of `measurements` measurements) from start within theta <= theta_max,
+/// |v| <= v_max (points outside count -inf and are not evaluated). The first simplex spans 0.3 in
+/// log theta and 0.15 in v, times simplex_scale; at most max_evaluations evaluations.
+ParamFit fit_field_params(const LogLikelihood& loglik, int measurements, const FieldParams& start, double theta_max,
+                          double v_max, int max_evaluations = 120, double simplex_scale = 1.0);
+
+}  // namespace adfield

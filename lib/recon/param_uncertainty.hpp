@@ -1,0 +1,24 @@
+#pragma once
+// The uncertainty of theta, v and its share of the map's (smoother.hpp): a Laplace covariance
+// of a log likelihood in (theta, vx, vy), carried to the map by the delta method.
+#include <functional>
+
+#include <Eigen/Core>
+
+#include "field/types.hpp"
+
+namespace adfield {
+
+/// The inverse of minus the Hessian of loglik at p, by finite differences (steps 2 % of theta,
+/// 0.01 in v; 10 evaluations), its eigenvalues floored so that no direction's standard deviation
+/// exceeds max(theta, 1).
+Eigen::Matrix3d laplace_covariance(const std::function<double(const FieldParams&)>& loglik, const FieldParams& p);
+
+/// The map's variance from the parameters' (delta method along cov's principal axes):
+/// sum_i ((mu(p + s_i) - mu(p - s_i)) / 2)^2, s_i = sqrt(lambda_i) q_i. mean(fp, &frame) writes the
+/// mean at the step wanted and returns its log likelihood (a pair with a non-finite one is left
+/// out). rows, cols: the frame's size.
+Frame delta_method_variance(const std::function<double(const FieldParams&, Frame*)>& mean, const FieldParams& p,
+                            const Eigen::Matrix3d& cov, int rows, int cols);
+
+}  // namespace adfield

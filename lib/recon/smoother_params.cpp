@@ -1,0 +1,29 @@
+#include "recon/smoother_params.hpp"
+
+#include <string>
+
+#include "common/errors.hpp"
+
+namespace adfield {
+
+void SmootherParams::validate(const char* where) const {
+  require_finite_positive(where, "smoother length", length);
+  require_finite_positive(where, "smoother amplitude", amplitude);
+  require_finite_positive(where, "smoother length_min", length_min);
+  require_finite_positive(where, "smoother amplitude_min", amplitude_min);
+  require_finite(where, "smoother length_max", length_max);
+  require_finite(where, "smoother amplitude_max", amplitude_max);
+  if (length_max < length_min || amplitude_max < amplitude_min)
+    throw ParameterError(std::string(where) + ": smoother bounds need min <= max");
+  if (fit_max_measurements < 8)
+    throw ParameterError(std::string(where) + ": smoother fit_max_measurements must be >= 8");
+  if (variance_stride < 0) throw ParameterError(std::string(where) + ": smoother variance_stride must be >= 0");
+  require_finite_nonnegative(where, "smoother nugget", nugget);
+  require_finite_nonnegative(where, "smoother fit_tolerance", fit_tolerance);
+  require_finite_nonnegative(where, "smoother model_sd", model_sd);
+  require_finite_positive(where, "smoother model_sd_min", model_sd_min);
+  require_finite(where, "smoother model_sd_max", model_sd_max);
+  if (model_sd_max < model_sd_min) throw ParameterError(std::string(where) + ": smoother bounds need min <= max");
+}
+
+}  // namespace adfield

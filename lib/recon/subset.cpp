@@ -1,0 +1,104 @@
+#include "recon/subset.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "recon/dense.hpp"
+#include "recon/kernel.hpp"
+#include "recon/propagator.hpp"
+
+namespace adfield {
+
+namespace {
+constexpr double kLog2Pi = 1.8378770664093453;
+}
+
+FitSubset make_fit_subset(const std::vector<SmootherMeasurement>& meas, const std::vector<FactorKey>& row_keys,
+                          const std::vector<FactorKey>& col_keys, int max_measurements) {
+  const int m = static_cast<int>(meas.size());
+  std::vector<int> steps;
+  for (const SmootherMeasurement& q : meas)
+    if (steps.empty() || steps.back() != q.k) steps.push_back(q.k);
+  const int q = std::max(1, (m + max_measurements - 1) / max_measurements);
+  FitSubset s;
+  size_t si = 0;
+  for (int j = 0; j < m; ++j) {
+    const SmootherMeasurement& x = meas[static_cast<size_t>(j)];
+    while (steps[si] != x.k) ++si;
+    if (si % static_cast<size_t>(q) != 0) continue;
+    s.subset.push_back(j);
+    s.rf.push_back(x.rf);
+    s.cf.push_back(x.cf);
+    s.y.push_back(x.y);
+  }
+  std::sort(s.rf.begin(), s.rf.end());
+  s.rf.erase(std::unique(s.rf.begin(), s.rf.end()), s.rf.end());
+  std::sort(s.cf.begin(), s.cf.end());
+  s.cf.erase(std::unique(s.cf.begin(), s.cf.end()), s.cf.end());
+  for (int j : s.subset) {
+    const SmootherMeasurement& x = meas[static_cast<size_t>(j)];
+    s.lr.push_back(static_cast<int>(std::lower_bound(s.rf.begin(), s.rf.end(), x.rf) - s.rf.begin()));
+    s.lc.push_back(static_cast<int>(std::lower_bound(s.cf.begin(), s.cf.end(), x.cf) - s.cf.begin()));
+  }
+  for (int f : s.rf) s.rkeys.push_back(row_keys[static_cast<size_t>(f)]);
+  for (int f : s.cf) s.ckeys.push_back(col_keys[static_cast<size_t>(f)]);
+  return s;
+}
+
+double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Eigen::MatrixXd& Pc, double a2,
+                         double nv, Eigen::MatrixXd* alpha) {
+  const int m = s.size();
+  Eigen::MatrixXd S(m, m);
+  for (int l = 0; l < m; ++l)
+    for (int j = l; j < m; ++j)
+      S(j, l) = a2 * Pr(s.lr[static_cast<size_t>(j)], s.lr[static_cast<size_t>(l)]) *
+                    Pc(s.lc[static_cast<size_t>(j)], s.lc[static_cast<size_t>(l)]) +
+                (j == l ? nv : 0.0);
+  if (!dense::potrf_lower(S)) return -std::numeric_limits<double>::infinity();
+  Eigen::MatrixXd b(m, 1);
+  for (int j = 0; j < m; ++j) b(j, 0) = s.y[static_cast<size_t>(j)];
+  dense::trsm_left_lower(S, b, false);
+  double logdet = 0;
+  for (int j = 0; j < m; ++j) logdet += 2.0 * std::log(S(j, j));
+  if (alpha) {
+    *alpha = b;
+    dense::trsm_left_lower(S, *alpha, true);
+  }
+  return -0.5 * b.squaredNorm() - 0.5 * logdet - 0.5 * m * kLog2Pi;
+}
+
+SubsetProblem::SubsetProblem(const Grid& grid, double ts, const FitSubset& s, const Eigen::MatrixXd& kr,
+                             const Eigen::MatrixXd& kc, double a2, double noise_var)
+    : grid_(grid), ts_(ts), s_(s), kr_(kr), kc_(kc), a2_(a2), nv_(noise_var) {}
+
+double SubsetProblem::eval(const FieldParams& fp, int k, Frame* mean) const {
+  using Mat = Eigen::MatrixXd;
+  const Propagator prop(grid_, fp, ts_);
+  const int nr = grid_.rows - 2, nc = grid_.cols - 2;
+  const int nf_r = static_cast<int>(s_.rf.size()), nf_c = static_cast<int>(s_.cf.size());
+  const int m = s_.size();
+  Mat Us(nr, nf_r), Ws(nc, nf_c);
+  std::vector<Mat> br, bc;
+  fill_factors(br, prop.row_step(), s_.rkeys, nr, Us);
+  fill_factors(bc, prop.col_step(), s_.ckeys, nc, Ws);
+  Mat KU, KW, Pr, Pc, alpha;
+  gram(kr_, Us, KU, Pr);
+  gram(kc_, Ws, KW, Pc);
+  const double lml = subset_likelihood(s_, Pr, Pc, a2_, nv_, mean ? &alpha : nullptr);
+  if (!std::isfinite(lml)) return lml;
+  if (mean) {
+    Mat Y = Mat::Zero(nf_r, nc);
+    for (int j = 0; j < m; ++j)
+      Y.row(s_.lr[static_cast<size_t>(j)]) += alpha(j, 0) * KW.col(s_.lc[static_cast<size_t>(j)]).transpose();
+    Mat z0(nr, nc), tmp(nr, nc), zk(nr, nc);
+    dense::gemm(false, false, a2_, KU, Y, 0.0, z0);
+    dense::gemm(false, false, 1.0, prop.row_power(k), z0, 0.0, tmp);
+    dense::gemm(false, true, 1.0, tmp, prop.col_power(k), 0.0, zk);
+    *mean = Frame::Zero(grid_.rows, grid_.cols);
+    mean->block(1, 1, nr, nc) = zk.array();
+  }
+  return lml;
+}
+
+}  // namespace adfield

@@ -1,0 +1,61 @@
+#pragma once
+// The fit subset (smoother.hpp): every q-th step's measurements, q the smallest that keeps at
+// most a given number, and the log marginal likelihood of that subset. The prior fit, the
+// marginal estimator and the parameter uncertainty all work on it, so their cost does not grow
+// with the episode.
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "field/types.hpp"
+#include "recon/factor_vectors.hpp"
+
+namespace adfield {
+
+/// One measurement as the smoother holds it.
+struct SmootherMeasurement {
+  int k, rf, cf;  ///< step, row factor, column factor (indices into the factor tables)
+  double y;
+};
+
+struct FitSubset {
+  std::vector<int> subset;              ///< the measurements (indices)
+  std::vector<int> rf, cf;              ///< their row and column factors, sorted and unique
+  std::vector<int> lr, lc;              ///< each measurement's index into rf, cf
+  std::vector<double> y;                ///< the measurements' values
+  std::vector<FactorKey> rkeys, ckeys;  ///< the (step, position) of rf's and cf's factors
+  int size() const { return static_cast<int>(subset.size()); }
+};
+
+/// Every q-th step's measurements, q = max(1, ceil(m / max_measurements)); row_keys, col_keys:
+/// the factor tables the measurements index.
+FitSubset make_fit_subset(const std::vector<SmootherMeasurement>& meas, const std::vector<FactorKey>& row_keys,
+                          const std::vector<FactorKey>& col_keys, int max_measurements);
+
+/// log p(y_s) with S = a2 Pr[lr, lr] .* Pc[lc, lc] + nv I over the subset (Pr, Pc: the Gram
+/// matrices of rf's and cf's factor vectors); with alpha, also S^{-1} y_s. -inf when S is not
+/// positive definite.
+double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Eigen::MatrixXd& Pc, double a2,
+                         double nv, Eigen::MatrixXd* alpha);
+
+/// The subset's problem under a fixed prior, for any theta and v.
+class SubsetProblem {
+ public:
+  /// kr, kc: the prior's kernels (interior rows, columns); a2 its variance; noise_var the
+  /// measurement variance. Holds references: the subset and kernels must outlive it.
+  SubsetProblem(const Grid& grid, double ts, const FitSubset& s, const Eigen::MatrixXd& kr, const Eigen::MatrixXd& kc,
+                double a2, double noise_var);
+  /// log p(y_s | theta, v = fp): factor vectors from fp's propagator, S and its Cholesky factor;
+  /// with mean, also the posterior mean at step k from the subset.
+  double eval(const FieldParams& fp, int k = -1, Frame* mean = nullptr) const;
+  int measurements() const { return s_.size(); }
+
+ private:
+  const Grid& grid_;
+  double ts_;
+  const FitSubset& s_;
+  const Eigen::MatrixXd &kr_, &kc_;
+  double a2_, nv_;
+};
+
+}  // namespace adfield

@@ -1,0 +1,217 @@
+// The smoother's parts on their own (lib/recon: kernel, factor_vectors, subset, prior_fit,
+// marginal, param_uncertainty), each against a second method: a direct product, a dense Gaussian
+// density, a closed-form optimum or covariance.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+
+#include <Eigen/Dense>
+
+#include "recon/factor_vectors.hpp"
+#include "recon/kernel.hpp"
+#include "recon/marginal.hpp"
+#include "recon/param_uncertainty.hpp"
+#include "recon/prior_fit.hpp"
+#include "recon/propagator.hpp"
+#include "recon/subset.hpp"
+
+using namespace adfield;
+using Mat = Eigen::MatrixXd;
+
+namespace {
+// A random measurement set: `steps` steps of `per` measurements on an n x n interior.
+struct Problem {
+  std::vector<SmootherMeasurement> meas;
+  std::vector<FactorKey> rows, cols;
+};
+Problem random_problem(int steps, int per, int n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> pos(0.0, n + 1.0), val(-1.0, 3.0);
+  Problem p;
+  for (int k = 0; k < steps; ++k)
+    for (int i = 0; i < per; ++i) {
+      p.rows.push_back(FactorKey{k, pos(rng)});
+      p.cols.push_back(FactorKey{k, pos(rng)});
+      p.meas.push_back(SmootherMeasurement{k, static_cast<int>(p.rows.size()) - 1, static_cast<int>(p.cols.size()) - 1,
+                                           val(rng)});
+    }
+  return p;
+}
+}  // namespace
+
+TEST_CASE("the SE kernel and its Gram products match their definitions", "[recon][smoother]") {
+  const Mat K = se_kernel(7, 2.5);
+  CHECK(K(0, 0) == 1.0);
+  CHECK(K(2, 5) == Approx(std::exp(-9.0 / (2 * 2.5 * 2.5))).epsilon(1e-15));
+  CHECK((K - K.transpose()).norm() == 0.0);
+  const Mat V = Mat::Random(7, 4);
+  Mat KV, P;
+  gram(K, V, KV, P);
+  CHECK((KV - K * V).norm() < 1e-13);
+  CHECK((P - V.transpose() * K * V).norm() < 1e-12);
+}
+
+TEST_CASE("factor vectors by binary powers equal (A^k)^T e by repeated products", "[recon][smoother]") {
+  const Grid g{14, 14, 1.0};
+  const Propagator prop(g, FieldParams{0.8, Vec2(0.5, -0.3)}, 0.1);
+  const int n = g.rows - 2;
+  // Integer, fractional and boundary-ring positions; steps with many bits set and k = 0.
+  const std::vector<FactorKey> keys{{0, 3.0}, {1, 4.25}, {7, 1.0}, {13, 12.5}, {21, 0.0}, {21, 13.0}, {31, 6.5}};
+  std::vector<Mat> bins;
+  Mat U(n, static_cast<Eigen::Index>(keys.size()));
+  fill_factors(bins, prop.row_step(), keys, n, U);
+  for (size_t i = 0; i < keys.size(); ++i) {
+    Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
+    const int i0 = static_cast<int>(std::floor(keys[i].pos));
+    const double w = keys[i].pos - i0;
+    if (i0 >= 1 && i0 <= n) e(i0 - 1) += 1 - w;
+    if (w > 0 && i0 + 1 >= 1 && i0 + 1 <= n) e(i0) += w;
+    for (int s = 0; s < keys[i].k; ++s) e = prop.row_step().transpose() * e;
+    CHECK((U.col(static_cast<Eigen::Index>(i)) - e).norm() <= 1e-12 * std::max(1.0, e.norm()));
+  }
+  CHECK(U.col(4).norm() == 0.0);  // the ring reads 0
+  CHECK(bins.size() == 5);        // powers up to 2^4 for k = 31
+}
+
+TEST_CASE("the fit subset takes every q-th step and indexes its factors", "[recon][smoother]") {
+  const Problem p = random_problem(40, 4, 10, 3);  // m = 160
+  const FitSubset s = make_fit_subset(p.meas, p.rows, p.cols, 50);  // q = 4: steps 0, 4, ..., 36
+  REQUIRE(s.size() == 40);
+  for (int j = 0; j < s.size(); ++j) {
+    const SmootherMeasurement& m = p.meas[static_cast<size_t>(s.subset[static_cast<size_t>(j)])];
+    CHECK(m.k % 4 == 0);
+    CHECK(s.rf[static_cast<size_t>(s.lr[static_cast<size_t>(j)])] == m.rf);
+    CHECK(s.cf[static_cast<size_t>(s.lc[static_cast<size_t>(j)])] == m.cf);
+    CHECK(s.y[static_cast<size_t>(j)] == m.y);
+  }
+  CHECK(make_fit_subset(p.meas, p.rows, p.cols, 500).size() == 160);  // q = 1: all
+}
+
+TEST_CASE("the subset likelihood equals a dense Gaussian log density", "[recon][smoother]") {
+  const int n = 10;
+  const Problem p = random_problem(6, 3, n, 5);
+  const FitSubset s = make_fit_subset(p.meas, p.rows, p.cols, 100);
+  const int nr = static_cast<int>(s.rf.size()), nc = static_cast<int>(s.cf.size());
+  const Mat Vr = Mat::Random(n, nr), Vc = Mat::Random(n, nc);
+  Mat KV, Pr, Pc;
+  gram(se_kernel(n, 3.0), Vr, KV, Pr);
+  gram(se_kernel(n, 3.0), Vc, KV, Pc);
+  const double a2 = 2.5, nv = 0.3;
+  Mat alpha;
+  const double lml = subset_likelihood(s, Pr, Pc, a2, nv, &alpha);
+  // Second method: the full covariance, Eigen's LLT, the density written out.
+  const int m = s.size();
+  Mat S(m, m);
+  Eigen::VectorXd y(m);
+  for (int j = 0; j < m; ++j) {
+    y(j) = s.y[static_cast<size_t>(j)];
+    for (int l = 0; l < m; ++l)
+      S(j, l) = a2 * Pr(s.lr[static_cast<size_t>(j)], s.lr[static_cast<size_t>(l)]) *
+                    Pc(s.lc[static_cast<size_t>(j)], s.lc[static_cast<size_t>(l)]) + (j == l ? nv : 0.0);
+  }
+  const Eigen::LLT<Mat> llt(S);
+  const Eigen::VectorXd a = llt.solve(y);
+  const double logdet = 2.0 * llt.matrixL().toDenseMatrix().diagonal().array().log().sum();
+  CHECK(lml == Approx(-0.5 * y.dot(a) - 0.5 * logdet - 0.5 * m * std::log(2 * M_PI)).epsilon(1e-10));
+  CHECK((alpha.col(0) - a).norm() < 1e-9 * a.norm());
+  // Not positive definite: -inf, not a crash.
+  CHECK(subset_likelihood(s, Pr, Pc, -a2, 0.0, nullptr) == -std::numeric_limits<double>::infinity());
+}
+
+TEST_CASE("the prior fit climbs the likelihood and keeps to its bounds", "[recon][smoother]") {
+  // Measurements of a smooth field (length ~4 cells, amplitude ~2) at one step: the fit must end
+  // above where it started and inside the bounds, also when a bound pins it.
+  const int n = 20;
+  std::vector<SmootherMeasurement> meas;
+  std::vector<FactorKey> rows, cols;
+  for (int i = 1; i <= n; i += 2)
+    for (int c = 1; c <= n; c += 3) {
+      rows.push_back({0, double(i)});
+      cols.push_back({0, double(c)});
+      meas.push_back({0, int(rows.size()) - 1, int(cols.size()) - 1, 2.0 * std::sin(i / 4.0) * std::cos(c / 4.0)});
+    }
+  const FitSubset s = make_fit_subset(meas, rows, cols, 300);
+  const Mat U = Mat::Identity(n, n);  // k = 0: the factor vectors are unit vectors
+  Mat Ur(n, static_cast<Eigen::Index>(rows.size())), Wc(n, static_cast<Eigen::Index>(cols.size()));
+  for (size_t f = 0; f < rows.size(); ++f) Ur.col(long(f)) = U.col(long(rows[f].pos) - 1);
+  for (size_t f = 0; f < cols.size(); ++f) Wc.col(long(f)) = U.col(long(cols[f].pos) - 1);
+  SmootherParams sp;
+  const SmootherPrior start{30.0, 50.0, 0.5};
+  auto lml_at = [&](const SmootherPrior& pr) {
+    Mat KV, Pr, Pc, sr(n, long(s.rf.size())), sc(n, long(s.cf.size()));
+    for (size_t i = 0; i < s.rf.size(); ++i) sr.col(long(i)) = Ur.col(s.rf[i]);
+    for (size_t i = 0; i < s.cf.size(); ++i) sc.col(long(i)) = Wc.col(s.cf[i]);
+    gram(se_kernel(n, pr.length), sr, KV, Pr);
+    gram(se_kernel(n, pr.length), sc, KV, Pc);
+    const double a2 = pr.amplitude * pr.amplitude;
+    return subset_likelihood(s, Pr, Pc, a2, 0.01 + pr.model_sd * pr.model_sd + sp.nugget * a2, nullptr) / s.size();
+  };
+  const PriorFit fit = fit_prior(s, Ur, Wc, 0.1, sp, start, true);
+  CHECK(fit.evaluations > 5);
+  CHECK(fit.lml > lml_at(start) + 0.1);
+  CHECK(fit.lml == Approx(lml_at(fit.prior)).epsilon(1e-12));
+  CHECK(fit.prior.length < 15.0);
+  sp.length_max = 25.0;
+  sp.length_min = 20.0;
+  const PriorFit pinned = fit_prior(s, Ur, Wc, 0.1, sp, start, true);
+  CHECK(pinned.prior.length >= 20.0 - 1e-9);
+  CHECK(pinned.prior.length <= 25.0 + 1e-9);
+}
+
+TEST_CASE("Nelder-Mead finds a known optimum, respects the bounds and reports the cap", "[recon][smoother]") {
+  // A concave quadratic in (log theta, vx, vy) with its maximum at theta = 0.7, v = (0.4, -0.2).
+  const Eigen::Vector3d opt(std::log(0.7), 0.4, -0.2);
+  auto f = [&](const FieldParams& p) {
+    const Eigen::Vector3d d = Eigen::Vector3d(std::log(p.theta), p.v.x(), p.v.y()) - opt;
+    return -100.0 * (d(0) * d(0) + 2 * d(1) * d(1) + 3 * d(2) * d(2) + d(0) * d(1));
+  };
+  const ParamFit fit = fit_field_params(f, 100, FieldParams{1.2, Vec2(0, 0)}, 5.0, 2.0);
+  CHECK(fit.converged);
+  CHECK(fit.params.theta == Approx(0.7).epsilon(0.01));
+  CHECK(fit.params.v.x() == Approx(0.4).margin(0.01));
+  CHECK(fit.params.v.y() == Approx(-0.2).margin(0.01));
+  CHECK(fit.lml > fit.lml_start);
+  CHECK(fit.evaluations <= 120);
+  // The optimum outside |v| <= 0.3: the answer stays inside.
+  const ParamFit bounded = fit_field_params(f, 100, FieldParams{1.2, Vec2(0, 0)}, 5.0, 0.3);
+  CHECK(bounded.params.v.norm() <= 0.3 + 1e-12);
+  // A cap of 8 evaluations: not converged, and no more evaluations than allowed (+ a shrink).
+  const ParamFit capped = fit_field_params(f, 100, FieldParams{1.2, Vec2(0, 0)}, 5.0, 2.0, 8);
+  CHECK_FALSE(capped.converged);
+  CHECK(capped.evaluations <= 8 + 3);
+}
+
+TEST_CASE("the Laplace covariance of a Gaussian log likelihood is its covariance", "[recon][smoother]") {
+  Eigen::Matrix3d C;
+  C << 0.04, 0.01, 0.0, 0.01, 0.09, -0.02, 0.0, -0.02, 0.05;
+  const Eigen::Matrix3d P = C.inverse();
+  const Eigen::Vector3d mu(1.3, 0.5, -0.4);
+  auto f = [&](const FieldParams& p) {
+    const Eigen::Vector3d d = Eigen::Vector3d(p.theta, p.v.x(), p.v.y()) - mu;
+    return -0.5 * d.dot(P * d);
+  };
+  const Eigen::Matrix3d cov = laplace_covariance(f, FieldParams{1.3, Vec2(0.5, -0.4)});
+  CHECK((cov - C).norm() < 1e-6);
+  // A flat likelihood: the floor, sd = max(theta, 1) along every direction.
+  const Eigen::Matrix3d flat = laplace_covariance([](const FieldParams&) { return 0.0; }, FieldParams{2.0, Vec2(0, 0)});
+  CHECK((flat - 4.0 * Eigen::Matrix3d::Identity()).norm() < 1e-12);
+}
+
+TEST_CASE("the delta method carries a parameter covariance through a linear map exactly", "[recon][smoother]") {
+  // mu(p) = F0 + theta F1 + vx F2 + vy F3: the variance is sum_ij J_i C_ij J_j per cell.
+  const int R = 4, Cc = 5;
+  const Frame F1 = Frame::Random(R, Cc), F2 = Frame::Random(R, Cc), F3 = Frame::Random(R, Cc);
+  Eigen::Matrix3d C;
+  C << 0.02, 0.005, 0.0, 0.005, 0.03, 0.01, 0.0, 0.01, 0.04;
+  auto mean = [&](const FieldParams& p, Frame* out) {
+    *out = 1.0 + p.theta * F1 + p.v.x() * F2 + p.v.y() * F3;
+    return -1.0;
+  };
+  const Frame var = delta_method_variance(mean, FieldParams{1.0, Vec2(0.2, 0.1)}, C, R, Cc);
+  for (int r = 0; r < R; ++r)
+    for (int c = 0; c < Cc; ++c) {
+      const Eigen::Vector3d J(F1(r, c), F2(r, c), F3(r, c));
+      CHECK(var(r, c) == Approx(J.dot(C * J)).epsilon(1e-10));
+    }
+}
