@@ -113,6 +113,45 @@ SolveTimes time_solve(const Grid& g, int steps, bool with_eigen) {
   return out;
 }
 
+// The units the marginal estimator and the parameter uncertainty repeat: one propagator for a new
+// theta, v (the two 1-D exponentials: the dense Pade-13 expm, the baseline, beside the tridiagonal
+// Taylor one the propagator uses), and one log likelihood of the fit subset (300 measurements of a
+// 300-step sweep on 100 x 100).
+void time_units() {
+  const Grid g{100, 100, 0.8};
+  const double ts = 0.1;
+  std::vector<double> dense_t, tri_t, eval_t;
+  double diff = 0;
+  for (int rep = 0; rep < 21; ++rep) {
+    const FieldParams p{1.0 + 0.01 * rep, Vec2(0.6, -0.8)};
+    auto t0 = Clock::now();
+    const Eigen::MatrixXd ar = expm(ts * Propagator::row_operator(g, p)), ac = expm(ts * Propagator::col_operator(g, p));
+    dense_t.push_back(since(t0));
+    t0 = Clock::now();
+    const Propagator prop(g, p, ts);
+    tri_t.push_back(since(t0));
+    diff = std::max({diff, (ar - prop.row_step()).cwiseAbs().maxCoeff(), (ac - prop.col_step()).cwiseAbs().maxCoeff()});
+  }
+  const FieldParams truth{1.0, Vec2(0.6, -0.8)};
+  const Frame z0 = gaussian_blobs(g, {{17, 41, 20.9, 10, 14}, {72, 69, 20.9, 10, 14}});
+  SmootherParams sp;
+  sp.fit = false;
+  Smoother sm(g, ts, 0.1, sp);
+  sm.set_field_params(truth);
+  feed(sm, g, 300, z0, truth, ts);
+  for (int rep = 0; rep < 7; ++rep) {
+    const auto t0 = Clock::now();
+    // A fit capped at 4 evaluations: the simplex's first points, each one subset likelihood.
+    const Smoother::ParamFit f = sm.fit_field_params(FieldParams{1.0 + 0.01 * rep, truth.v}, 10.0, 10.0, 4);
+    eval_t.push_back(since(t0) / std::max(f.evaluations, 1));
+  }
+  std::printf("0. units (medians)\n");
+  std::printf("  propagator for a new theta, v: dense Pade expm %.2f ms, tridiagonal Taylor %.2f ms (ratio %.1f; "
+              "largest difference %.1e)\n",
+              1e3 * median(dense_t), 1e3 * median(tri_t), median(dense_t) / median(tri_t), diff);
+  std::printf("  one log likelihood of the fit subset (300 measurements): %.2f ms\n", 1e3 * median(eval_t));
+}
+
 void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out) {
   EpisodeParams p;
   p.recon = method;
@@ -169,6 +208,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   const int n = argc > 2 ? std::atoi(argv[2]) : 30;
+  time_units();
   std::printf("1. one solve from scratch, 300 steps on 100 x 100 (median of 7)\n");
   const SolveTimes a = time_solve(Grid{100, 100, 0.8}, 300, true);
   std::printf("  m = %d: solve %.3f s (target <= 0.1 s: %s); the Cholesky alone by Eigen's LLT %.3f s\n", a.m, a.solve,

@@ -22,6 +22,33 @@ Eigen::MatrixXd tridiagonal(int n, double d, double a) {
 }
 }  // namespace
 
+Eigen::MatrixXd expm_tridiagonal(int n, double lower, double diag, double upper) {
+  // exp(T) = exp(T / 2^s)^(2^s) with ||T / 2^s||_1 <= 1, the inner exponential by its Taylor
+  // series to degree 20 (remainder < 1 / 21! ~ 2e-20 relative), in Horner form
+  // E <- I + X E / p, each product X E three shifted rows (3 n^2 flops, not 2 n^3).
+  const double norm1 = std::abs(lower) + std::abs(diag) + std::abs(upper);
+  const int s = norm1 > 1.0 ? static_cast<int>(std::ceil(std::log2(norm1))) : 0;
+  const double scale = std::ldexp(1.0, -s);
+  const double lo = lower * scale, di = diag * scale, up = upper * scale;
+  constexpr int kDegree = 20;
+  Eigen::MatrixXd E = Eigen::MatrixXd::Identity(n, n), XE(n, n);
+  for (int p = kDegree; p >= 1; --p) {
+    const double f = 1.0 / p;
+    XE = (di * f) * E;
+    if (n > 1) {
+      XE.bottomRows(n - 1) += (lo * f) * E.topRows(n - 1);
+      XE.topRows(n - 1) += (up * f) * E.bottomRows(n - 1);
+    }
+    XE.diagonal().array() += 1.0;
+    E.swap(XE);
+  }
+  for (int i = 0; i < s; ++i) {
+    dense::gemm(false, false, 1.0, E, E, 0.0, XE);
+    E.swap(XE);
+  }
+  return E;
+}
+
 Eigen::MatrixXd expm(const Eigen::MatrixXd& a) {
   // Scaling and squaring with the degree-13 Pade approximant (Higham 2005, Alg. 2.3 at its
   // highest degree), products through OpenBLAS.
@@ -68,8 +95,11 @@ Propagator::Propagator(const Grid& grid, const FieldParams& params, double ts)
   grid.validate("Propagator");
   params.validate("Propagator");
   require_finite_positive("Propagator", "ts", ts);
-  ar_ = expm(ts * row_operator(grid, params));
-  ac_ = expm(ts * col_operator(grid, params));
+  // exp(ts L) of the tridiagonal operators (the same matrices tridiagonal() builds).
+  const double d = ts * params.theta / (grid.dx * grid.dx);
+  const double ar = ts * params.v.x() / (2.0 * grid.dx), ac = ts * params.v.y() / (2.0 * grid.dx);
+  ar_ = expm_tridiagonal(grid.rows - 2, d + ar, -2.0 * d, d - ar);
+  ac_ = expm_tridiagonal(grid.cols - 2, d + ac, -2.0 * d, d - ac);
 }
 
 Eigen::MatrixXd matrix_power(const Eigen::MatrixXd& a, int n) {

@@ -44,6 +44,10 @@ class Propagator {
 
 /// exp(a): scaling and squaring with the degree-13 Pade approximant (Higham 2005).
 Eigen::MatrixXd expm(const Eigen::MatrixXd& a);
+/// exp(T) of the n x n tridiagonal Toeplitz T (lower, diag, upper on its three diagonals):
+/// scaling and squaring around a Taylor series whose products use the three diagonals; what
+/// the propagator uses (an order of magnitude fewer flops than expm on the dense matrix).
+Eigen::MatrixXd expm_tridiagonal(int n, double lower, double diag, double upper);
 /// A^n by repeated squaring.
 Eigen::MatrixXd matrix_power(const Eigen::MatrixXd& a, int n);
 

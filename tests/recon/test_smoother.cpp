@@ -86,6 +86,22 @@ TEST_CASE("expm agrees with Eigen's matrix exponential, including with scaling",
   }
 }
 
+TEST_CASE("the tridiagonal expm agrees with Eigen's and the Pade one, at any norm", "[recon][smoother]") {
+  const Grid g{40, 50, 0.8};
+  for (const FieldParams& p : {FieldParams{1.0, Vec2(0.6, -0.8)}, FieldParams{0.05, Vec2(2.5, 0.0)},
+                              FieldParams{3.0, Vec2(-1.0, 0.3)}})
+    for (double ts : {0.01, 0.1, 0.9, 5.0}) {  // norms from below 1 (no squaring) to 2^8 or so
+      const Mat L = ts * Propagator::row_operator(g, p);
+      const Mat want = L.exp();
+      const Mat got = expm_tridiagonal(g.rows - 2, L(1, 0), L(0, 0), L(0, 1));
+      INFO("theta " << p.theta << " vx " << p.v.x() << " ts " << ts);
+      CHECK((got - want).cwiseAbs().maxCoeff() < 1e-12 * want.cwiseAbs().maxCoeff());
+      CHECK((got - expm(L)).cwiseAbs().maxCoeff() < 1e-12 * want.cwiseAbs().maxCoeff());
+    }
+  // n = 1: the scalar exponential.
+  CHECK(expm_tridiagonal(1, 7.0, -0.3, 9.0)(0, 0) == Approx(std::exp(-0.3)).epsilon(1e-15));
+}
+
 TEST_CASE("the propagator's adjoint passes the dot-product test to round-off", "[recon][smoother]") {
   const Grid g{23, 31, 0.8};
   const FieldParams p{0.7, Vec2(0.9, 0.4)};
