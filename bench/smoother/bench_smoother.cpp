@@ -23,6 +23,7 @@
 #include "episode/episode.hpp"
 #include "episode/episode_file.hpp"
 #include "field/initial.hpp"
+#include "field/solver.hpp"
 #include "io/field_file.hpp"
 #include "planning/full_planner.hpp"
 #include "recon/propagator.hpp"
@@ -152,9 +153,11 @@ void time_units() {
   std::printf("  one log likelihood of the fit subset (300 measurements): %.2f ms\n", 1e3 * median(eval_t));
 }
 
-void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out) {
+void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out,
+              bool newton = false) {
   EpisodeParams p;
   p.recon = method;
+  p.marginal_newton = newton;
   const bool smoother = method == ReconMethod::smoother;
   p.v_estimator = p.theta_estimator = marginal ? Method::marginal : Method::spacetime;
   if (!marginal) p.marginal_every = 0;  // no marginal rows either
@@ -192,7 +195,7 @@ void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* 
   double me = 0;
   for (double e : final_err) me += e / n;
   std::printf("  %-8s %-9s total %6.2f s; reconstruction %5.2f s", recon_method_name(method),
-              marginal ? "marginal" : "spacetime", total, recon);
+              marginal ? (newton ? "marginal+newton" : "marginal") : "spacetime", total, recon);
   if (method == ReconMethod::smoother)
     std::printf(" (factor %.2f, mean %.2f, uncertainty %.2f, prior fit %.2f)", fac, mean, var, fit);
   std::printf("; identification %.2f s", identify);
@@ -202,9 +205,52 @@ void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* 
 }
 }  // namespace
 
+// 4. (--scaling) One lawnmower episode with episode-run's smoother defaults (the marginal
+// estimator) on field-1's plume scaled to the grid (the blobs at the same relative places and
+// widths, dx = 0.8, the same theta, v), against steps (300, 600, 1200 on 100 x 100) and grid
+// (100, 200, 400 cells a side, 300 steps): the wall time and its split.
+void scaling() {
+  std::printf("4. scaling of one lawnmower episode (smoother defaults, marginal estimator), one thread\n");
+  std::printf("  %-9s %5s %5s %8s %9s %8s %8s %8s %8s %8s %8s\n", "grid", "steps", "m", "factor", "total",
+              "factor", "mean", "uncert", "priorfit", "marginal", "other");
+  for (const auto& [side, steps] : std::vector<std::pair<int, int>>{{100, 300}, {100, 600}, {100, 1200},
+                                                                    {200, 300}, {400, 300}}) {
+    FieldSeries f;
+    f.name = "scaled";
+    f.grid = Grid{side, side, 0.8};
+    f.params = FieldParams{1.0, Vec2(0.6, -0.8)};
+    f.ts = 0.1;
+    f.steps = steps;
+    const double s = side / 100.0;
+    Frame z = gaussian_blobs(f.grid, {{17 * s, 41 * s, 20.9, 10 * s, 14 * s}, {72 * s, 69 * s, 20.9, 10 * s, 14 * s}});
+    Solver solver(f.grid, f.params, f.ts);
+    f.z.reserve(static_cast<size_t>(steps + 1) * static_cast<size_t>(z.size()));
+    for (int k = 0; k <= steps; ++k) {
+      if (k > 0) solver.step(z);
+      f.z.insert(f.z.end(), z.data(), z.data() + z.size());
+    }
+    EpisodeParams p;
+    LawnmowerPlanner planner;
+    const Cell start{side / 2, side / 2};
+    const auto t0 = Clock::now();
+    const EpisodeRecord r = run_episode(f, p, planner, start, derive_seed(1, 0));
+    const double total = since(t0);
+    const int m = 4 * static_cast<int>(r.e_map.size());
+    const double fac = r.seconds_smoother_factor, mean = r.seconds_smoother_mean, var = r.seconds_smoother_variance,
+                 fit = r.seconds_smoother_fit, marg = r.seconds_smoother_marginal;
+    std::printf("  %4d^2    %5d %5d %6.0fMiB %8.2fs %7.2fs %7.2fs %7.2fs %7.2fs %7.2fs %7.2fs\n", side, steps, m,
+                8.0 * m * m / (1024.0 * 1024.0), total, fac, mean, var, fit, marg,
+                total - fac - mean - var - fit - marg);
+  }
+}
+
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "--scaling") {
+    scaling();
+    return 0;
+  }
   if (argc < 2) {
-    std::fprintf(stderr, "usage: bench-smoother FIELD-1.h5 [EPISODES [WEIGHTS.h5]]\n");
+    std::fprintf(stderr, "usage: bench-smoother FIELD-1.h5 [EPISODES [WEIGHTS.h5]]  |  bench-smoother --scaling\n");
     return 2;
   }
   const int n = argc > 2 ? std::atoi(argv[2]) : 30;
@@ -232,6 +278,9 @@ int main(int argc, char** argv) {
                 planner ? "dqn (full algorithm)" : "lawnmower", field.name.c_str());
     double t_s = 0, t_i = 0, t_st = 0;
     episodes(field, n, ReconMethod::smoother, planner, true, t_s);
+    double t_newton = 0;
+    episodes(field, n, ReconMethod::smoother, planner, true, t_newton, true);
+    std::printf("  --marginal-refine newton against simplex: %.2f of the wall time\n", t_newton / t_s);
     episodes(field, n, ReconMethod::smoother, planner, false, t_st);
     episodes(field, n, ReconMethod::insert, planner, false, t_i);
     const double scaled = t_s * 30.0 / n;
