@@ -11,7 +11,7 @@ SEED    ?= 1
 
 .PHONY: all setup build tools test test-asan test-slow test-page demo fields models episodes eval figures thesis sweep hifi \
   hifi-graph thesis-model sweep-hifi regress regress-update graph-fields graph-models graph-episodes graph-eval graph-figures \
-  bench bench-field bench-episode bench-dqn bench-smoother bench-gate bench-icp clean
+  bench bench-field bench-episode bench-dqn bench-smoother bench-smoother-scaling bench-gate bench-icp clean
 
 all: build
 
@@ -256,6 +256,10 @@ bench-icp: build
 bench-smoother: build
 	+@$(SUBMAKE) $(DATA)/fields/field-1.h5 $(DATA)/models/fast-field-1.h5
 	$(BUILD)/bench/bench-smoother $(DATA)/fields/field-1.h5 30 $(DATA)/models/fast-field-1.h5
+
+# One lawnmower episode against steps (300, 600, 1200) and grid (100, 200, 400 a side): minutes.
+bench-smoother-scaling: build
+	$(BUILD)/bench/bench-smoother --scaling
 
 bench-dqn: build
 	$(PYTHON) bench/dqn/compare.py $(BUILD)/bench/bench-dqn

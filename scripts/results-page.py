@@ -145,10 +145,21 @@ def main():
             secs = float(f.attrs.get("train_seconds", np.nan))
         out.append(f"| {fld} | {SOURCE_RETURN[fld]} | {ev.max():.0f} | {ev[-1]:.0f} | {secs:.0f} s |")
     thesis = os.path.join(a.data, "models", "thesis-field-3.h5")
-    out += ["", "The source's own preset (`--preset thesis`, 4 M steps) is run once, outside the graph, into "
-            "`data/models/thesis-field-3.h5`; docs/dqn.md reports it " +
-            ("(the model is present in this run's data)." if os.path.exists(thesis) else
-             "(not present in this run's data)."), ""]
+    table = os.path.join(a.data, "eval", "thesis-model.md")
+    out += ["", "The source's own preset (`--preset thesis`, 4 M steps) is run once, outside the graph, by "
+            "`make thesis-model` into `data/models/thesis-field-3.h5`; docs/dqn.md discusses it."]
+    if os.path.exists(thesis):
+        with h5py.File(thesis.replace(".h5", "-log.h5"), "r") as f:
+            ev = f["eval_return"][:]
+        out += [f"Its greedy evaluations on field-3 (100 episodes each): best {ev.max():.0f}, final {ev[-1]:.0f}."]
+    if os.path.exists(table):
+        out += ["", "dqn with it from 30 starts of every field (smoother defaults), beside the fast models "
+                "(`data/eval/thesis-model.md`):", ""]
+        with open(table) as f:
+            out += [line.rstrip("\n") for line in f]
+    else:
+        out += ["", "(Its episodes are not in this run's data: `make thesis-model` makes them.)"]
+    out += [""]
 
     out += ["## Where this project differs from the source, and why", ""] + [f"- {d}" for d in DIFFERENCES] + [""]
 
