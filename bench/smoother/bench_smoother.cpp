@@ -1,4 +1,7 @@
 // bench/smoother: the PDE-constrained smoother (lib/recon/smoother.hpp), one thread.
+//  0. The units the marginal estimator and the parameter uncertainty repeat: a propagator for a
+//     new theta, v (the dense Pade expm, the baseline, beside the tridiagonal one) and one fit-subset
+//     log likelihood.
 //  1. One solve from scratch (factor vectors, products, the m x m Cholesky, the mean) for a
 //     300-step lawnmower track on field-1's grid (m = 1204), median of 7; the same Cholesky by
 //     Eigen's LLT beside it; one uncertainty map; one prior fit.
@@ -7,8 +10,10 @@
 //  3. 30 episodes on field-1 with episode-run's defaults for each reconstruction (smoother: the
 //     marginal estimator, and for dqn the uncertainty rule; insert: spacetime, toward), and the
 //     smoother with the spacetime estimator (its own cost without the marginal estimator's),
-//     lawnmower and, with a weights file, the full algorithm: total, split, and the ratios.
-// Targets (issue 11): one solve <= 0.1 s; 30 smoother episodes <= 10 s.
+//     lawnmower and, with a weights file, the full algorithm: total, split, and the ratios; the
+//     defaults again with --marginal-refine newton beside them.
+//  4. (--scaling only) One episode against steps and grid size.
+// Targets (issue 18): 30 field-1 episodes with the defaults, dqn <= 6 s, lawnmower <= 8 s.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -229,7 +234,9 @@ void scaling() {
       if (k > 0) solver.step(z);
       f.z.insert(f.z.end(), z.data(), z.data() + z.size());
     }
-    EpisodeParams p;
+    EpisodeParams p;  // episode-run's smoother defaults
+    p.recon = ReconMethod::smoother;
+    p.v_estimator = p.theta_estimator = Method::marginal;
     LawnmowerPlanner planner;
     const Cell start{side / 2, side / 2};
     const auto t0 = Clock::now();
@@ -284,9 +291,10 @@ int main(int argc, char** argv) {
     episodes(field, n, ReconMethod::smoother, planner, false, t_st);
     episodes(field, n, ReconMethod::insert, planner, false, t_i);
     const double scaled = t_s * 30.0 / n;
+    const double target = planner ? 6.0 : 8.0;
     std::printf("  smoother / insert wall time %.2f (with the spacetime estimator %.2f); target 30 smoother episodes "
-                "<= 10 s: %s (%.2f s; with spacetime %.2f s)\n",
-                t_s / t_i, t_st / t_i, scaled <= 10.0 ? "met" : "missed", scaled, t_st * 30.0 / n);
+                "<= %.0f s: %s (%.2f s; with spacetime %.2f s)\n",
+                t_s / t_i, t_st / t_i, target, scaled <= target ? "met" : "missed", scaled, t_st * 30.0 / n);
   }
   return 0;
 }
