@@ -175,9 +175,9 @@ $(DATA)/thesis-model/episodes/smoother/%/dqn/metrics.h5: $(DATA)/fields/%.h5 $(T
 	  bash scripts/run-cell.sh $(DATA)/thesis-model smoother $* dqn
 $(DATA)/eval/thesis-model.md: $(THESIS_CELLS) $(foreach f,$(FIELDS),$(call cell,smoother,$(f),dqn))
 	@mkdir -p $(@D)
-	@{ echo "thesis preset (data/models/thesis-field-3.h5) on every field:"; \
+	@{ echo "thesis preset (data/models/thesis-field-3.h5) on every field:"; echo; \
 	   $(BIN)/recon-eval --table $(foreach c,$(THESIS_CELLS),$(dir $(c))ep-*.h5); \
-	   echo; echo "fast models (the graph's cells):"; \
+	   echo; echo "fast models (the graph's cells):"; echo; \
 	   $(BIN)/recon-eval --table $(foreach f,$(FIELDS),$(DATA)/episodes/smoother/$(f)/dqn/ep-*.h5); } > $@.tmp
 	@mv $@.tmp $@ && cat $@
 

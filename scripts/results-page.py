@@ -151,7 +151,13 @@ def main():
     if os.path.exists(thesis):
         with h5py.File(thesis.replace(".h5", "-log.h5"), "r") as f:
             ev = f["eval_return"][:]
-        out += [f"Its greedy evaluations on field-3 (100 episodes each): best {ev.max():.0f}, final {ev[-1]:.0f}."]
+            ret = f["episode_return"][:]
+        if ev.size:
+            out += [f"Its greedy evaluations on field-3 (100 episodes each): best {ev.max():.0f}, final {ev[-1]:.0f}."]
+        else:
+            out += [f"The preset evaluates nothing while it trains (the source selects no network): {ret.size} "
+                    f"training episodes, the last 100 with a mean return of {ret[-100:].mean():.0f} at the end of its "
+                    "ε schedule."]
     if os.path.exists(table):
         out += ["", "dqn with it from 30 starts of every field (smoother defaults), beside the fast models "
                 "(`data/eval/thesis-model.md`):", ""]
