@@ -10,8 +10,7 @@
 //  3. 30 episodes on field-1 with episode-run's defaults for each reconstruction (smoother: the
 //     marginal estimator, and for dqn the uncertainty rule; insert: spacetime, toward), and the
 //     smoother with the spacetime estimator (its own cost without the marginal estimator's),
-//     lawnmower and, with a weights file, the full algorithm: total, split, and the ratios; the
-//     defaults again with --marginal-refine newton beside them.
+//     lawnmower and, with a weights file, the full algorithm: total, split, and the ratios.
 //  4. (--scaling only) One episode against steps and grid size.
 // Targets (issue 18): 30 field-1 episodes with the defaults, dqn <= 6 s, lawnmower <= 8 s.
 #include <algorithm>
@@ -158,11 +157,9 @@ void time_units() {
   std::printf("  one log likelihood of the fit subset (300 measurements): %.2f ms\n", 1e3 * median(eval_t));
 }
 
-void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out,
-              bool newton = false) {
+void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out) {
   EpisodeParams p;
   p.recon = method;
-  p.marginal_newton = newton;
   const bool smoother = method == ReconMethod::smoother;
   p.v_estimator = p.theta_estimator = marginal ? Method::marginal : Method::spacetime;
   if (!marginal) p.marginal_every = 0;  // no marginal rows either
@@ -200,7 +197,7 @@ void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* 
   double me = 0;
   for (double e : final_err) me += e / n;
   std::printf("  %-8s %-9s total %6.2f s; reconstruction %5.2f s", recon_method_name(method),
-              marginal ? (newton ? "marginal+newton" : "marginal") : "spacetime", total, recon);
+              marginal ? "marginal" : "spacetime", total, recon);
   if (method == ReconMethod::smoother)
     std::printf(" (factor %.2f, mean %.2f, uncertainty %.2f, prior fit %.2f)", fac, mean, var, fit);
   std::printf("; identification %.2f s", identify);
@@ -285,9 +282,6 @@ int main(int argc, char** argv) {
                 planner ? "dqn (full algorithm)" : "lawnmower", field.name.c_str());
     double t_s = 0, t_i = 0, t_st = 0;
     episodes(field, n, ReconMethod::smoother, planner, true, t_s);
-    double t_newton = 0;
-    episodes(field, n, ReconMethod::smoother, planner, true, t_newton, true);
-    std::printf("  --marginal-refine newton against simplex: %.2f of the wall time\n", t_newton / t_s);
     episodes(field, n, ReconMethod::smoother, planner, false, t_st);
     episodes(field, n, ReconMethod::insert, planner, false, t_i);
     const double scaled = t_s * 30.0 / n;

@@ -184,22 +184,9 @@ class SmootherMap {
     if (p_.marginal_every == 0 || sm_.measurements() < 100 || (last_marginal_ >= 0 && k - last_marginal_ < p_.marginal_every))
       return;
     last_marginal_ = k;
-    // From the last accepted marginal estimate: Newton steps (marginal_newton), or a smaller first
-    // simplex; Nelder-Mead from where the Newton steps got when they do not converge.
-    Smoother::ParamFit fit;
-    if (marginal_accepted_ && p_.marginal_newton) {
-      fit = sm_.refine_field_params(start, p_.estimators.theta_max, p_.estimators.v_max);
-      if (!fit.converged) {
-        const int spent = fit.evaluations;
-        const double lml_start = fit.lml_start;
-        fit = sm_.fit_field_params(fit.params, p_.estimators.theta_max, p_.estimators.v_max, 120 - spent, 0.33);
-        fit.evaluations += spent;
-        fit.lml_start = lml_start;
-      }
-    } else {
-      fit = sm_.fit_field_params(start, p_.estimators.theta_max, p_.estimators.v_max, 120,
-                                 marginal_accepted_ ? 0.33 : 1.0);
-    }
+    // From the last accepted marginal estimate, a smaller first simplex.
+    const Smoother::ParamFit fit = sm_.fit_field_params(start, p_.estimators.theta_max, p_.estimators.v_max, 120,
+                                                        marginal_accepted_ ? 0.33 : 1.0);
     WindowEstimate e;
     e.method = Method::marginal;
     e.made_at = e.k1 = k;

@@ -46,7 +46,6 @@ struct EpisodeParams {
   SmootherParams smoother;
   int smoother_every = 10;                    ///< smoother: solve every N steps; in between its map is propagated
   int marginal_every = 50;                    ///< smoother: the marginal-likelihood estimate of theta, v at most every N steps (0: never)
-  bool marginal_newton = false;               ///< smoother: once a marginal estimate is accepted, refine from it by Newton steps (Nelder-Mead when they fail)
   int uncertainty_every = 100;                ///< smoother: the uncertainty map at every N-th step (and the last)
   bool param_uncertainty = true;              ///< smoother: add theta, v's uncertainty to the map's (not with known_params)
   double reward_a = 0.01;                     ///< the training reward, recorded for comparison:

@@ -108,11 +108,6 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
   app.add_option("--marginal-every", o.p.marginal_every,
                  "smoother: the marginal-likelihood estimate of theta, v at most every N steps (0: never)")
       ->capture_default_str()->group("estimation");
-  app.add_option("--marginal-refine", o.marginal_refine,
-                 "smoother: once a marginal estimate is accepted, the next start from it with newton (Newton steps, "
-                 "finite-difference Hessian; Nelder-Mead when they fail) or simplex (Nelder-Mead, a third of the "
-                 "first simplex)")
-      ->capture_default_str()->group("estimation");
   app.add_option("--uncertainty-every", o.p.uncertainty_every, "smoother: uncertainty map every N steps and at the end")
       ->capture_default_str()->group("reconstruction");
   app.add_option("--prior-length", o.p.smoother.length, "smoother: prior correlation length, cells (start of the fit)")
@@ -148,9 +143,6 @@ void resolve_episode_options(EpisodeOptions& o) {
     throw UsageError("--view-scope: expected estimate or oracle (got '" + o.view_scope + "')");
   o.p.recon = parse_recon_method("--recon", o.recon_name);
   o.p.smoother.fit = !o.fixed_prior;
-  if (o.marginal_refine != "newton" && o.marginal_refine != "simplex")
-    throw UsageError("--marginal-refine: unknown method '" + o.marginal_refine + "' (newton, simplex)");
-  o.p.marginal_newton = o.marginal_refine == "newton";
   o.p.smoother.fit_model_error = !o.no_model_error;
   o.p.param_uncertainty = !o.no_param_uncertainty;
   const bool smoother = o.p.recon == ReconMethod::smoother;

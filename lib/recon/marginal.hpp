@@ -23,14 +23,4 @@ using LogLikelihood = std::function<double(const FieldParams&)>;
 ParamFit fit_field_params(const LogLikelihood& loglik, int measurements, const FieldParams& start, double theta_max,
                           double v_max, int max_evaluations = 120, double simplex_scale = 1.0);
 
-/// From a warm start (the last accepted estimate): Newton steps on (log theta, vx, vy) with the
-/// gradient and Hessian by central finite differences (steps 0.02 in log theta, 0.01 in v; 10
-/// evaluations an iteration), each step cut to a trust region (0.3 in log theta, 0.1 in v) and
-/// halved until it improves, at most `iterations` iterations and max_evaluations evaluations.
-/// Converged when a step moves less than 3e-3 and gains less than 1e-2, as fit_field_params. Not
-/// converged (the caller goes on with Nelder-Mead from params, the best point reached) when the
-/// Hessian is not negative definite, no step improves or the iterations run out.
-ParamFit refine_field_params(const LogLikelihood& loglik, int measurements, const FieldParams& start,
-                             double theta_max, double v_max, int iterations = 6, int max_evaluations = 70);
-
 }  // namespace adfield

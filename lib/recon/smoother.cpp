@@ -395,21 +395,6 @@ Smoother::ParamFit Smoother::fit_field_params(const FieldParams& start, double t
   return out;
 }
 
-Smoother::ParamFit Smoother::refine_field_params(const FieldParams& start, double theta_max, double v_max) {
-  if (measurements() == 0) {
-    ParamFit out;
-    out.params = start;
-    return out;
-  }
-  const auto t0 = Clock::now();
-  const FitSubset sub = fit_subset();
-  const SubsetProblem prob = subset_problem(sub);
-  const ParamFit out = adfield::refine_field_params([&](const FieldParams& fp) { return prob.eval(fp); }, sub.size(),
-                                                    start, theta_max, v_max);
-  seconds_marginal += since(t0);
-  return out;
-}
-
 double Smoother::fit_prior() {
   const int m = measurements();
   if (m == 0) return NAN;

@@ -66,9 +66,6 @@ class Smoother {
   /// The first simplex spans 0.3 in log theta and 0.15 in v, times simplex_scale.
   ParamFit fit_field_params(const FieldParams& start, double theta_max, double v_max, int max_evaluations = 120,
                             double simplex_scale = 1.0);
-  /// The same estimate refined from a warm start by Newton steps (refine_field_params in
-  /// marginal.hpp); not converged when they fail, for the caller to fall back on fit_field_params.
-  ParamFit refine_field_params(const FieldParams& start, double theta_max, double v_max);
   /// The uncertainty of theta, v (Laplace): the inverse of minus the Hessian of the fit subset's
   /// log likelihood in (theta, vx, vy) at p, by finite differences, each direction's standard
   /// deviation capped at max(theta, 1).

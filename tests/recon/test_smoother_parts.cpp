@@ -215,30 +215,3 @@ TEST_CASE("the delta method carries a parameter covariance through a linear map 
       CHECK(var(r, c) == Approx(J.dot(C * J)).epsilon(1e-10));
     }
 }
-
-TEST_CASE("Newton refinement from a warm start reaches the optimum in few evaluations", "[recon][smoother]") {
-  // A smooth concave function (quartic term: Newton is not exact in one step) with its maximum at
-  // theta = 0.7, v = (0.4, -0.2).
-  const Eigen::Vector3d opt(std::log(0.7), 0.4, -0.2);
-  auto f = [&](const FieldParams& p) {
-    const Eigen::Vector3d d = Eigen::Vector3d(std::log(p.theta), p.v.x(), p.v.y()) - opt;
-    return -100.0 * (d(0) * d(0) + 2 * d(1) * d(1) + 3 * d(2) * d(2) + d(0) * d(1)) - 50.0 * d.squaredNorm() * d.squaredNorm();
-  };
-  const ParamFit warm = refine_field_params(f, 100, FieldParams{0.75, Vec2(0.43, -0.22)}, 5.0, 2.0);
-  CHECK(warm.converged);
-  CHECK(warm.params.theta == Approx(0.7).epsilon(1e-3));
-  CHECK(warm.params.v.x() == Approx(0.4).margin(1e-3));
-  CHECK(warm.params.v.y() == Approx(-0.2).margin(1e-3));
-  CHECK(warm.lml >= warm.lml_start);
-  const ParamFit nm = fit_field_params(f, 100, FieldParams{0.75, Vec2(0.43, -0.22)}, 5.0, 2.0, 120, 0.33);
-  CHECK(warm.evaluations < nm.evaluations);
-  // Far away: the trust region keeps each step short; with few iterations it does not claim convergence.
-  const ParamFit far = refine_field_params(f, 100, FieldParams{3.0, Vec2(-1.0, 1.0)}, 5.0, 2.0, 2);
-  CHECK_FALSE(far.converged);
-  CHECK(far.lml > far.lml_start);
-  // A convex point (a minimum): not concave, no claim of convergence, the start returned.
-  auto bowl = [&](const FieldParams& p) { return -f(p); };
-  const ParamFit up = refine_field_params(bowl, 100, FieldParams{0.7, Vec2(0.4, -0.2)}, 5.0, 2.0);
-  CHECK_FALSE(up.converged);
-  CHECK(up.params.theta == 0.7);
-}
