@@ -1,0 +1,47 @@
+#pragma once
+// The smoother's map over an episode (docs/recon.md), driven by the episode loop (episode.cpp):
+// measurements added every step, a solve every smoother_every steps, at re-runs, prior fits and
+// uncertainty steps, and the map propagated in between; the prior refitted at re-runs, whenever
+// the measurements have doubled, and at the end; the marginal-likelihood estimate of theta, v; the
+// uncertainty map.
+#include <array>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "episode/episode.hpp"
+#include "field/solver.hpp"
+#include "recon/smoother.hpp"
+
+namespace adfield {
+
+class SmootherMap {
+ public:
+  SmootherMap(const FieldSeries& field, const EpisodeParams& p, const FieldParams& start, int steps);
+  /// The four measurements at step k, at the positions the robots believe they are at.
+  void measure(int k, const std::array<Vec2, 4>& positions, const std::array<double, 4>& meas);
+  /// The map at step k; last: the final step (solve and fit regardless of the schedule).
+  /// force: solve now (a planner asks for the posterior); without a rerun or last step no prior fit.
+  const Frame& update(int k, bool rerun, const FieldParams& params, bool last, EpisodeRecord& rec, bool force = false);
+  /// The marginal-likelihood estimate of theta, v from every measurement so far (at most every
+  /// marginal_every steps, from 100 measurements on), as a row of the estimates table.
+  void estimate(int k, const FieldParams& start, std::vector<WindowEstimate>& out);
+  bool uncertainty_step(int k, bool last) const { return last || k % p_.uncertainty_every == 0; }
+  /// The posterior standard deviation at step k (the map must have been solved at k): the map's
+  /// variance for the parameters used, plus (param_uncertainty) that of theta, v themselves.
+  Frame uncertainty(int k, Eigen::Vector3d* param_sd = nullptr);
+  bool solved_at(int k) const { return solved_at_ == k; }
+  const Frame& map() const { return zhat_; }
+  /// The smoother's time split, into the record.
+  void times(EpisodeRecord& rec) const;
+
+ private:
+  const EpisodeParams& p_;
+  Smoother sm_;
+  Solver solver_;
+  Frame zhat_;
+  int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
+  bool marginal_accepted_ = false;
+};
+
+}  // namespace adfield
