@@ -101,4 +101,17 @@ void parse_pair(const std::string& option, const std::string& text, double& a, d
   b = v[1];
 }
 
+CLI::Validator at_least(long long lo) {
+  const std::string bound = ">= " + std::to_string(lo);
+  return CLI::Validator(
+      [lo, bound](std::string& text) -> std::string {
+        long long v = 0;
+        unsigned long long big = 0;  // a seed above 2^63
+        if (CLI::detail::lexical_cast(text, v)) return v < lo ? "must be " + bound + " (got " + text + ")" : "";
+        if (CLI::detail::lexical_cast(text, big)) return "";
+        return "expected an integer (got '" + text + "')";
+      },
+      lo == 0 ? "NONNEGATIVE" : lo == 1 ? "POSITIVE" : bound);
+}
+
 }  // namespace adfield::cli

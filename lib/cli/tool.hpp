@@ -27,6 +27,10 @@ struct Limits {
 /// --max-output-gib (output: what is written), in the option group "limits".
 void add_limit_options(CLI::App& app, Limits& limits, const std::string& memory, const std::string& output);
 
+/// A check that an integer option is at least lo: "must be >= lo (got X)" (CLI11's own
+/// NonNegativeNumber and PositiveNumber print their upper bound, a number of 300 digits).
+CLI::Validator at_least(long long lo);
+
 /// Parses comma-separated numbers "A,B,..."; throws UsageError "<option>: '<text>' is not
 /// <expected>" on anything else.
 std::vector<double> parse_numbers(const std::string& option, const std::string& text, const std::string& expected);

@@ -28,8 +28,8 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
   o.o_start->excludes(o.o_starts);
   app.add_option("--seed", o.seed, "seed (>= 0) for starts, noise, the random planner and destinations")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--steps", o.p.steps, "T_max, >= 1 (default: the field file's steps)")->check(CLI::PositiveNumber);
+      ->check(cli::at_least(0));
+  app.add_option("--steps", o.p.steps, "T_max, >= 1 (default: the field file's steps)")->check(cli::at_least(1));
   app.add_option("--sigma", o.p.sigma, "measurement noise std")->capture_default_str()->group("sensing");
   app.add_option("--h", o.p.formation.h_cells, "formation half side, cells")->capture_default_str()->group("sensing");
   app.add_option("--view-scope", o.view_scope,

@@ -119,7 +119,7 @@ TEST_CASE("dqn-train: the bad-input corpus", "[tools][dqn]") {
       {"dqn-train", "-f " + d + "/empty.h5" + kTiny, 3, "empty.h5"},
       {"dqn-train", "-f " + f1 + kTiny + " --threads 3", 4, "--threads must be 1 or 2"},
       {"dqn-train", "-f " + f1 + kTiny + " --episode-steps 1000", 4, "--episode-steps 1000 exceeds the 60 steps"},
-      {"dqn-train", "-f " + f1 + kTiny + " --seed -1", 2, "--seed"},
+      {"dqn-train", "-f " + f1 + kTiny + " --seed -1", 2, "--seed: must be >= 0 (got -1)"},
       {"dqn-train", "-f " + f1 + kTiny + " --lr nan", 4, "--lr"},
       {"dqn-train", "-f " + f1 + kTiny + " --sigma -1", 4, "options: sigma"},
       {"dqn-train", "-f " + f1 + kTiny + " --config " + d + "/unknown.toml", 3, "unknown key 'lrr'"},

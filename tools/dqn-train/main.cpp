@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
   over.add("--threads", &DqnConfig::threads, "learner lanes, 1 or 2 (default 2; the results do not depend on it)");
   over.add("--gemm", &DqnConfig::gemm, "onednn (default) | aten: who multiplies the learner's matrices")
       ->check(CLI::IsMember({"onednn", "aten"}));
-  over.add("--seed", &DqnConfig::seed, "seed (>= 0)")->check(CLI::NonNegativeNumber);
+  over.add("--seed", &DqnConfig::seed, "seed (>= 0)")->check(cli::at_least(0));
   over.add("--reward-scale", &DqnConfig::reward_scale, "rewards times this inside the learner");
   over.add("--dueling", &DqnConfig::dueling, "true | false: dueling head");
   over.add("--restarts", &DqnConfig::restarts,
