@@ -8,7 +8,7 @@
 
 namespace adfield {
 
-struct PriorFit {
+struct PriorSearch {
   SmootherPrior prior;  ///< the best point found (tau unchanged unless params.fit_model_error)
   double lml = 0;       ///< its log likelihood per measurement of the subset
   int evaluations = 0;
@@ -17,7 +17,7 @@ struct PriorFit {
 /// Pattern search in (log l, log a[, log tau]) within the bounds of params, from current; the
 /// first fit (first) searches widely, later ones near the last answer. U, W: the factor vectors
 /// (columns indexed by the subset's rf, cf) under the current theta, v; sigma the sensor noise.
-PriorFit fit_prior(const FitSubset& s, const Eigen::MatrixXd& U, const Eigen::MatrixXd& W, double sigma,
+PriorSearch fit_prior(const FitSubset& s, const Eigen::MatrixXd& U, const Eigen::MatrixXd& W, double sigma,
                    const SmootherParams& params, const SmootherPrior& current, bool first);
 
 }  // namespace adfield

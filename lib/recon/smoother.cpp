@@ -401,7 +401,7 @@ double Smoother::fit_prior() {
   const auto t0 = Clock::now();
   compute_vectors();
   const FitSubset sub = fit_subset();
-  const PriorFit fit = adfield::fit_prior(sub, U_.buf, W_.buf, sigma_, p_, prior_, fits_ == 0);
+  const PriorSearch fit = adfield::fit_prior(sub, U_.buf, W_.buf, sigma_, p_, prior_, fits_ == 0);
   fit_evals_ += fit.evaluations;
   ++fits_;
   // A prior that moved by less than fit_tolerance is kept (no refactorisation).

@@ -147,14 +147,14 @@ TEST_CASE("the prior fit climbs the likelihood and keeps to its bounds", "[recon
     const double a2 = pr.amplitude * pr.amplitude;
     return subset_likelihood(s, Pr, Pc, a2, 0.01 + pr.model_sd * pr.model_sd + sp.nugget * a2, nullptr) / s.size();
   };
-  const PriorFit fit = fit_prior(s, Ur, Wc, 0.1, sp, start, true);
+  const PriorSearch fit = fit_prior(s, Ur, Wc, 0.1, sp, start, true);
   CHECK(fit.evaluations > 5);
   CHECK(fit.lml > lml_at(start) + 0.1);
   CHECK(fit.lml == Approx(lml_at(fit.prior)).epsilon(1e-12));
   CHECK(fit.prior.length < 15.0);
   sp.length_max = 25.0;
   sp.length_min = 20.0;
-  const PriorFit pinned = fit_prior(s, Ur, Wc, 0.1, sp, start, true);
+  const PriorSearch pinned = fit_prior(s, Ur, Wc, 0.1, sp, start, true);
   CHECK(pinned.prior.length >= 20.0 - 1e-9);
   CHECK(pinned.prior.length <= 25.0 + 1e-9);
 }
