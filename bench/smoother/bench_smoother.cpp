@@ -225,6 +225,7 @@ void scaling() {
     f.steps = steps;
     const double s = side / 100.0;
     Frame z = gaussian_blobs(f.grid, {{17 * s, 41 * s, 20.9, 10 * s, 14 * s}, {72 * s, 69 * s, 20.9, 10 * s, 14 * s}});
+    apply_dirichlet(z);  // as adfield-gen does before the first frame
     Solver solver(f.grid, f.params, f.ts);
     f.z.reserve(static_cast<size_t>(steps + 1) * static_cast<size_t>(z.size()));
     for (int k = 0; k <= steps; ++k) {
