@@ -20,29 +20,39 @@ struct Term {
   int a, b;
 };
 
-/// For each monomial x^a y^b (a + b <= degree): lap^n of it, n = 0, 1, ..., as lists of terms.
+/// For each monomial x^a y^b (a + b <= degree): lap^n of it, n = 0, 1, ..., as flat lists of
+/// terms: monomial j's power n holds terms[first[j] + n] .. terms[first[j] + n + 1] - 1 (so a
+/// row of the design matrix reads one contiguous array).
 struct HeatBasis {
-  std::vector<std::array<int, 2>> monomials;
-  std::vector<std::vector<std::vector<Term>>> lap_powers;  // [monomial][n] -> terms
+  std::vector<Term> terms;
+  std::vector<int> start;   // [power slot] -> first term; slots of monomial j: first[j] .. first[j+1]-1
+  std::vector<int> first;   // [monomial] -> first power slot
+  int max_power = 0;
 
   explicit HeatBasis(int degree) {
+    std::vector<std::array<int, 2>> monomials;
     for (int d = 0; d <= degree; ++d)
       for (int a = d; a >= 0; --a) monomials.push_back({a, d - a});
     for (const auto& m : monomials) {
-      std::vector<std::vector<Term>> powers{{Term{1.0, m[0], m[1]}}};
-      while (true) {
+      first.push_back(static_cast<int>(start.size()));
+      std::vector<Term> power{Term{1.0, m[0], m[1]}};
+      int n = 0;
+      while (!power.empty()) {
+        start.push_back(static_cast<int>(terms.size()));
+        terms.insert(terms.end(), power.begin(), power.end());
         std::vector<Term> next;
-        for (const Term& t : powers.back()) {
+        for (const Term& t : power) {
           if (t.a >= 2) next.push_back(Term{t.coef * t.a * (t.a - 1), t.a - 2, t.b});
           if (t.b >= 2) next.push_back(Term{t.coef * t.b * (t.b - 1), t.a, t.b - 2});
         }
-        if (next.empty()) break;
-        powers.push_back(std::move(next));
+        power = std::move(next);
+        max_power = std::max(max_power, n++);
       }
-      lap_powers.push_back(std::move(powers));
     }
+    first.push_back(static_cast<int>(start.size()));
+    start.push_back(static_cast<int>(terms.size()));
   }
-  int size() const { return static_cast<int>(monomials.size()); }
+  int size() const { return static_cast<int>(first.size()) - 1; }
 };
 
 const HeatBasis& basis(int degree) {
@@ -81,20 +91,26 @@ Eigen::VectorXd residuals(const Samples& s, const HeatBasis& hb, double scale, d
   Eigen::MatrixXd A(n, m);
   const double inv = 1.0 / scale;
   std::array<double, 8> px{}, py{};
+  std::array<double, 8> kn{};  // kappa^p / p!, by the same recurrence as the sum
   for (int i = 0; i < n; ++i) {
     const Vec2 u = (s.r[static_cast<size_t>(i)] - v * s.tau[static_cast<size_t>(i)]) * inv;
     const double kappa = theta * s.tau[static_cast<size_t>(i)] * inv * inv;
     px[0] = py[0] = 1.0;
     for (int d = 1; d < 8; ++d) px[static_cast<size_t>(d)] = px[static_cast<size_t>(d - 1)] * u.x(),
                                 py[static_cast<size_t>(d)] = py[static_cast<size_t>(d - 1)] * u.y();
+    kn[0] = 1.0;
+    for (int p = 1; p <= hb.max_power; ++p)
+      kn[static_cast<size_t>(p)] = kn[static_cast<size_t>(p - 1)] * (kappa / static_cast<double>(p));
     for (int j = 0; j < m; ++j) {
-      double val = 0, kn = 1.0;  // kappa^n / n!
-      const auto& powers = hb.lap_powers[static_cast<size_t>(j)];
-      for (size_t p = 0; p < powers.size(); ++p) {
+      double val = 0;
+      const int s0 = hb.first[static_cast<size_t>(j)], s1 = hb.first[static_cast<size_t>(j + 1)];
+      for (int slot = s0; slot < s1; ++slot) {
         double term = 0;
-        for (const Term& t : powers[p]) term += t.coef * px[static_cast<size_t>(t.a)] * py[static_cast<size_t>(t.b)];
-        val += kn * term;
-        kn *= kappa / static_cast<double>(p + 1);
+        for (int t = hb.start[static_cast<size_t>(slot)]; t < hb.start[static_cast<size_t>(slot + 1)]; ++t) {
+          const Term& q = hb.terms[static_cast<size_t>(t)];
+          term += q.coef * px[static_cast<size_t>(q.a)] * py[static_cast<size_t>(q.b)];
+        }
+        val += kn[static_cast<size_t>(slot - s0)] * term;
       }
       A(i, j) = val;
     }
@@ -182,9 +198,11 @@ WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, con
   const Samples s = gather(t, e.k0, e.k1, ts, f, dx);
   const int n = static_cast<int>(s.r.size());
   const double big = 1e30;
+  auto inside = [&](const Eigen::Vector3d& x) {
+    return !(x(0) < 0.0 || x(0) > 2.0 * p.theta_max || x.tail<2>().norm() > 2.0 * p.v_max);
+  };
   auto cost = [&](const Eigen::Vector3d& x) {
-    if (x(0) < 0.0 || x(0) > 2.0 * p.theta_max || x.tail<2>().norm() > 2.0 * p.v_max) return big;
-    return residuals(s, hb, p.length_scale, x(0), x.tail<2>()).squaredNorm();
+    return inside(x) ? residuals(s, hb, p.length_scale, x(0), x.tail<2>()).squaredNorm() : big;
   };
   // The search: Levenberg-Marquardt on the projected residual (Jacobian by forward differences)
   // from the caller's guess; without one, a short Nelder-Mead search from a neutral point first.
@@ -196,7 +214,7 @@ WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, con
   else
     xbest = nelder_mead(cost, xbest, Eigen::Vector3d(0.3, 0.3, 0.3), 40, fbest);
   Eigen::VectorXd r = resid(xbest);
-  fbest = cost(xbest);
+  fbest = inside(xbest) ? r.squaredNorm() : big;
   double lambda = 1e-3;
   for (int it = 0; it < 30 && fbest < big; ++it) {
     Eigen::MatrixXd J(n, 3);
@@ -214,10 +232,13 @@ WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, con
       A.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-12);
       const Eigen::Vector3d step = A.ldlt().solve(-g);
       const Eigen::Vector3d xn = xbest + step;
-      const double fn = cost(xn);
+      // One residual per trial: its squared norm is the cost, and it is kept when the step is.
+      Eigen::VectorXd rn;
+      double fn = big;
+      if (inside(xn)) rn = resid(xn), fn = rn.squaredNorm();
       if (fn < fbest) {
         const double rel = (fbest - fn) / fbest;
-        xbest = xn, fbest = fn, r = resid(xn);
+        xbest = xn, fbest = fn, r = std::move(rn);
         lambda = std::max(lambda * 0.3, 1e-9);
         improved = true;
         if (rel < 1e-10 || step.cwiseAbs().maxCoeff() < 1e-7) it = 30;
