@@ -1,268 +1,25 @@
-// The DQN learner on raw float buffers: GEMMs through oneDNN (or LibTorch's ATen, which calls
-// OpenBLAS), everything else written out. Layout of the flat parameter arrays: for each layer l,
-// its weight [out][in] row-major, then its bias [out]. Gradients and Adam moments use the same
-// layout.
+// The DQN learner (learner.hpp): the online and target networks on flat float buffers, one
+// update a call (forward, loss, backward, Adam), its pieces spread over two lanes. Layout of the
+// flat parameter arrays: for each layer l, its weight [out][in] row-major, then its bias [out];
+// gradients and Adam moments use the same layout. The pieces it composes have files of their
+// own: lanes.hpp (the two lanes), xoshiro.hpp (dropout and initial weights), adam.hpp (the
+// optimiser), kernels.hpp (GEMM dispatch and epilogues).
 #include "dqn/learner.hpp"
 
-#include <ATen/ATen.h>
-#include <ATen/Parallel.h>
-#include <oneapi/dnnl/dnnl.h>
-
-#include <array>
+#include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
-#include <condition_variable>
 #include <cstring>
-#include <exception>
-#include <mutex>
 #include <sstream>
 #include <stdexcept>
-#include <thread>
-#include <type_traits>
 #include <utility>
-#if defined(__x86_64__)
-#include <immintrin.h>
-#endif
 
-// Thread controls of OpenBLAS (when libblas.so.3 is OpenBLAS) and of the OpenMP runtime oneDNN
-// uses; weak, so their absence is harmless.
-extern "C" void openblas_set_num_threads(int) __attribute__((weak));
-extern "C" void omp_set_num_threads(int) __attribute__((weak));
+#include "dqn/adam.hpp"
+#include "dqn/kernels.hpp"
+#include "dqn/lanes.hpp"
+#include "dqn/xoshiro.hpp"
 
 namespace adfield {
-
-namespace {
-
-// Every GEMM runs on the thread that calls it (LibTorch's pool, OpenBLAS's and oneDNN's OpenMP
-// team all at one): the two lanes give the parallelism, and a single-threaded GEMM gives the same
-// bits whatever the lane count. Called on each lane's thread.
-void single_threaded_gemms() {
-  at::set_num_threads(1);
-  if (openblas_set_num_threads) openblas_set_num_threads(1);
-  if (omp_set_num_threads) omp_set_num_threads(1);
-}
-
-inline void cpu_relax() {
-#if defined(__x86_64__)
-  _mm_pause();
-#endif
-}
-
-/// Two lanes: run(a, b) runs b on a worker thread and a on the caller, and returns when both are
-/// done. The worker spins briefly between jobs (an update posts several within a millisecond),
-/// then sleeps. With one lane, run(a, b) is a(); b().
-class Lanes {
- public:
-  explicit Lanes(bool two) {
-    if (two) worker_ = std::thread([this] {
-        single_threaded_gemms();
-        loop();
-      });
-  }
-  ~Lanes() {
-    if (!worker_.joinable()) return;
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      quit_ = true;
-      posted_.fetch_add(1, std::memory_order_release);
-    }
-    cv_.notify_one();
-    worker_.join();
-  }
-  Lanes(const Lanes&) = delete;
-  Lanes& operator=(const Lanes&) = delete;
-  bool two() const { return worker_.joinable(); }
-
-  template <typename A, typename B>
-  void run(A&& a, B&& b) {
-    if (!worker_.joinable()) {
-      a();
-      b();
-      return;
-    }
-    fn_ = [](void* ctx) { (*static_cast<std::remove_reference_t<B>*>(ctx))(); };
-    ctx_ = &b;
-    const std::uint64_t ticket = posted_.load(std::memory_order_relaxed) + 1;
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      posted_.store(ticket, std::memory_order_release);
-    }
-    cv_.notify_one();
-    std::exception_ptr mine;
-    try {
-      a();
-    } catch (...) {
-      mine = std::current_exception();
-    }
-    for (int k = 0; finished_.load(std::memory_order_acquire) != ticket; ++k) {
-      if (k < 4096)
-        cpu_relax();
-      else
-        std::this_thread::yield();
-    }
-    if (mine) std::rethrow_exception(mine);
-    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
-  }
-
- private:
-  void loop() {
-    std::uint64_t seen = 0;
-    for (;;) {
-      const auto t0 = std::chrono::steady_clock::now();
-      for (int k = 0; posted_.load(std::memory_order_acquire) == seen; ++k) {
-        cpu_relax();
-        if ((k & 255) == 255 && std::chrono::steady_clock::now() - t0 > std::chrono::microseconds(300)) {
-          std::unique_lock<std::mutex> lock(mu_);
-          cv_.wait(lock, [&] { return posted_.load(std::memory_order_acquire) != seen; });
-        }
-      }
-      seen = posted_.load(std::memory_order_acquire);
-      if (quit_) return;
-      try {
-        fn_(ctx_);
-      } catch (...) {
-        error_ = std::current_exception();
-      }
-      finished_.store(seen, std::memory_order_release);
-    }
-  }
-
-  std::thread worker_;
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::atomic<std::uint64_t> posted_{0}, finished_{0};
-  bool quit_ = false;
-  void (*fn_)(void*) = nullptr;
-  void* ctx_ = nullptr;
-  std::exception_ptr error_;
-};
-
-/// xoshiro256** (Blackman and Vigna), seeded through splitmix64.
-struct Xoshiro {
-  std::uint64_t s[4];
-  explicit Xoshiro(std::uint64_t seed) {
-    for (auto& w : s) {
-      seed += 0x9E3779B97F4A7C15ULL;
-      std::uint64_t z = seed;
-      z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-      z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-      w = z ^ (z >> 31);
-    }
-  }
-  static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-  std::uint64_t next() {
-    const std::uint64_t r = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
-    s[2] ^= s[0];
-    s[3] ^= s[1];
-    s[1] ^= s[2];
-    s[0] ^= s[3];
-    s[2] ^= t;
-    s[3] = rotl(s[3], 45);
-    return r;
-  }
-  /// Uniform in [-1, 1) with 24 random bits.
-  float symmetric() { return static_cast<float>(next() >> 40) * (2.0f / 16777216.0f) - 1.0f; }
-};
-
-#define ADFIELD_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
-
-// One Adam step over [0, n) with the gradient scaled by c first. Vectorised (this file is compiled with -fno-math-errno so sqrt vectorises); AVX-512 and AVX2
-// clones are picked at load time.
-ADFIELD_CLONES void adam_range(
-    float* __restrict p, float* __restrict g, float* __restrict m, float* __restrict v, std::size_t n, float c,
-    float step_size, float sbc2) {
-  const float b1 = 0.9f, b2 = 0.999f, eps = 1e-8f;
-  if (c == 1.0f) {  // no clipping: the gradient stays as it is (one array fewer to write)
-    for (std::size_t i = 0; i < n; ++i) {
-      const float gi = g[i];
-      m[i] = b1 * m[i] + (1.0f - b1) * gi;
-      v[i] = b2 * v[i] + (1.0f - b2) * gi * gi;
-      p[i] -= step_size * m[i] / (std::sqrt(v[i]) / sbc2 + eps);
-    }
-    return;
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    const float gi = g[i] * c;
-    g[i] = gi;
-    m[i] = b1 * m[i] + (1.0f - b1) * gi;
-    v[i] = b2 * v[i] + (1.0f - b2) * gi * gi;
-    p[i] -= step_size * m[i] / (std::sqrt(v[i]) / sbc2 + eps);
-  }
-}
-
-ADFIELD_CLONES double sum_squares(const float* __restrict g,
-                                                                                 std::size_t n) {
-  // Eight partial sums in a fixed order: vectorisable and the same result on every machine path.
-  double s[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-  std::size_t i = 0;
-  for (; i + 8 <= n; i += 8)
-    for (int k = 0; k < 8; ++k) s[k] += double(g[i + k]) * g[i + k];
-  for (; i < n; ++i) s[0] += double(g[i]) * g[i];
-  return ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]));
-}
-
-__attribute__((target_clones("arch=skylake-avx512", "avx2", "default"))) void bits_to_dropout(
-    const std::uint16_t* __restrict bits, float* __restrict dr, std::size_t n, std::uint16_t below, float keep) {
-  for (std::size_t i = 0; i < n; ++i) dr[i] = bits[i] < below ? 0.0f : keep;
-}
-
-// Epilogues of a layer's GEMM on a [rows][w] block: add the bias, then (hidden layers) ReLU, and
-// in training the dropout factors dr, with mu receiving d(out)/d(pre-activation).
-ADFIELD_CLONES void bias_relu_dropout(float* __restrict h, const float* __restrict b, float* __restrict mu,
-                                      const float* __restrict dr, std::size_t rows, std::size_t w) {
-  for (std::size_t i = 0; i < rows; ++i)
-    for (std::size_t j = 0; j < w; ++j) {
-      const std::size_t q = i * w + j;
-      const float z = h[q] + b[j];
-      mu[q] = z > 0.0f ? dr[q] : 0.0f;
-      h[q] = z * mu[q];
-    }
-}
-ADFIELD_CLONES void bias_relu(float* __restrict h, const float* __restrict b, std::size_t rows, std::size_t w) {
-  for (std::size_t i = 0; i < rows; ++i)
-    for (std::size_t j = 0; j < w; ++j) {
-      const float z = h[i * w + j] + b[j];
-      h[i * w + j] = z > 0.0f ? z : 0.0f;
-    }
-}
-ADFIELD_CLONES void bias_add(float* __restrict h, const float* __restrict b, std::size_t rows, std::size_t w) {
-  for (std::size_t i = 0; i < rows; ++i)
-    for (std::size_t j = 0; j < w; ++j) h[i * w + j] += b[j];
-}
-// Backward through a hidden layer's ReLU and dropout, and the bias gradient: db = column sums.
-ADFIELD_CLONES void times(float* __restrict d, const float* __restrict mu, std::size_t n) {
-  for (std::size_t i = 0; i < n; ++i) d[i] *= mu[i];
-}
-ADFIELD_CLONES void column_sums(const float* __restrict d, float* __restrict out, std::size_t rows, std::size_t w) {
-  for (std::size_t j = 0; j < w; ++j) out[j] = 0.0f;
-  for (std::size_t i = 0; i < rows; ++i)
-    for (std::size_t j = 0; j < w; ++j) out[j] += d[i * w + j];
-}
-
-// Row-major C[M][N] = op(A) op(B) + beta C, op = transpose when ta / tb.
-void gemm(GemmBackend be, bool ta, bool tb, int M, int N, int K, const float* A, int lda, const float* B, int ldb,
-          float beta, float* C, int ldc) {
-  if (M <= 0 || N <= 0) return;
-  if (be == GemmBackend::onednn) {
-    if (dnnl_sgemm(ta ? 'T' : 'N', tb ? 'T' : 'N', M, N, K, 1.0f, A, lda, B, ldb, beta, C, ldc) != dnnl_success)
-      throw std::runtime_error("oneDNN sgemm failed");
-    return;
-  }
-  // ATen: views of the same memory; addmm_out/mm_out hand them to the BLAS with these strides.
-  const auto mat = [](const float* p, int rows, int cols, int ld, bool t) {
-    at::Tensor v = at::from_blob(const_cast<float*>(p), {t ? cols : rows, t ? rows : cols}, {ld, 1}, at::kFloat);
-    return t ? v.t() : v;
-  };
-  at::Tensor a = mat(A, M, K, lda, ta), b = mat(B, K, N, ldb, tb);
-  at::Tensor c = at::from_blob(C, {M, N}, {ldc, 1}, at::kFloat);
-  if (beta == 0.0f)
-    at::mm_out(c, a, b);
-  else
-    at::addmm_out(c, c, a, b, beta, 1.0f);
-}
-
-}  // namespace
 
 // Two lanes (LearnerOptions::lanes): the online forward on one and the target forward on the
 // other; backward, each layer's input gradient on one and its weight gradient on the other, with
@@ -294,7 +51,7 @@ struct QLearner::Impl {
   std::vector<std::vector<float>> eact;
   int eval_rows = 0;
   double grad_norm = 0;
-  float step_c = 1.0f, step_size = 0.0f, step_sbc2 = 1.0f;
+  AdamStep step;
 
   Impl(const LearnerOptions& opt, std::uint64_t seed) : o(opt), rng(seed), lanes(opt.lanes >= 2) {
     single_threaded_gemms();
@@ -419,7 +176,43 @@ struct QLearner::Impl {
                 forward_target();
               });
 
-    // Loss and its gradient with respect to the online Q values.
+    const double loss = td_loss(bt);
+
+    // Backward, layer by layer: the input gradient on one lane, the weight gradient on the other.
+    // Without clipping, layer l+1's Adam step runs beside layer l's GEMMs (neither reads it),
+    // half on each lane.
+    const bool overlap = !(o.grad_clip > 0);
+    if (overlap) begin_step(1.0f);
+    for (int l = L - 1; l >= 0; --l) {
+      const int w = dims[l + 1], k = dims[l];
+      const float* in = l == 0 ? x.data() : act[l - 1].data();
+      lanes.run(
+          [&] {
+            if (l > 0) {
+              float* dp = dz[l - 1].data();
+              gemm(o.gemm, false, false, B, k, w, dz[l].data(), w, Wp(p, l), k, 0.0f, dp, k);
+              times(dp, mult[l - 1].data(), static_cast<std::size_t>(B) * k);
+            }
+            if (overlap && l + 1 < L) adam_layer(l + 1, 0);
+          },
+          [&] {
+            gemm(o.gemm, true, false, w, k, B, dz[l].data(), w, in, k, 0.0f, g.data() + woff[l], k);
+            column_sums(dz[l].data(), g.data() + boff[l], static_cast<std::size_t>(B), static_cast<std::size_t>(w));
+            if (overlap && l + 1 < L) adam_layer(l + 1, 1);
+          });
+    }
+    if (overlap) {
+      adam_layer(0, 0);
+      adam_layer(0, 1);
+    } else {
+      clip_and_step();
+    }
+    return loss;
+  }
+
+  // The TD loss of the batch (MSE or Huber, averaged) and its gradient with respect to the online
+  // network's outputs, into dz[L-1] (through the dueling head when there is one).
+  double td_loss(const Batch& bt) {
     const float* q = o.dueling ? dueling_q(act[L - 1].data(), R, qon.data()) : act[L - 1].data();
     const float* qt = o.dueling ? dueling_q(tact[L - 1].data(), B, qtg.data()) : tact[L - 1].data();
     float* d = o.dueling ? dq.data() : dz[L - 1].data();
@@ -459,50 +252,14 @@ struct QLearner::Impl {
         for (int k = 0; k < 9; ++k) out[10 * i + 1 + k] = d[9 * i + k] - sum / 9.0f;
       }
     }
-
-    // Backward, layer by layer: the input gradient on one lane, the weight gradient on the other.
-    // Without clipping, layer l+1's Adam step runs beside layer l's GEMMs (neither reads it),
-    // half on each lane.
-    const bool overlap = !(o.grad_clip > 0);
-    if (overlap) begin_step(1.0f);
-    for (int l = L - 1; l >= 0; --l) {
-      const int w = dims[l + 1], k = dims[l];
-      const float* in = l == 0 ? x.data() : act[l - 1].data();
-      lanes.run(
-          [&] {
-            if (l > 0) {
-              float* dp = dz[l - 1].data();
-              gemm(o.gemm, false, false, B, k, w, dz[l].data(), w, Wp(p, l), k, 0.0f, dp, k);
-              times(dp, mult[l - 1].data(), static_cast<std::size_t>(B) * k);
-            }
-            if (overlap && l + 1 < L) adam_layer(l + 1, 0);
-          },
-          [&] {
-            gemm(o.gemm, true, false, w, k, B, dz[l].data(), w, in, k, 0.0f, g.data() + woff[l], k);
-            column_sums(dz[l].data(), g.data() + boff[l], static_cast<std::size_t>(B), static_cast<std::size_t>(w));
-            if (overlap && l + 1 < L) adam_layer(l + 1, 1);
-          });
-    }
-    if (overlap) {
-      adam_layer(0, 0);
-      adam_layer(0, 1);
-    } else {
-      clip_and_step();
-    }
     return loss;
   }
 
   // The Adam step (as torch.optim.Adam: betas 0.9/0.999, eps 1e-8, no weight decay) with the
   // gradient scaled by c first (written back, as clip_grad_norm_ does).
-  void begin_step(float c) {
-    ++t;
-    const double bc1 = 1.0 - std::pow(0.9, double(t)), bc2 = 1.0 - std::pow(0.999, double(t));
-    step_c = c;
-    step_size = static_cast<float>(o.lr / bc1);
-    step_sbc2 = static_cast<float>(std::sqrt(bc2));
-  }
+  void begin_step(float c) { step = AdamStep::at(++t, o.lr, c); }
   void adam(std::size_t off, std::size_t n) {
-    adam_range(p.data() + off, g.data() + off, m.data() + off, v.data() + off, n, step_c, step_size, step_sbc2);
+    adam_range(p.data() + off, g.data() + off, m.data() + off, v.data() + off, n, step);
   }
   // Half k (0 or 1) of layer l's parameters.
   void adam_layer(int l, int k) {

@@ -15,11 +15,9 @@
 #include <utility>
 #include <vector>
 
-namespace adfield {
+#include "dqn/kernels.hpp"  // GemmBackend
 
-/// Who multiplies the matrices: oneDNN (the CPU kernel library LibTorch ships with; AVX-512 when
-/// the CPU has it) or LibTorch's ATen (which calls the BLAS behind libblas.so.3, here OpenBLAS).
-enum class GemmBackend { onednn, aten };
+namespace adfield {
 
 struct LearnerOptions {
   std::vector<int> hidden = {128, 128, 128};

@@ -1,5 +1,5 @@
 // dqn-train's training loop: epsilon-greedy interaction with the environment, the replay buffer,
-// target syncs, greedy evaluations and checkpoints. The learner (dqn/learner.cpp) owns the
+// target syncs, greedy evaluations and checkpoints. The learner (dqn/learner.hpp) owns the
 // networks and the update. Everything random comes from seeded generators whose states are
 // checkpointed, so a resumed run continues the same schedule.
 #include "dqn/trainer.hpp"
