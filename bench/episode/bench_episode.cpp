@@ -11,8 +11,7 @@
 #include <unistd.h>
 
 #include "common/clock.hpp"
-#include "episode/episode.hpp"
-#include "episode/episode_file.hpp"
+#include "../common/episodes.hpp"
 #include "io/field_file.hpp"
 #include "planning/full_planner.hpp"
 #include "rl/dqn_planner.hpp"
@@ -21,37 +20,19 @@ using namespace adfield;
 
 namespace {
 
-void bench(const char* label, const io::FieldFile& field, int n, double target_s,
+void time_planner(const char* label, const io::FieldFile& field, int n, double target_s,
            const std::function<std::unique_ptr<Planner>(std::uint64_t)>& make) {
   EpisodeParams p;
   p.save_every = 50;
-  EpisodeMeta meta;
-  meta.field_name = field.name;
-  meta.field_params = field.params;
-  meta.grid = field.grid;
-  meta.ts = field.ts;
-  const auto starts = random_starts(field.grid, p.formation, n, 1);
-  double solver = 0, filter = 0, identify = 0, error = 0, planner = 0, write = 0;
-  std::vector<double> per_episode;
-  const std::string dir = "/tmp/adfield-bench-episode-" + std::to_string(getpid());
-  std::system(("mkdir -p " + dir).c_str());
-  const auto t0 = Clock::now();
+  double solver = 0, filter = 0, identify = 0, error = 0, planner = 0;
   int reruns = 0;
-  for (int i = 0; i < n; ++i) {
-    const auto te = Clock::now();
-    const std::uint64_t seed = derive_seed(1, static_cast<std::uint64_t>(i));
-    auto pl = make(seed);
-    const EpisodeRecord r = run_episode(field, p, *pl, starts[static_cast<size_t>(i)], seed);
-    const auto tw = Clock::now();
-    write_episode_file(dir + "/ep-" + std::to_string(i) + ".h5", r, p, meta);
-    write += since(tw);
-    per_episode.push_back(since(te));
+  bench::EpisodeTimes t = bench::time_episodes(field, p, n, make, [&](const EpisodeRecord& r) {
     solver += r.seconds_solver, filter += r.seconds_filter, identify += r.seconds_identify;
     error += r.seconds_error, planner += r.seconds_planner;
     reruns += static_cast<int>(r.reruns.size());
-  }
-  const double total = since(t0);
-  std::system(("rm -rf " + dir).c_str());
+  });
+  const double total = t.total, write = t.write;
+  std::vector<double>& per_episode = t.per_episode;
   std::sort(per_episode.begin(), per_episode.end());
   std::printf("%d %s episodes on %s, 300 steps each, one thread (%d reconstruction re-runs in all)\n", n, label,
               field.name.c_str(), reruns);
@@ -75,10 +56,10 @@ int main(int argc, char** argv) {
   const auto t_read = Clock::now();
   const io::FieldFile field = io::read_field_file(argv[1]);
   std::printf("reading the field file once: %.3f s\n", since(t_read));
-  bench("lawnmower", field, n, 1.0, [](std::uint64_t) { return std::make_unique<LawnmowerPlanner>(); });
+  time_planner("lawnmower", field, n, 1.0, [](std::uint64_t) { return std::make_unique<LawnmowerPlanner>(); });
   if (argc > 2) {
     const Mlp net = read_weights_file(argv[2]);
-    bench("dqn (full algorithm)", field, n, 2.0, [&](std::uint64_t seed) {
+    time_planner("dqn (full algorithm)", field, n, 2.0, [&](std::uint64_t seed) {
       return std::make_unique<FullPlanner>(std::make_unique<DqnOnlyPlanner>(net), FullPlannerParams{}, seed, "dqn");
     });
   }

@@ -24,8 +24,7 @@
 #include <Eigen/Cholesky>
 
 #include "common/clock.hpp"
-#include "episode/episode.hpp"
-#include "episode/episode_file.hpp"
+#include "../common/episodes.hpp"
 #include "field/initial.hpp"
 #include "field/solver.hpp"
 #include "io/field_file.hpp"
@@ -165,35 +164,19 @@ void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* 
   if (!marginal) p.marginal_every = 0;  // no marginal rows either
   FullPlannerParams fp;
   fp.destination.rule = smoother ? DestinationRule::uncertainty : DestinationRule::toward;
-  EpisodeMeta meta;
-  meta.field_name = field.name;
-  meta.field_params = field.params;
-  meta.grid = field.grid;
-  meta.ts = field.ts;
-  const auto starts = random_starts(field.grid, p.formation, n, 1);
-  double recon = 0, fac = 0, mean = 0, var = 0, fit = 0, marg = 0, identify = 0, write = 0;
+  double recon = 0, fac = 0, mean = 0, var = 0, fit = 0, marg = 0, identify = 0;
   std::vector<double> final_err;
-  const std::string dir = "/tmp/adfield-bench-smoother-" + std::to_string(getpid());
-  std::system(("mkdir -p " + dir).c_str());
-  const auto t0 = Clock::now();
-  for (int i = 0; i < n; ++i) {
-    const std::uint64_t seed = derive_seed(1, static_cast<std::uint64_t>(i));
-    std::unique_ptr<Planner> pl;
-    if (net)
-      pl = std::make_unique<FullPlanner>(std::make_unique<DqnOnlyPlanner>(*net), fp, seed, "dqn");
-    else
-      pl = std::make_unique<LawnmowerPlanner>();
-    const EpisodeRecord r = run_episode(field, p, *pl, starts[static_cast<size_t>(i)], seed);
-    const auto tw = Clock::now();
-    write_episode_file(dir + "/ep-" + std::to_string(i) + ".h5", r, p, meta);
-    write += since(tw);
+  const auto make = [&](std::uint64_t seed) -> std::unique_ptr<Planner> {
+    if (net) return std::make_unique<FullPlanner>(std::make_unique<DqnOnlyPlanner>(*net), fp, seed, "dqn");
+    return std::make_unique<LawnmowerPlanner>();
+  };
+  const bench::EpisodeTimes t = bench::time_episodes(field, p, n, make, [&](const EpisodeRecord& r) {
     recon += r.seconds_solver, identify += r.seconds_identify + r.seconds_filter;
     fac += r.seconds_smoother_factor, mean += r.seconds_smoother_mean, var += r.seconds_smoother_variance;
     fit += r.seconds_smoother_fit, marg += r.seconds_smoother_marginal;
     final_err.push_back(r.e_map.back() / r.field_mass.back());
-  }
-  const double total = since(t0);
-  std::system(("rm -rf " + dir).c_str());
+  });
+  const double total = t.total, write = t.write;
   double me = 0;
   for (double e : final_err) me += e / n;
   std::printf("  %-8s %-9s total %6.2f s; reconstruction %5.2f s", recon_method_name(method),

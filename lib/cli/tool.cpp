@@ -29,6 +29,17 @@ void setup_logging(const std::string& tool, bool quiet) {
   spdlog::set_default_logger(logger);
 }
 
+namespace {
+/// A library's named ParameterError in the tool's words: "--fit-degree: must be in 2..6 (got 9)"
+/// when the tool has that option and the value came from it (typed, or its default); a value
+/// from a tool's own config file (adfield-gen -c) keeps the file's name and key.
+std::string parameter_message(const CLI::App& app, const ParameterError& e) {
+  const CLI::Option* opt = e.param().empty() ? nullptr : app.get_option_no_throw("--" + e.param());
+  if (opt == nullptr || (opt->count() == 0 && e.where() != "options")) return e.what();
+  return "--" + e.param() + ": " + e.detail();
+}
+}  // namespace
+
 int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) {
   const std::string tool = app.get_name();
   try {
@@ -50,6 +61,13 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) 
     const std::string file = cfg && cfg->count() ? cfg->as<std::string>() : "--config";
     std::cerr << tool << ": " << file << ": " << what << "\n";
     return static_cast<int>(ExitCode::input);
+  } catch (const CLI::ValidationError& e) {
+    // A number outside its option's range is an invalid parameter (4), as a library check would
+    // say; anything else a validator refuses (not a number, not a choice) is a bad command line.
+    const std::string what = e.what();
+    const bool range = what.find(": must be ") != std::string::npos;
+    std::cerr << tool << ": " << what << (range ? "" : " (see " + tool + " --help)") << "\n";
+    return static_cast<int>(range ? ExitCode::parameter : ExitCode::usage);
   } catch (const CLI::ParseError& e) {
     std::string what = e.what();
     std::cerr << tool << ": " << what << " (see " << tool << " --help)\n";
@@ -57,6 +75,9 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) 
   }
   try {
     return body();
+  } catch (const ParameterError& e) {
+    std::cerr << tool << ": " << parameter_message(app, e) << "\n";
+    return static_cast<int>(e.code());
   } catch (const Error& e) {
     std::cerr << tool << ": " << e.what() << "\n";
     return static_cast<int>(e.code());
@@ -99,6 +120,17 @@ void parse_pair(const std::string& option, const std::string& text, double& a, d
   if (v.size() != 2) throw UsageError(option + ": '" + text + "' is not two numbers A,B");
   a = v[0];
   b = v[1];
+}
+
+CLI::Validator in_range(long long lo, long long hi) {
+  const std::string range = std::to_string(lo) + ".." + std::to_string(hi);
+  return CLI::Validator(
+      [lo, hi, range](std::string& text) -> std::string {
+        long long v = 0;
+        if (!CLI::detail::lexical_cast(text, v)) return "expected an integer (got '" + text + "')";
+        return v < lo || v > hi ? "must be in " + range + " (got " + text + ")" : "";
+      },
+      "in " + range);
 }
 
 CLI::Validator at_least(long long lo) {

@@ -12,20 +12,28 @@ std::string fmt_num(double value) {
 }
 
 void require_finite(const char* where, const char* name, double value) {
-  if (!std::isfinite(value))
-    throw ParameterError(std::string(where) + ": " + name + " must be finite (got " + fmt_num(value) + ")");
+  if (!std::isfinite(value)) throw ParameterError(where, name, "must be finite (got " + fmt_num(value) + ")");
 }
 
 void require_finite_nonnegative(const char* where, const char* name, double value) {
   if (!std::isfinite(value) || value < 0.0)
-    throw ParameterError(std::string(where) + ": " + name + " must be finite and >= 0 (got " +
-                         fmt_num(value) + ")");
+    throw ParameterError(where, name, "must be finite and >= 0 (got " + fmt_num(value) + ")");
 }
 
 void require_finite_positive(const char* where, const char* name, double value) {
   if (!std::isfinite(value) || value <= 0.0)
-    throw ParameterError(std::string(where) + ": " + name + " must be finite and > 0 (got " +
-                         fmt_num(value) + ")");
+    throw ParameterError(where, name, "must be finite and > 0 (got " + fmt_num(value) + ")");
+}
+
+void require_at_least(const char* where, const char* name, long long value, long long lo) {
+  if (value < lo)
+    throw ParameterError(where, name, "must be >= " + std::to_string(lo) + " (got " + std::to_string(value) + ")");
+}
+
+void require_in(const char* where, const char* name, long long value, long long lo, long long hi) {
+  if (value < lo || value > hi)
+    throw ParameterError(where, name,
+                         "must be in " + std::to_string(lo) + ".." + std::to_string(hi) + " (got " + std::to_string(value) + ")");
 }
 
 }  // namespace adfield

@@ -32,9 +32,20 @@ class Error : public std::runtime_error {
 struct InputError : Error {
   explicit InputError(const std::string& m) : Error(ExitCode::input, m) {}
 };
-/// A parameter has a value the model cannot use.
+/// A parameter has a value the model cannot use. The named form keeps the parameter and what is
+/// wrong with it apart ("<where>: <param> <detail>"): a library names a parameter by the long
+/// option that sets it, without the dashes ("fit-degree"), so a tool that has the option reports
+/// "--fit-degree: <detail>" (cli::run), and the library's own callers still read a whole message.
 struct ParameterError : Error {
   explicit ParameterError(const std::string& m) : Error(ExitCode::parameter, m) {}
+  ParameterError(const std::string& where, const std::string& param, const std::string& detail)
+      : Error(ExitCode::parameter, where + ": " + param + " " + detail), where_(where), param_(param), detail_(detail) {}
+  const std::string& where() const { return where_; }
+  const std::string& param() const { return param_; }    ///< empty for a free-form message
+  const std::string& detail() const { return detail_; }  ///< "must be >= 1 (got 0)"
+
+ private:
+  std::string where_, param_, detail_;
 };
 /// An output file could not be created or written.
 struct OutputError : Error {
@@ -45,6 +56,10 @@ struct UsageError : Error {
   explicit UsageError(const std::string& m) : Error(ExitCode::usage, m) {}
 };
 
+/// Throws the named ParameterError "<where>: <name> must be >= lo (got <value>)" unless value >= lo.
+void require_at_least(const char* where, const char* name, long long value, long long lo);
+/// Throws the named ParameterError "<where>: <name> must be in lo..hi (got <value>)" unless inside.
+void require_in(const char* where, const char* name, long long value, long long lo, long long hi);
 /// Throws ParameterError "<where>: <name> must be finite and >= 0 (got <value>)" unless ok.
 void require_finite_nonnegative(const char* where, const char* name, double value);
 /// Throws ParameterError unless value is finite and > 0.

@@ -43,25 +43,28 @@ DqnConfig DqnConfig::preset_named(const std::string& name) {
 void DqnConfig::validate() const {
   // Messages name the command-line option of each setting (the config keys are the same names).
   const auto bad = [](const std::string& m) { throw ParameterError(m); };
-  if (total_steps < 1) bad("--steps must be >= 1");
-  if (restarts < 1 || restarts > 1000) bad("--restarts must be in 1..1000");
+  if (total_steps < 1) bad("--steps: must be >= 1 (got " + std::to_string(total_steps) + ")");
+  if (restarts < 1 || restarts > 1000) bad("--restarts: must be in 1..1000");
   require_finite_positive("--lr", "the learning rate", lr);
-  if (!(gamma >= 0.0 && gamma < 1.0)) bad("--gamma must be in [0, 1)");
-  if (batch < 1 || replay < batch) bad("--batch must be >= 1 and --replay >= --batch");
-  if (n_step < 1 || n_step > 100) bad("--n-step must be in 1..100");
-  if (target_sync < 1 || train_every < 1 || learning_starts < 0) bad("--target-sync and --train-every must be >= 1");
-  if (!(eps_start >= 0 && eps_start <= 1 && eps_end >= 0 && eps_end <= 1)) bad("--eps-end must be in [0, 1]");
-  if (!(eps_fraction > 0 && eps_fraction <= 1)) bad("--eps-fraction must be in (0, 1]");
-  if (loss != "mse" && loss != "huber") bad("--loss must be mse or huber (got '" + loss + "')");
-  if (hidden.empty()) bad("--hidden needs at least one hidden layer");
+  if (!(gamma >= 0.0 && gamma < 1.0)) bad("--gamma: must be in [0, 1)");
+  if (batch < 1 || replay < batch) bad("--batch: must be >= 1 and --replay >= --batch");
+  if (n_step < 1 || n_step > 100) bad("--n-step: must be in 1..100");
+  if (target_sync < 1) bad("--target-sync: must be >= 1 (got " + std::to_string(target_sync) + ")");
+  if (train_every < 1) bad("--train-every: must be >= 1 (got " + std::to_string(train_every) + ")");
+  if (learning_starts < 0) bad("learning_starts must be >= 0 (got " + std::to_string(learning_starts) + ")");
+  if (!(eps_start >= 0 && eps_start <= 1 && eps_end >= 0 && eps_end <= 1)) bad("--eps-end: must be in [0, 1] (got " + fmt_num(eps_end) + ")");
+  if (!(eps_fraction > 0 && eps_fraction <= 1)) bad("--eps-fraction: must be in (0, 1]");
+  if (loss != "mse" && loss != "huber") bad("--loss: must be mse or huber (got '" + loss + "')");
+  if (hidden.empty()) bad("--hidden: needs at least one hidden layer");
   for (int h : hidden)
-    if (h < 1 || h > 65536) bad("--hidden widths must be in 1..65536");
-  if (!(dropout >= 0 && dropout < 1)) bad("--dropout must be in [0, 1)");
+    if (h < 1 || h > 65536) bad("--hidden: widths must be in 1..65536");
+  if (!(dropout >= 0 && dropout < 1)) bad("--dropout: must be in [0, 1)");
   require_finite_positive("--reward-scale", "the reward scale", reward_scale);
   require_finite_nonnegative("--grad-clip", "the gradient norm bound", grad_clip);
-  if (threads < 1 || threads > 2) bad("--threads must be 1 or 2 (got " + std::to_string(threads) + ")");
-  if (gemm != "onednn" && gemm != "aten") bad("--gemm must be onednn or aten (got '" + gemm + "')");
-  if (eval_every < 0 || eval_episodes < 1) bad("--eval-every must be >= 0 and --eval-episodes >= 1");
+  if (threads < 1 || threads > 2) bad("--threads: must be 1 or 2 (got " + std::to_string(threads) + ")");
+  if (gemm != "onednn" && gemm != "aten") bad("--gemm: must be onednn or aten (got '" + gemm + "')");
+  if (eval_every < 0) bad("--eval-every: must be >= 0 (got " + std::to_string(eval_every) + ")");
+  if (eval_episodes < 1) bad("--eval-episodes: must be >= 1 (got " + std::to_string(eval_episodes) + ")");
 }
 
 std::string DqnConfig::to_toml() const {

@@ -12,21 +12,22 @@ void EpisodeParams::validate(const char* where) const {
   filter.validate(where);
   require_finite_nonnegative(where, "sigma", sigma);
   identifier.validate(where);
-  if (identify_after < 1) throw ParameterError(std::string(where) + ": identify_after must be >= 1");
-  if (refine_every < 1) throw ParameterError(std::string(where) + ": refine_every must be >= 1");
-  if (save_every < 0) throw ParameterError(std::string(where) + ": save_every must be >= 0");
+  require_at_least(where, "identify-after", identify_after, 1);
+  require_at_least(where, "refine_every", refine_every, 1);
+  require_at_least(where, "save-every", save_every, 0);
   estimators.validate(where);
-  if (schedule.every < 1 || schedule.window < 2)
-    throw ParameterError(std::string(where) + ": identification schedule needs every >= 1 and window >= 2");
-  require_finite_nonnegative(where, "rerun_dv", rerun_dv);
-  require_finite_nonnegative(where, "rerun_dtheta", rerun_dtheta);
+  require_at_least(where, "identify-every", schedule.every, 1);
+  require_at_least(where, "identify-window", schedule.window, 2);
+  require_finite_nonnegative(where, "rerun-dv", rerun_dv);
+  require_finite_nonnegative(where, "rerun-dtheta", rerun_dtheta);
   smoother.validate(where);
-  if (smoother_every < 1) throw ParameterError(std::string(where) + ": smoother_every must be >= 1");
-  if (marginal_every < 0) throw ParameterError(std::string(where) + ": marginal_every must be >= 0");
+  require_at_least(where, "smoother-every", smoother_every, 1);
+  require_at_least(where, "marginal-every", marginal_every, 0);
   if ((v_estimator == Method::marginal || theta_estimator == Method::marginal) &&
       (recon != ReconMethod::smoother || marginal_every == 0))
-    throw ParameterError(std::string(where) + ": the marginal estimator needs the smoother (--recon smoother) and marginal_every >= 1");
-  if (uncertainty_every < 1) throw ParameterError(std::string(where) + ": uncertainty_every must be >= 1");
+    throw ParameterError(std::string(where) + 
+                         ": the marginal estimator (--estimator or --theta-estimator marginal) needs --recon smoother and --marginal-every >= 1");
+  require_at_least(where, "uncertainty-every", uncertainty_every, 1);
 }
 
 const char* recon_method_name(ReconMethod m) { return m == ReconMethod::smoother ? "smoother" : "insert"; }

@@ -24,7 +24,7 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                "dqn-only may pick a move that takes a robot off the grid (ending the episode with -R_max), as the "
                "network alone would; by default it is greedy over the moves that stay inside, like the baselines");
   o.o_start = app.add_option("--start", o.start_text, "start centre ROW,COL in cells");
-  o.o_starts = app.add_option("--starts", o.starts, "number of random starts (reproducible with --seed)");
+  o.o_starts = app.add_option("--starts", o.starts, "number of random starts (reproducible with --seed)")->check(cli::at_least(1));
   o.o_start->excludes(o.o_starts);
   app.add_option("--seed", o.seed, "seed (>= 0) for starts, noise, the random planner and destinations")
       ->capture_default_str()
@@ -131,12 +131,11 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
   app.add_option("--save-every", o.p.save_every, "keep every N-th reconstructed frame (0: none)")
       ->capture_default_str()
       ->group("output");
-  app.add_option("--threads", o.threads, "episodes run in parallel")->capture_default_str();
+  app.add_option("--threads", o.threads, "episodes run in parallel")->capture_default_str()->check(cli::at_least(1));
   app.add_flag("-q,--quiet", o.quiet, "no progress messages");
 }
 
 void resolve_episode_options(EpisodeOptions& o) {
-  if (o.threads < 1) throw UsageError("--threads: must be >= 1");
   if (o.view_scope == "oracle")
     o.p.view_scope = ViewScopeMode::oracle;
   else if (o.view_scope != "estimate")
@@ -170,7 +169,6 @@ void resolve_episode_options(EpisodeOptions& o) {
   o.p.validate("options");
   if (o.planner == "dqn") o.fp.validate("options");
   if (!o.o_start->count() && !o.o_starts->count()) throw UsageError("give --start ROW,COL or --starts N");
-  if (o.o_starts->count() && o.starts < 1) throw UsageError("--starts: must be >= 1");
 }
 
 std::vector<Cell> episode_starts(const EpisodeOptions& o, const io::FieldFile& field, const std::string& field_path) {

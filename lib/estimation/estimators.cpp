@@ -86,17 +86,18 @@ std::string method_names_attr() {
 
 void EstimatorParams::validate(const char* where) const {
   const std::string w(where);
-  if (fit_steps < 10) throw ParameterError(w + ": fit_steps must be >= 10 (got " + std::to_string(fit_steps) + ")");
-  if (degree < 2 || degree > 6) throw ParameterError(w + ": degree must be in 2..6 (got " + std::to_string(degree) + ")");
-  if (min_samples < 3) throw ParameterError(w + ": min_samples must be >= 3");
+  require_at_least(where, "fit-steps", fit_steps, 10);
+  require_in(where, "fit-degree", degree, 2, 6);
+  require_at_least(where, "gate-min-samples", min_samples, 3);
   require_finite_positive(where, "length_scale", length_scale);
   require_finite_nonnegative(where, "theta_min", theta_min);
-  require_finite_positive(where, "theta_max", theta_max);
-  if (theta_max <= theta_min) throw ParameterError(w + ": theta_max must exceed theta_min");
-  require_finite_positive(where, "v_max", v_max);
-  require_finite_positive(where, "max_v_std", max_v_std);
-  require_finite_nonnegative(where, "max_v_std_rel", max_v_std_rel);
-  require_finite_positive(where, "max_residual", max_residual);
+  require_finite_positive(where, "gate-theta-max", theta_max);
+  if (theta_max <= theta_min)
+    throw ParameterError(w, "gate-theta-max", "must exceed theta_min " + fmt_num(theta_min) + " (got " + fmt_num(theta_max) + ")");
+  require_finite_positive(where, "gate-v-max", v_max);
+  require_finite_positive(where, "gate-max-v-std", max_v_std);
+  require_finite_nonnegative(where, "gate-max-v-std-rel", max_v_std_rel);
+  require_finite_positive(where, "gate-max-residual", max_residual);
   require_finite_nonnegative(where, "residual_floor", residual_floor);
   require_finite_nonnegative(where, "peak_min_curvature", peak_min_curvature);
   require_finite_positive(where, "peak_max_offset", peak_max_offset);

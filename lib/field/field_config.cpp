@@ -55,7 +55,7 @@ void FieldConfig::validate(const std::string& where_s) const {
   grid.validate(where);
   params.validate(where);
   require_finite_positive(where, "ts", ts);
-  if (steps < 0) throw ParameterError(where_s + ": steps must be >= 0 (got " + std::to_string(steps) + ")");
+  require_at_least(where, "steps", steps, 0);
   if (blobs.empty() && initial.empty())
     throw ParameterError(where_s + ": no initial condition: give at least one [[blob]] or --initial FILE:DATASET");
   for (const Blob& b : blobs) b.validate(where);

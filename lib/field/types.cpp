@@ -7,9 +7,8 @@
 namespace adfield {
 
 void Grid::validate(const char* where) const {
-  if (rows < 3 || cols < 3)
-    throw ParameterError(std::string(where) + ": grid must be at least 3x3 cells (got " + std::to_string(rows) +
-                         "x" + std::to_string(cols) + ")");
+  require_at_least(where, "rows", rows, 3);  // a grid of at least 3x3 cells
+  require_at_least(where, "cols", cols, 3);
   require_finite_positive(where, "dx", dx);
 }
 

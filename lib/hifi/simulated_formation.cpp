@@ -14,10 +14,9 @@ void HifiParams::validate(const char* where) const {
   odometry.validate(where);
   lidar.validate(where);
   icp.validate(where);
-  if (ticks < 1 || ticks > 10000)
-    throw ParameterError(std::string(where) + ": ticks per step must be 1..10000 (got " + std::to_string(ticks) + ")");
+  require_in(where, "ticks", ticks, 1, 10000);  // control ticks per decision step
   require_finite(where, "start_yaw", start_yaw);
-  require_finite_nonnegative(where, "wall_error", wall_error);
+  require_finite_nonnegative(where, "wall-error", wall_error);
 }
 
 struct SimulatedFormation::Robot {

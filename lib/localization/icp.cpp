@@ -17,19 +17,25 @@ constexpr size_t kNeighbours = 4;
 }  // namespace
 
 void IcpParams::validate(const char* where) const {
-  if (max_iterations < 1) throw ParameterError(std::string(where) + ": icp max_iterations must be >= 1");
-  require_finite_positive(where, "icp max_correspondence", max_correspondence);
-  require_finite_positive(where, "icp min_correspondence", min_correspondence);
+  require_at_least(where, "icp-max-iterations", max_iterations, 1);
+  require_finite_positive(where, "icp-max-correspondence", max_correspondence);
+  require_finite_positive(where, "icp-min-correspondence", min_correspondence);
   if (min_correspondence > max_correspondence)
-    throw ParameterError(std::string(where) + ": icp min_correspondence exceeds max_correspondence");
+    throw ParameterError(where, "icp-min-correspondence",
+                         "exceeds --icp-max-correspondence (" + fmt_num(min_correspondence) + " > " + fmt_num(max_correspondence) + ")");
   require_finite_positive(where, "icp trim_sigma", trim_sigma);
-  if (min_points < 3 || min_inliers < 3)
-    throw ParameterError(std::string(where) + ": icp min_points and min_inliers must be >= 3");
+  require_at_least(where, "icp-min-points", min_points, 3);
+  require_at_least(where, "icp min_inliers", min_inliers, 3);
   require_finite_positive(where, "icp converged_translation", converged_translation);
   require_finite_positive(where, "icp converged_rotation", converged_rotation);
-  require_finite_positive(where, "icp max_jump", max_jump);
+  require_finite_positive(where, "icp-max-jump", max_jump);
   require_finite_nonnegative(where, "icp min_constraint", min_constraint);
   require_finite_positive(where, "icp map_resolution", map_resolution);
+}
+
+IcpStatus final_icp_status(bool converged, bool singular_step, double constraint, double min_constraint) {
+  if (singular_step || (converged && !(constraint >= min_constraint))) return IcpStatus::degenerate;
+  return converged ? IcpStatus::converged : IcpStatus::max_iterations;
 }
 
 const char* icp_status_name(IcpStatus s) {
@@ -94,7 +100,7 @@ IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const P
   double sse = 0;
   int n = 0;
   Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
-  bool converged = false;
+  bool converged = false, singular = false;
   // Each pass: correspondences at the current pose, then one Gauss-Newton step. After a step
   // below the thresholds one more pass evaluates the residuals and the covariance at the result.
   for (int it = 0; it <= p_.max_iterations; ++it) {
@@ -148,7 +154,10 @@ IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const P
     if (converged) break;
     if (it == p_.max_iterations) break;
     const Eigen::Vector3d step = H.ldlt().solve(-g);
-    if (!step.allFinite()) break;
+    if (!step.allFinite()) {  // no finite Gauss-Newton step: the walls seen fix no pose
+      singular = true;
+      break;
+    }
     x += step(0);
     y += step(1);
     th = wrap_angle(th + step(2));
@@ -170,12 +179,7 @@ IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const P
   const Eigen::Vector3d lam = eh.eigenvalues().cwiseMax(1e-12 * std::max(eh.eigenvalues()(2), 1e-300));
   r.covariance = s2 * eh.eigenvectors() * lam.cwiseInverse().asDiagonal() * eh.eigenvectors().transpose();
   r.constraint = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(scatter / n).eigenvalues()(0);
-  if (!converged)
-    r.status = IcpStatus::max_iterations;
-  else if (r.constraint < p_.min_constraint)
-    r.status = IcpStatus::degenerate;
-  else
-    r.status = IcpStatus::converged;
+  r.status = final_icp_status(converged, singular, r.constraint, p_.min_constraint);
   return r;
 }
 

@@ -38,11 +38,17 @@ enum class IcpStatus : int {
   too_few_inliers = 2,  ///< fewer matched points than min_inliers
   max_iterations = 3,   ///< the iteration cap was hit before the step became small (never "converged")
   diverged = 4,         ///< the pose went further than max_jump from the guess
-  degenerate = 5,       ///< the walls seen do not fix the position in some direction (a corridor)
+  degenerate = 5,       ///< the walls seen do not fix the position in some direction (a corridor), or no
+                        ///< finite Gauss-Newton step exists
 };
 inline constexpr const char* kIcpStatusNames =
     "0 converged, 1 too_few_points, 2 too_few_inliers, 3 max_iterations, 4 diverged, 5 degenerate";
 const char* icp_status_name(IcpStatus s);
+/// The status of a match that kept enough inliers and stayed within max_jump: degenerate when a
+/// Gauss-Newton step was not finite (the walls seen fix no pose) or when it converged with the
+/// smallest eigenvalue of mean(n n^T) below min_constraint (a corridor); else converged, or
+/// max_iterations when the cap came first.
+IcpStatus final_icp_status(bool converged, bool singular_step, double constraint, double min_constraint);
 
 struct IcpResult {
   Pose2 pose;                  ///< map -> laser (the guess when the match failed)

@@ -9,9 +9,9 @@
 namespace adfield {
 
 void DestinationParams::validate(const char* where) const {
-  if (distance_cells < 1) throw ParameterError(std::string(where) + ": destination distance d must be >= 1 cell");
-  if (candidates < 1) throw ParameterError(std::string(where) + ": destination candidates must be >= 1");
-  require_finite_positive(where, "destination temperature", temperature);
+  require_at_least(where, "destination-distance", distance_cells, 1);
+  require_at_least(where, "destination-candidates", candidates, 1);
+  require_finite_positive(where, "destination-temperature", temperature);
   require_finite_positive(where, "destination uncertainty_temperature", uncertainty_temperature);
 }
 

@@ -8,10 +8,10 @@
 namespace adfield {
 
 void DetectorParams::validate(const char* where) const {
-  if (window < 1) throw ParameterError(std::string(where) + ": detector window W must be >= 1 (got " + std::to_string(window) + ")");
-  require_finite(where, "z_min", z_min);
-  require_finite_nonnegative(where, "epsilon", epsilon);
-  require_finite(where, "z_lost", z_lost);
+  require_at_least(where, "detector-window", window, 1);
+  require_finite(where, "detector-zmin", z_min);
+  require_finite_nonnegative(where, "detector-eps", epsilon);
+  require_finite(where, "detector-zlost", z_lost);
 }
 
 StationaryDetector::StationaryDetector(const DetectorParams& p) : p_(p) { p.validate("StationaryDetector"); }

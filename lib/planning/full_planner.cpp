@@ -9,10 +9,8 @@ namespace adfield {
 void FullPlannerParams::validate(const char* where) const {
   detector.validate(where);
   destination.validate(where);
-  if (identify_phases < 0)
-    throw ParameterError(std::string(where) + ": identification phases must be >= 0 (got " + std::to_string(identify_phases) + ")");
-  if (identify_steps < 1)
-    throw ParameterError(std::string(where) + ": identification steps M must be >= 1 (got " + std::to_string(identify_steps) + ")");
+  require_at_least(where, "identify-phases", identify_phases, 0);
+  require_at_least(where, "identify-steps", identify_steps, 1);
 }
 
 FullPlanner::FullPlanner(std::unique_ptr<Planner> controller, const FullPlannerParams& p, std::uint64_t seed,

@@ -7,17 +7,16 @@
 namespace adfield {
 
 void SmootherParams::validate(const char* where) const {
-  require_finite_positive(where, "smoother length", length);
-  require_finite_positive(where, "smoother amplitude", amplitude);
+  require_finite_positive(where, "prior-length", length);
+  require_finite_positive(where, "prior-amplitude", amplitude);
   require_finite_positive(where, "smoother length_min", length_min);
   require_finite_positive(where, "smoother amplitude_min", amplitude_min);
   require_finite(where, "smoother length_max", length_max);
   require_finite(where, "smoother amplitude_max", amplitude_max);
   if (length_max < length_min || amplitude_max < amplitude_min)
     throw ParameterError(std::string(where) + ": smoother bounds need min <= max");
-  if (fit_max_measurements < 8)
-    throw ParameterError(std::string(where) + ": smoother fit_max_measurements must be >= 8");
-  if (variance_stride < 0) throw ParameterError(std::string(where) + ": smoother variance_stride must be >= 0");
+  require_at_least(where, "prior-fit-measurements", fit_max_measurements, 8);
+  require_at_least(where, "variance-stride", variance_stride, 0);
   require_finite_nonnegative(where, "smoother nugget", nugget);
   require_finite_nonnegative(where, "smoother fit_tolerance", fit_tolerance);
   require_finite_nonnegative(where, "smoother model_sd", model_sd);

@@ -10,25 +10,22 @@ namespace adfield {
 void DiffDriveParams::validate(const char* where) const {
   require_finite_positive(where, "wheel_radius", wheel_radius);
   require_finite_positive(where, "wheel_base", wheel_base);
-  require_finite_positive(where, "max_wheel_speed", max_wheel_speed);
-  require_finite_positive(where, "max_wheel_accel", max_wheel_accel);
+  require_finite_positive(where, "max-wheel-speed", max_wheel_speed);
+  require_finite_positive(where, "max-wheel-accel", max_wheel_accel);
   require_finite_nonnegative(where, "radius", radius);
 }
 
 void GoToGoalParams::validate(const char* where) const {
-  require_finite_positive(where, "position_tolerance", position_tolerance);
-  require_finite_positive(where, "turn_threshold", turn_threshold);
+  require_finite_positive(where, "goal-tolerance", position_tolerance);
+  require_finite_positive(where, "turn-threshold", turn_threshold);
   require_finite_positive(where, "k_linear", k_linear);
   require_finite_positive(where, "k_angular", k_angular);
 }
 
 void OdometryParams::validate(const char* where) const {
-  require_finite_nonnegative(where, "alpha1", alpha1);
-  require_finite_nonnegative(where, "alpha2", alpha2);
-  require_finite_nonnegative(where, "alpha3", alpha3);
-  require_finite_nonnegative(where, "alpha4", alpha4);
-  require_finite_positive(where, "left_scale", left_scale);
-  require_finite_positive(where, "right_scale", right_scale);
+  for (double a : {alpha1, alpha2, alpha3, alpha4}) require_finite_nonnegative(where, "odometry-alpha", a);
+  require_finite_positive(where, "wheel-scale", left_scale);
+  require_finite_positive(where, "wheel-scale", right_scale);
 }
 
 Pose2 arc_motion(double left, double right, double wheel_base) {

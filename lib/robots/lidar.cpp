@@ -9,14 +9,14 @@
 namespace adfield {
 
 void LidarParams::validate(const char* where) const {
-  if (beams < 3 || beams > 100000)
-    throw ParameterError(std::string(where) + ": lidar beams must be 3..100000 (got " + std::to_string(beams) + ")");
+  require_in(where, "lidar-beams", beams, 3, 100000);
   require_finite(where, "lidar angle_min", angle_min);
-  require_finite_nonnegative(where, "lidar range_min", range_min);
-  require_finite_positive(where, "lidar range_max", range_max);
-  if (range_max <= range_min) throw ParameterError(std::string(where) + ": lidar range_max must exceed range_min");
-  require_finite_positive(where, "lidar rate", rate);
-  require_finite_nonnegative(where, "lidar range_sd", range_sd);
+  require_finite_nonnegative(where, "lidar-range", range_min);
+  require_finite_positive(where, "lidar-range", range_max);
+  if (range_max <= range_min)
+    throw ParameterError(where, "lidar-range", "MAX must exceed MIN (got " + fmt_num(range_min) + "," + fmt_num(range_max) + ")");
+  require_finite_positive(where, "lidar-rate", rate);
+  require_finite_nonnegative(where, "lidar-range-sd", range_sd);
 }
 
 double ray_disc(const Eigen::Vector2d& origin, double angle, const Disc& d) {

@@ -25,7 +25,7 @@ const char* action_name(int action) {
 }
 
 void FormationParams::validate(const char* where) const {
-  if (h_cells < 1) throw ParameterError(std::string(where) + ": formation h must be >= 1 cell (got " + std::to_string(h_cells) + ")");
+  require_at_least(where, "h", h_cells, 1);  // the formation half side, cells
 }
 
 std::array<Cell, 4> robot_cells(const FormationParams& f, Cell c) {

@@ -107,6 +107,16 @@ TEST_CASE("ICP reports its failures", "[localization]") {
   }
 }
 
+TEST_CASE("ICP's final status: a step that is not finite is degenerate", "[localization]") {
+  // converged, singular step, smallest eigenvalue of mean(n n^T), its floor
+  CHECK(final_icp_status(false, true, 0.5, 0.02) == IcpStatus::degenerate);  // once reported as max_iterations
+  CHECK(final_icp_status(true, true, 0.5, 0.02) == IcpStatus::degenerate);
+  CHECK(final_icp_status(true, false, 0.5, 0.02) == IcpStatus::converged);
+  CHECK(final_icp_status(true, false, 0.01, 0.02) == IcpStatus::degenerate);  // a corridor
+  CHECK(final_icp_status(false, false, 0.5, 0.02) == IcpStatus::max_iterations);
+  CHECK(final_icp_status(false, false, 0.01, 0.02) == IcpStatus::max_iterations);  // never converged
+}
+
 TEST_CASE("ICP rejects the other robots' returns as outliers", "[localization]") {
   LidarParams lp;
   Lidar lidar(lp, 8);

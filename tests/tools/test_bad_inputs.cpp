@@ -13,6 +13,8 @@ using namespace adfield;
 
 namespace {
 const std::string kConfigs = std::string(ADFIELD_SOURCE_DIR) + "/configs/";
+// The regression gate's committed model (a dqn-train weights file, 100 x 100 grids).
+const std::string kModel = std::string(ADFIELD_SOURCE_DIR) + "/tests/regress/model-field-3.h5";
 
 struct Inputs {
   std::string dir, field, empty, truncated, text, episode, wrong_shape, unknown_key, bad_value;
@@ -75,7 +77,7 @@ TEST_CASE("adfield-gen: the bad-input corpus", "[tools]") {
       {"adfield-gen", cfg + "--vx nan", 4, "v"},
       {"adfield-gen", cfg + "--dx -0.8", 4, "dx"},
       {"adfield-gen", cfg + "--ts 0", 4, "ts"},
-      {"adfield-gen", base + "--steps -3", 4, "steps must be >= 0"},
+      {"adfield-gen", base + "--steps -3", 4, "adfield-gen: --steps: must be >= 0 (got -3)"},
       {"adfield-gen", cfg + "--blob 5,5,nan", 4, "amplitude"},
       {"adfield-gen", cfg + "--rows 20000 --cols 20000", 4, "--rows, --cols: a 20000x20000 grid: needs"},
       {"adfield-gen", cfg + "--rows 1000000 --cols 1000000", 4, "above the limit"},
@@ -110,26 +112,33 @@ TEST_CASE("episode-run: the bad-input corpus", "[tools]") {
       {"episode-run", ok + "--config " + in.bad_value, 4, "sigma"},
       {"episode-run", ok + "--sigma inf", 4, "sigma"},
       {"episode-run", ok + "--sigma -0.1", 4, "sigma"},
-      {"episode-run", ok + "--steps -1", 2, "--steps: must be >= 1 (got -1)"},
-      {"episode-run", ok + "--steps 0", 2, "--steps: must be >= 1 (got 0)"},
-      {"episode-run", ok + "--seed -1", 2, "--seed: must be >= 0 (got -1)"},
+      {"episode-run", ok + "--steps -1", 4, "episode-run: --steps: must be >= 1 (got -1)"},
+      {"episode-run", ok + "--steps 0", 4, "episode-run: --steps: must be >= 1 (got 0)"},
+      {"episode-run", ok + "--seed -1", 4, "episode-run: --seed: must be >= 0 (got -1)"},
       {"episode-run", ok + "--seed x7", 2, "--seed: expected an integer (got 'x7')"},
-      {"episode-run", ok + "--h 0", 4, "formation h"},
+      {"episode-run", ok + "--h 0", 4, "episode-run: --h: must be >= 1 (got 0)"},
       {"episode-run", ok + "--h 60", 4, "closer than h"},
-      {"episode-run", ok + "--rerun-dv nan", 4, "rerun_dv"},
-      {"episode-run", ok + "--gate-max-v-std -1", 4, "max_v_std"},
-      {"episode-run", ok + "--threads 0", 2, "--threads"},
-      {"episode-run", "-f " + in.field + " --starts 0", 2, "--starts"},
+      {"episode-run", ok + "--rerun-dv nan", 4, "episode-run: --rerun-dv: must be finite and >= 0 (got nan)"},
+      {"episode-run", ok + "--gate-max-v-std -1", 4, "episode-run: --gate-max-v-std: must be finite and > 0 (got -1)"},
+      {"episode-run", ok + "--threads 0", 4, "episode-run: --threads: must be >= 1 (got 0)"},
+      {"episode-run", "-f " + in.field + " --starts 0", 4, "episode-run: --starts: must be >= 1 (got 0)"},
       {"episode-run", "-f " + in.field + " --starts 100000 --save-every 1", 4, "--max-output-gib"},
       {"episode-run", ok + "--max-memory-gib 0.0001", 4, "needs"},
       {"episode-run", ok + "--recon kriging", 2, "--recon"},
       {"episode-run", ok + "--recon insert --destination-rule uncertainty", 2, "--recon smoother"},
       {"episode-run", ok + "--recon insert --estimator marginal", 4, "--recon smoother"},
-      {"episode-run", ok + "--recon smoother --smoother-every 0", 4, "smoother_every"},
-      {"episode-run", ok + "--recon smoother --uncertainty-every 0", 4, "uncertainty_every"},
+      {"episode-run", ok + "--recon smoother --smoother-every 0", 4, "episode-run: --smoother-every: must be >= 1 (got 0)"},
+      {"episode-run", ok + "--recon smoother --uncertainty-every 0", 4, "episode-run: --uncertainty-every: must be >= 1 (got 0)"},
       {"episode-run", ok + "--recon smoother --prior-length -3", 4, "length"},
       {"episode-run", ok + "--recon smoother --prior-amplitude nan", 4, "amplitude"},
-      {"episode-run", ok + "--recon smoother --prior-fit-measurements 2", 4, "fit_max_measurements"},
+      {"episode-run", ok + "--recon smoother --prior-fit-measurements 2", 4, "episode-run: --prior-fit-measurements: must be >= 8 (got 2)"},
+      {"episode-run", ok + "--fit-degree 9", 4, "episode-run: --fit-degree: must be in 2..6 (got 9)"},
+      {"episode-run", ok + "--fit-steps 5", 4, "episode-run: --fit-steps: must be >= 10 (got 5)"},
+      {"episode-run", ok + "--gate-min-samples 2", 4, "episode-run: --gate-min-samples: must be >= 3 (got 2)"},
+      {"episode-run", ok + "--identify-window 1", 4, "episode-run: --identify-window: must be >= 2 (got 1)"},
+      {"episode-run", ok + "--planner dqn --weights " + kModel + " --destination-distance 0", 4, "episode-run: --destination-distance: must be >= 1 (got 0)"},
+      {"episode-run", ok + "--planner dqn --weights " + kModel + " --detector-window 0", 4, "episode-run: --detector-window: must be >= 1 (got 0)"},
+      {"episode-run", ok + "--estimator marginal --recon insert", 4, "needs --recon smoother and --marginal-every >= 1"},
   };
   for (const BadInput& c : cases) check_rejected(c, in.dir + "/out.h5");
   for (const auto& [out, says] : {std::pair<std::string, std::string>{"/proc/adfield-out.h5", "cannot"},

@@ -84,7 +84,7 @@ TEST_CASE("episode-run --planner dqn runs the full loop and records it", "[tools
   INFO(r.stdout_text << r.stderr_text);
   REQUIRE(r.status == 0);
   CHECK(r.stdout_text.find("mean_forecast_err") != std::string::npos);
-  CHECK(r.stdout_text.find("dqn/smoother / spacetime") != std::string::npos);
+  CHECK(r.stdout_text.find("dqn / spacetime") != std::string::npos);
   const RunResult short_truth = run_tool("recon-eval", "-q " + d + "/ep.h5 --truth " + longer + " --horizon 100");
   CHECK(short_truth.status == 3);
   CHECK(short_truth.stderr_text.find("needs T + horizon = 300") != std::string::npos);

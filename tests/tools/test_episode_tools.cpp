@@ -76,7 +76,10 @@ TEST_CASE("episode-run --recon smoother writes the uncertainty and recon-eval sc
   CHECK(s.rmse.back() < i.rmse.back());
   const RunResult r = run_tool("recon-eval", d + "/s.h5 " + d + "/i.h5");
   REQUIRE(r.status == 0);
-  CHECK(r.stdout_text.find("lawnmower/smoother") != std::string::npos);
+  // The default reconstruction carries the plain planner name, the source's its own suffix.
+  CHECK(r.stdout_text.find("\nlawnmower ") != std::string::npos);
+  CHECK(r.stdout_text.find("\nlawnmower/insert ") != std::string::npos);
+  CHECK(r.stdout_text.find("lawnmower/smoother") == std::string::npos);
   CHECK(r.stdout_text.find("coverage2") != std::string::npos);
 }
 

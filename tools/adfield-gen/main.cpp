@@ -79,7 +79,7 @@ int main(int argc, char** argv) {
       cfg.initial.clear();
     }
     if (!initial.empty()) cfg.initial = initial;
-    cfg.validate(config_path.empty() ? "options" : config_path + " (or an option overriding it)");
+    cfg.validate(config_path.empty() ? "options" : config_path.c_str());
     // The solver holds about six frames (state, stages, the initial condition); the file holds
     // every frame (an upper bound: compression usually shrinks it).
     const double frame = 8.0 * cfg.grid.rows * static_cast<double>(cfg.grid.cols);

@@ -5,6 +5,7 @@
 
 #include <mutex>
 
+#include "cli/icp_options.hpp"
 #include "cli/tool.hpp"
 #include "common/errors.hpp"
 #include "episode/episode_file.hpp"
@@ -65,12 +66,7 @@ int main(int argc, char** argv) {
                  "m: the real walls' vertices are off the map's by N(0, this) per axis (the LiDAR sees them, ICP "
                  "matches the map)")
       ->capture_default_str()->group("high fidelity");
-  app.add_option("--icp-max-iterations", hp.icp.max_iterations, "ICP iteration cap (reaching it is a failure)")
-      ->capture_default_str()->group("high fidelity");
-  app.add_option("--icp-max-correspondence", hp.icp.max_correspondence, "m: ICP's first outlier gate")
-      ->capture_default_str()->group("high fidelity");
-  app.add_option("--icp-min-correspondence", hp.icp.min_correspondence, "m: the gate never shrinks below this")
-      ->capture_default_str()->group("high fidelity");
+  cli::add_icp_options(app, hp.icp);
   cli::Limits limits;
   cli::add_limit_options(app, limits, "field and reconstruction frames, scans", "the episode files and scan logs");
 

@@ -126,7 +126,7 @@ int main(int argc, char** argv) {
   app.add_option("--episode-steps", episode_steps,
                  "training episodes of this many steps from a random frame (default: whole fields from k = 0); "
                  "greedy evaluations always run whole episodes")
-      ->check(CLI::Range(1, 1000000))
+      ->check(cli::in_range(1, 1000000))
       ->group("environment");
   app.add_option("--sigma", env.sigma, "measurement noise std")->capture_default_str()->group("environment");
   app.add_option("--h", env.formation.h_cells, "formation half side, cells")->capture_default_str()->group("environment");

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 
+#include "cli/icp_options.hpp"
 #include "cli/tool.hpp"
 #include "common/errors.hpp"
 #include "hifi/scan_log.hpp"
@@ -42,21 +43,13 @@ int main(int argc, char** argv) {
   app.add_option("-l,--log", log_path, "scan log (.h5)")->required();
   app.add_option("--arena", arena_path, "arena file (configs/arena-*.toml; default: the arena stored in the log)");
   app.add_option("-o,--out", out_path, "output: localised poses (.h5)")->required();
-  app.add_option("--rpe-lag", lag, "RPE between poses this many scans apart (per robot)")->capture_default_str();
-  app.add_option("--icp-max-iterations", ip.max_iterations, "iteration cap (reaching it is a failure)")
-      ->capture_default_str()->group("icp");
-  app.add_option("--icp-max-correspondence", ip.max_correspondence, "m: the first outlier gate")
-      ->capture_default_str()->group("icp");
-  app.add_option("--icp-min-correspondence", ip.min_correspondence, "m: the gate never shrinks below this")
-      ->capture_default_str()->group("icp");
-  app.add_option("--icp-min-points", ip.min_points, "valid beams needed to try")->capture_default_str()->group("icp");
-  app.add_option("--icp-max-jump", ip.max_jump, "m: further from the guess is a failure")->capture_default_str()->group("icp");
+  app.add_option("--rpe-lag", lag, "RPE between poses this many scans apart (per robot)")->capture_default_str()->check(cli::at_least(1));
+  cli::add_icp_options(app, ip);
   app.add_flag("-q,--quiet", quiet, "no progress messages");
 
   return cli::run(app, argc, argv, [&] {
     cli::setup_logging("icp-localize", quiet);
     io::install_interrupt_cleanup();
-    if (lag < 1) throw UsageError("--rpe-lag: must be >= 1");
     ip.validate("options");
     const ScanLog log = read_scan_log(log_path);
     if (arena_path.empty() && log.arena_toml.empty())

@@ -165,9 +165,10 @@ int main(int argc, char** argv) {
                     e.field_name.c_str(), start, e.steps, e.e_map.back(), e.e_map_norm.back(), e.theta_used, th_err, v,
                     v_err);
       }
-      // Episodes of the smoother are grouped apart from the same planner's insert ones, and
-      // high-fidelity ones (diffdrive-sim) apart from the grid's.
-      const std::string group = (e.recon == "insert" ? e.planner : e.planner + "/" + e.recon) +
+      // A planner's episodes with the default reconstruction (the smoother) carry its plain
+      // name; the source's (insert) ones are grouped apart as PLANNER/insert, and high-fidelity
+      // ones (diffdrive-sim) apart from the grid's (/hifi).
+      const std::string group = e.planner + (e.recon == "smoother" ? "" : "/" + e.recon) +
                                 (e.tool == "diffdrive-sim" ? "/hifi" : "");
       Sum& s = by_planner[group];
       ++s.n;
