@@ -2,12 +2,12 @@
 // What bench/episode and bench/smoother share: n episodes on a field from the random starts of
 // seed 1 (as episode-run --starts n --seed 1 draws them), one thread, each written to a
 // temporary directory as episode-run would, timed.
+#include <unistd.h>
 #include <cstdint>
 #include <cstdlib>
 #include <functional>
 #include <memory>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
 #include "common/clock.hpp"

@@ -4,14 +4,14 @@
 // time and how it splits between the solver (reconstruction and its re-runs), the filter and the
 // RLS refreshes, the window estimators, the mapping error, the planner, and writing the files.
 // Targets: 30 lawnmower episodes < 1 s; 30 dqn episodes < 2 s.
+#include <unistd.h>
 #include <algorithm>
 #include <cstdio>
 #include <memory>
 #include <string>
-#include <unistd.h>
 
-#include "common/clock.hpp"
 #include "../common/episodes.hpp"
+#include "common/clock.hpp"
 #include "io/field_file.hpp"
 #include "planning/full_planner.hpp"
 #include "rl/dqn_planner.hpp"
@@ -21,7 +21,7 @@ using namespace adfield;
 namespace {
 
 void time_planner(const char* label, const io::FieldFile& field, int n, double target_s,
-           const std::function<std::unique_ptr<Planner>(std::uint64_t)>& make) {
+                  const std::function<std::unique_ptr<Planner>(std::uint64_t)>& make) {
   EpisodeParams p;
   p.save_every = 50;
   double solver = 0, filter = 0, identify = 0, error = 0, planner = 0;
@@ -37,10 +37,11 @@ void time_planner(const char* label, const io::FieldFile& field, int n, double t
   std::printf("%d %s episodes on %s, 300 steps each, one thread (%d reconstruction re-runs in all)\n", n, label,
               field.name.c_str(), reruns);
   std::printf("  total %.3f s; median %.2f ms per episode\n", total, 1e3 * per_episode[per_episode.size() / 2]);
-  std::printf("  split: solver %.1f %%, filter+RLS %.1f %%, window estimators %.1f %%, mapping error %.1f %%, "
-              "planner %.1f %%, writing files %.1f %%\n",
-              100 * solver / total, 100 * filter / total, 100 * identify / total, 100 * error / total,
-              100 * planner / total, 100 * write / total);
+  std::printf(
+      "  split: solver %.1f %%, filter+RLS %.1f %%, window estimators %.1f %%, mapping error %.1f %%, "
+      "planner %.1f %%, writing files %.1f %%\n",
+      100 * solver / total, 100 * filter / total, 100 * identify / total, 100 * error / total, 100 * planner / total,
+      100 * write / total);
   const double scaled = total * 30.0 / n;
   std::printf("  target 30 episodes < %.0f s: %s (ratio target/actual %.2f)\n", target_s,
               scaled < target_s ? "met" : "missed", target_s / scaled);

@@ -18,8 +18,8 @@ int main(int argc, char** argv) {
             repeats = std::atoi(argv[4]);
   const adfield::Grid g{rows, cols, 0.8};
   const adfield::FieldParams p{1.0, adfield::Vec2(0.6, -0.8)};
-  const adfield::Frame z0 = adfield::gaussian_blobs(
-      g, {{0.3 * rows, 0.4 * cols, 20.9, 0.1 * rows, 0.14 * cols}, {0.7 * rows, 0.7 * cols, 20.9, 0.1 * rows, 0.14 * cols}});
+  const adfield::Frame z0 = adfield::gaussian_blobs(g, {{0.3 * rows, 0.4 * cols, 20.9, 0.1 * rows, 0.14 * cols},
+                                                        {0.7 * rows, 0.7 * cols, 20.9, 0.1 * rows, 0.14 * cols}});
   adfield::Solver solver(g, p, 0.1);
   std::vector<double> times;
   adfield::Frame z;

@@ -110,9 +110,8 @@ int main(int argc, char** argv) {
   // 1e-8 is about our convergence step (1e-4 m); 1e-6 stops earlier.
   auto run_pcl = [&](double epsilon, std::vector<double>& times) {
     pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
-    icp.setTransformationEstimation(
-        pcl::registration::TransformationEstimation2D<pcl::PointXYZ, pcl::PointXYZ>::Ptr(
-            new pcl::registration::TransformationEstimation2D<pcl::PointXYZ, pcl::PointXYZ>));
+    icp.setTransformationEstimation(pcl::registration::TransformationEstimation2D<pcl::PointXYZ, pcl::PointXYZ>::Ptr(
+        new pcl::registration::TransformationEstimation2D<pcl::PointXYZ, pcl::PointXYZ>));
     icp.setInputTarget(target);
     icp.setMaxCorrespondenceDistance(ip.max_correspondence);
     icp.setMaximumIterations(ip.max_iterations);
@@ -148,8 +147,10 @@ int main(int argc, char** argv) {
 
   const Score s_ours = score(cases, o_ours), s_pcl = score(cases, o_pcl);
   const double r_ours = n / median(t_ours), r_pcl = n / median(t_pcl);
-  std::printf("bench-icp: %d scans in the default arena (720 beams, range sd 0.01 m), guesses off by N(0, 3 cm), N(0, 1.5 deg); median of %d rounds\n",
-              n, rounds);
+  std::printf(
+      "bench-icp: %d scans in the default arena (720 beams, range sd 0.01 m), guesses off by N(0, 3 cm), N(0, 1.5 "
+      "deg); median of %d rounds\n",
+      n, rounds);
   std::printf("%-28s %10s %11s %10s %11s %10s %7s\n", "method", "scans/s", "pos_rmse_mm", "pos_max_mm", "yaw_rmse_deg",
               "yaw_max_deg", "failed");
   auto row = [](const char* name, double rate, const Score& s, int failed) {

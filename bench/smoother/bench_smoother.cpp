@@ -13,25 +13,25 @@
 //     lawnmower and, with a weights file, the full algorithm: total, split, and the ratios.
 //  4. (--scaling only) One episode against steps and grid size.
 // Targets (issue 18): 30 field-1 episodes with the defaults, dqn <= 6 s, lawnmower <= 8 s.
+#include <unistd.h>
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <optional>
 #include <string>
-#include <unistd.h>
 
 #include <Eigen/Cholesky>
 
-#include "common/clock.hpp"
 #include "../common/episodes.hpp"
+#include "common/clock.hpp"
 #include "field/initial.hpp"
 #include "field/solver.hpp"
 #include "io/field_file.hpp"
 #include "planning/full_planner.hpp"
 #include "recon/propagator.hpp"
-#include "rl/dqn_planner.hpp"
 #include "recon/smoother.hpp"
+#include "rl/dqn_planner.hpp"
 
 using namespace adfield;
 
@@ -129,7 +129,8 @@ void time_units() {
   for (int rep = 0; rep < 21; ++rep) {
     const FieldParams p{1.0 + 0.01 * rep, Vec2(0.6, -0.8)};
     auto t0 = Clock::now();
-    const Eigen::MatrixXd ar = expm(ts * Propagator::row_operator(g, p)), ac = expm(ts * Propagator::col_operator(g, p));
+    const Eigen::MatrixXd ar = expm(ts * Propagator::row_operator(g, p)),
+                          ac = expm(ts * Propagator::col_operator(g, p));
     dense_t.push_back(since(t0));
     t0 = Clock::now();
     const Propagator prop(g, p, ts);
@@ -150,9 +151,10 @@ void time_units() {
     eval_t.push_back(since(t0) / std::max(f.evaluations, 1));
   }
   std::printf("0. units (medians)\n");
-  std::printf("  propagator for a new theta, v: dense Pade expm %.2f ms, tridiagonal Taylor %.2f ms (ratio %.1f; "
-              "largest difference %.1e)\n",
-              1e3 * median(dense_t), 1e3 * median(tri_t), median(dense_t) / median(tri_t), diff);
+  std::printf(
+      "  propagator for a new theta, v: dense Pade expm %.2f ms, tridiagonal Taylor %.2f ms (ratio %.1f; "
+      "largest difference %.1e)\n",
+      1e3 * median(dense_t), 1e3 * median(tri_t), median(dense_t) / median(tri_t), diff);
   std::printf("  one log likelihood of the fit subset (300 measurements): %.2f ms\n", 1e3 * median(eval_t));
 }
 
@@ -196,10 +198,10 @@ void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* 
 // (100, 200, 400 cells a side, 300 steps): the wall time and its split.
 void scaling() {
   std::printf("4. scaling of one lawnmower episode (smoother defaults, marginal estimator), one thread\n");
-  std::printf("  %-9s %5s %5s %8s %9s %8s %8s %8s %8s %8s %8s\n", "grid", "steps", "m", "factor", "total",
-              "factor", "mean", "uncert", "priorfit", "marginal", "other");
-  for (const auto& [side, steps] : std::vector<std::pair<int, int>>{{100, 300}, {100, 600}, {100, 1200},
-                                                                    {200, 300}, {400, 300}}) {
+  std::printf("  %-9s %5s %5s %8s %9s %8s %8s %8s %8s %8s %8s\n", "grid", "steps", "m", "factor", "total", "factor",
+              "mean", "uncert", "priorfit", "marginal", "other");
+  for (const auto& [side, steps] :
+       std::vector<std::pair<int, int>>{{100, 300}, {100, 600}, {100, 1200}, {200, 300}, {400, 300}}) {
     FieldSeries f;
     f.name = "scaled";
     f.grid = Grid{side, side, 0.8};
@@ -249,9 +251,8 @@ int main(int argc, char** argv) {
               a.solve <= 0.1 ? "met" : "missed", a.eigen_llt);
   std::printf("  uncertainty map %.3f s; prior fit %.3f s; factor %.1f MiB\n", a.variance, a.fit, a.factor_mib);
   std::printf("2. scaling (solve, uncertainty map, prior fit, factor memory)\n");
-  for (const auto& [g, steps] : std::vector<std::pair<Grid, int>>{{Grid{100, 100, 0.8}, 150},
-                                                                     {Grid{100, 100, 0.8}, 600},
-                                                                     {Grid{200, 200, 0.8}, 300}}) {
+  for (const auto& [g, steps] : std::vector<std::pair<Grid, int>>{
+           {Grid{100, 100, 0.8}, 150}, {Grid{100, 100, 0.8}, 600}, {Grid{200, 200, 0.8}, 300}}) {
     const SolveTimes s = time_solve(g, steps, false);
     std::printf("  %d x %d, %d steps, m = %d: solve %.3f s, uncertainty %.3f s, fit %.3f s, factor %.1f MiB\n", g.rows,
                 g.cols, steps, s.m, s.solve, s.variance, s.fit, s.factor_mib);
@@ -270,9 +271,10 @@ int main(int argc, char** argv) {
     episodes(field, n, ReconMethod::insert, planner, false, t_i);
     const double scaled = t_s * 30.0 / n;
     const double target = planner ? 6.0 : 8.0;
-    std::printf("  smoother / insert wall time %.2f (with the spacetime estimator %.2f); target 30 smoother episodes "
-                "<= %.0f s: %s (%.2f s; with spacetime %.2f s)\n",
-                t_s / t_i, t_st / t_i, target, scaled <= target ? "met" : "missed", scaled, t_st * 30.0 / n);
+    std::printf(
+        "  smoother / insert wall time %.2f (with the spacetime estimator %.2f); target 30 smoother episodes "
+        "<= %.0f s: %s (%.2f s; with spacetime %.2f s)\n",
+        t_s / t_i, t_st / t_i, target, scaled <= target ? "met" : "missed", scaled, t_st * 30.0 / n);
   }
   return 0;
 }

@@ -56,7 +56,8 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) 
   } catch (const CLI::ConfigError& e) {
     std::string what = e.what();
     const std::string extras = "INI was not able to parse ";
-    if (what.rfind(extras, 0) == 0) what = "unknown key '" + what.substr(extras.size()) + "' (keys are the long option names)";
+    if (what.rfind(extras, 0) == 0)
+      what = "unknown key '" + what.substr(extras.size()) + "' (keys are the long option names)";
     const CLI::Option* cfg = app.get_config_ptr();
     const std::string file = cfg && cfg->count() ? cfg->as<std::string>() : "--config";
     std::cerr << tool << ": " << file << ": " << what << "\n";
@@ -88,7 +89,8 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) 
 }
 
 void add_limit_options(CLI::App& app, Limits& limits, const std::string& memory, const std::string& output) {
-  app.add_option("--max-memory-gib", limits.max_memory_gib, "refuse a run whose " + memory + " need more memory than this")
+  app.add_option("--max-memory-gib", limits.max_memory_gib,
+                 "refuse a run whose " + memory + " need more memory than this")
       ->capture_default_str()
       ->group("limits");
   if (output.empty()) return;
@@ -143,7 +145,9 @@ CLI::Validator at_least(long long lo) {
         if (CLI::detail::lexical_cast(text, big)) return "";
         return "expected an integer (got '" + text + "')";
       },
-      lo == 0 ? "NONNEGATIVE" : lo == 1 ? "POSITIVE" : bound);
+      lo == 0   ? "NONNEGATIVE"
+      : lo == 1 ? "POSITIVE"
+                : bound);
 }
 
 }  // namespace adfield::cli

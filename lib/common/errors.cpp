@@ -32,8 +32,9 @@ void require_at_least(const char* where, const char* name, long long value, long
 
 void require_in(const char* where, const char* name, long long value, long long lo, long long hi) {
   if (value < lo || value > hi)
-    throw ParameterError(where, name,
-                         "must be in " + std::to_string(lo) + ".." + std::to_string(hi) + " (got " + std::to_string(value) + ")");
+    throw ParameterError(
+        where, name,
+        "must be in " + std::to_string(lo) + ".." + std::to_string(hi) + " (got " + std::to_string(value) + ")");
 }
 
 }  // namespace adfield

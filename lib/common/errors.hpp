@@ -39,7 +39,10 @@ struct InputError : Error {
 struct ParameterError : Error {
   explicit ParameterError(const std::string& m) : Error(ExitCode::parameter, m) {}
   ParameterError(const std::string& where, const std::string& param, const std::string& detail)
-      : Error(ExitCode::parameter, where + ": " + param + " " + detail), where_(where), param_(param), detail_(detail) {}
+      : Error(ExitCode::parameter, where + ": " + param + " " + detail),
+        where_(where),
+        param_(param),
+        detail_(detail) {}
   const std::string& where() const { return where_; }
   const std::string& param() const { return param_; }    ///< empty for a free-form message
   const std::string& detail() const { return detail_; }  ///< "must be >= 1 (got 0)"

@@ -34,7 +34,7 @@ DqnConfig DqnConfig::preset_named(const std::string& name) {
     c.reward_scale = 1.0;
     c.grad_clip = 0.0;
     c.timeout_bootstrap = false;  // the source: T_max ends the episode like any terminal state
-    c.eval_every = 0;  // the source keeps the final network
+    c.eval_every = 0;             // the source keeps the final network
     return c;
   }
   throw UsageError("--preset: unknown preset '" + name + "' (known: fast, thesis)");
@@ -52,7 +52,8 @@ void DqnConfig::validate() const {
   if (target_sync < 1) bad("--target-sync: must be >= 1 (got " + std::to_string(target_sync) + ")");
   if (train_every < 1) bad("--train-every: must be >= 1 (got " + std::to_string(train_every) + ")");
   if (learning_starts < 0) bad("learning_starts must be >= 0 (got " + std::to_string(learning_starts) + ")");
-  if (!(eps_start >= 0 && eps_start <= 1 && eps_end >= 0 && eps_end <= 1)) bad("--eps-end: must be in [0, 1] (got " + fmt_num(eps_end) + ")");
+  if (!(eps_start >= 0 && eps_start <= 1 && eps_end >= 0 && eps_end <= 1))
+    bad("--eps-end: must be in [0, 1] (got " + fmt_num(eps_end) + ")");
   if (!(eps_fraction > 0 && eps_fraction <= 1)) bad("--eps-fraction: must be in (0, 1]");
   if (loss != "mse" && loss != "huber") bad("--loss: must be mse or huber (got '" + loss + "')");
   if (hidden.empty()) bad("--hidden: needs at least one hidden layer");
@@ -71,16 +72,17 @@ std::string DqnConfig::to_toml() const {
   std::ostringstream s;
   s.precision(17);
   s << "preset = \"" << preset << "\"\n"
-    << "total_steps = " << total_steps << "\nrestarts = " << restarts << "\nlr = " << lr << "\ngamma = " << gamma << "\nn_step = " << n_step << "\nbatch = " << batch
-    << "\nreplay = " << replay << "\ntarget_sync = " << target_sync << "\neps_start = " << eps_start
-    << "\neps_end = " << eps_end << "\neps_fraction = " << eps_fraction << "\nloss = \"" << loss << "\""
-    << "\ndouble_dqn = " << (double_dqn ? "true" : "false") << "\ndueling = " << (dueling ? "true" : "false") << "\ntrain_every = " << train_every
-    << "\nlearning_starts = " << learning_starts << "\nhidden = [";
+    << "total_steps = " << total_steps << "\nrestarts = " << restarts << "\nlr = " << lr << "\ngamma = " << gamma
+    << "\nn_step = " << n_step << "\nbatch = " << batch << "\nreplay = " << replay << "\ntarget_sync = " << target_sync
+    << "\neps_start = " << eps_start << "\neps_end = " << eps_end << "\neps_fraction = " << eps_fraction
+    << "\nloss = \"" << loss << "\""
+    << "\ndouble_dqn = " << (double_dqn ? "true" : "false") << "\ndueling = " << (dueling ? "true" : "false")
+    << "\ntrain_every = " << train_every << "\nlearning_starts = " << learning_starts << "\nhidden = [";
   for (size_t i = 0; i < hidden.size(); ++i) s << (i ? ", " : "") << hidden[i];
   s << "]\ndropout = " << dropout << "\nreward_scale = " << reward_scale << "\ngrad_clip = " << grad_clip
-    << "\ntimeout_bootstrap = " << (timeout_bootstrap ? "true" : "false")
-    << "\neval_every = " << eval_every << "\neval_episodes = " << eval_episodes
-    << "\neval_masked = " << (eval_masked ? "true" : "false") << "\nthreads = " << threads << "\ngemm = \"" << gemm << "\""
+    << "\ntimeout_bootstrap = " << (timeout_bootstrap ? "true" : "false") << "\neval_every = " << eval_every
+    << "\neval_episodes = " << eval_episodes << "\neval_masked = " << (eval_masked ? "true" : "false")
+    << "\nthreads = " << threads << "\ngemm = \"" << gemm << "\""
     << "\nseed = " << seed << "\n";
   return s.str();
 }

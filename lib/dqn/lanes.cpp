@@ -19,7 +19,8 @@ void single_threaded_gemms() {
 }
 
 Lanes::Lanes(bool two) {
-  if (two) worker_ = std::thread([this] {
+  if (two)
+    worker_ = std::thread([this] {
       single_threaded_gemms();
       loop();
     });

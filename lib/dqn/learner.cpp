@@ -38,7 +38,7 @@ struct QLearner::Impl {
   float keep_scale = 1.0f;
   Lanes lanes;
 
-  int B, R;  // batch; rows of the online forward (2B with double DQN: s, then s2)
+  int B, R;                                    // batch; rows of the online forward (2B with double DQN: s, then s2)
   std::vector<float> x;                        // [R][3]
   std::vector<float> x2;                       // [B][3], the target's input
   std::vector<std::vector<float>> act, tact;   // layer outputs: online [R][w], target [B][w]
@@ -46,8 +46,8 @@ struct QLearner::Impl {
   std::vector<std::vector<float>> mult, drop;  // hidden layers [B][w]: d(out)/d(pre-activation); dropout factor
   std::vector<std::uint16_t> bits;
   std::atomic<bool> masks_ready{false};
-  std::vector<float> qon, qtg, qev, dq;         // dueling: Q of the online, target, evaluation forwards; dL/dQ
-  std::vector<float> ex;                       // evaluation forward
+  std::vector<float> qon, qtg, qev, dq;  // dueling: Q of the online, target, evaluation forwards; dL/dQ
+  std::vector<float> ex;                 // evaluation forward
   std::vector<std::vector<float>> eact;
   int eval_rows = 0;
   double grad_norm = 0;
@@ -124,8 +124,8 @@ struct QLearner::Impl {
       const std::uint64_t r = rng.next();
       std::memcpy(&bits[i], &r, sizeof r);
     }
-    bits_to_dropout(bits.data(), drop[h].data(), n, static_cast<std::uint16_t>(std::min<std::uint32_t>(drop_below, 65535)),
-                    keep_scale);
+    bits_to_dropout(bits.data(), drop[h].data(), n,
+                    static_cast<std::uint16_t>(std::min<std::uint32_t>(drop_below, 65535)), keep_scale);
   }
 
   // The training forward: rows 0..B-1 with dropout, rows B..R-1 (s2) in evaluation mode. With
@@ -274,7 +274,8 @@ struct QLearner::Impl {
   void clip_and_step() {
     const std::size_t half = P / 2;
     double part[2] = {0, 0};
-    lanes.run([&] { part[0] = sum_squares(g.data(), half); }, [&] { part[1] = sum_squares(g.data() + half, P - half); });
+    lanes.run([&] { part[0] = sum_squares(g.data(), half); },
+              [&] { part[1] = sum_squares(g.data() + half, P - half); });
     grad_norm = std::sqrt(part[0] + part[1]);
     const double coef = o.grad_clip / (grad_norm + 1e-6);
     begin_step(coef < 1.0 ? static_cast<float>(coef) : 1.0f);

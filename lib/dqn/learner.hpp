@@ -30,7 +30,7 @@ struct LearnerOptions {
   /// A_a - mean(A). Linear, so plain_layers() folds it into an ordinary 9-output layer.
   bool dueling = false;
   int batch = 64;
-  int lanes = 1;           ///< 1 or 2 concurrent lanes; results do not depend on it
+  int lanes = 1;  ///< 1 or 2 concurrent lanes; results do not depend on it
   GemmBackend gemm = GemmBackend::onednn;
 };
 

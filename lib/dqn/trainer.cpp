@@ -92,9 +92,13 @@ struct Trainer::Impl {
   std::vector<long long> ba;
 
   Impl(const DqnConfig& c, const EnvParams& e, std::vector<const FieldSeries*> fields, const ObsScale& s)
-      : cfg(validated(c)), scale(s), env_params(e), fields(std::move(fields)),
+      : cfg(validated(c)),
+        scale(s),
+        env_params(e),
+        fields(std::move(fields)),
         env(std::make_unique<FormationEnv>(this->fields, e, s, c.seed)),
-        learner(std::make_unique<QLearner>(learner_options(c), c.seed)), best(learner->online()),
+        learner(std::make_unique<QLearner>(learner_options(c), c.seed)),
+        best(learner->online()),
         rng(c.seed ^ 0xA5A5A5A5ULL) {
     obs.assign(3 * static_cast<size_t>(cfg.replay), 0.f);
     next = obs;
@@ -411,7 +415,8 @@ Mlp Trainer::export_mlp() const {
   const bool use_best = m.cfg.eval_every > 0 && !std::isnan(m.best_return);
   const std::vector<float>& p = use_best ? m.best : m.learner->online();
   for (const auto& [W, b] : m.learner->plain_layers(p)) {
-    const Eigen::Index rows = static_cast<Eigen::Index>(b.size()), cols = static_cast<Eigen::Index>(W.size() / b.size());
+    const Eigen::Index rows = static_cast<Eigen::Index>(b.size()),
+                       cols = static_cast<Eigen::Index>(W.size() / b.size());
     out.weight.push_back(
         Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(W.data(), rows, cols));
     out.bias.push_back(Eigen::Map<const Eigen::VectorXf>(b.data(), rows));

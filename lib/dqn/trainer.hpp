@@ -20,7 +20,7 @@ struct TrainLog {
   std::vector<double> episode_eps;
   std::vector<long long> loss_step;
   std::vector<double> loss;
-  std::vector<long long> eval_step;    ///< greedy evaluations: when, and their mean return
+  std::vector<long long> eval_step;  ///< greedy evaluations: when, and their mean return
   std::vector<double> eval_return;
 };
 

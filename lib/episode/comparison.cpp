@@ -150,9 +150,12 @@ namespace {
 // How much worse `now` is than `old` in the metric's bad direction (<= 0: not worse).
 double worsening(const MetricDef& d, double old, double now) {
   switch (d.worse) {
-    case Worse::higher: return now - old;
-    case Worse::lower: return old - now;
-    case Worse::off_nominal: return std::abs(now - d.nominal) - std::abs(old - d.nominal);
+    case Worse::higher:
+      return now - old;
+    case Worse::lower:
+      return old - now;
+    case Worse::off_nominal:
+      return std::abs(now - d.nominal) - std::abs(old - d.nominal);
   }
   return 0;
 }

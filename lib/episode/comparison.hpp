@@ -14,8 +14,8 @@ namespace adfield {
 enum class Worse { higher, lower, off_nominal };
 
 struct MetricDef {
-  const char* name;    ///< column name (CSV, HDF5, Markdown)
-  const char* title;   ///< Markdown header
+  const char* name;   ///< column name (CSV, HDF5, Markdown)
+  const char* title;  ///< Markdown header
   Worse worse;
   double nominal;      ///< for off_nominal: the value it should have
   const char* format;  ///< printf format of the value in Markdown
@@ -34,7 +34,7 @@ struct Estimate {
 struct ComparisonRow {
   std::string field, planner, recon;  ///< recon: insert | smoother, with "+known" and "+hifi" when so
   int n = 0;
-  std::vector<Estimate> m;            ///< one per comparison_metrics()
+  std::vector<Estimate> m;  ///< one per comparison_metrics()
   std::string key() const { return field + " | " + planner + " | " + recon; }
 };
 

@@ -46,7 +46,8 @@ std::vector<ComparisonRow> read_csv(const std::string& path) {
   std::getline(in, line);
   std::string want = "field,planner,recon,n";
   for (const auto& d : defs) want += std::string(",") + d.name + "," + d.name + "_se";
-  if (line != want) throw InputError(path + ": not a comparison table of this version (header differs from recon-eval's)");
+  if (line != want)
+    throw InputError(path + ": not a comparison table of this version (header differs from recon-eval's)");
   std::vector<ComparisonRow> rows;
   for (int lineno = 2; std::getline(in, line); ++lineno) {
     if (line.empty()) continue;

@@ -25,8 +25,9 @@ void EpisodeParams::validate(const char* where) const {
   require_at_least(where, "marginal-every", marginal_every, 0);
   if ((v_estimator == Method::marginal || theta_estimator == Method::marginal) &&
       (recon != ReconMethod::smoother || marginal_every == 0))
-    throw ParameterError(std::string(where) + 
-                         ": the marginal estimator (--estimator or --theta-estimator marginal) needs --recon smoother and --marginal-every >= 1");
+    throw ParameterError(std::string(where) +
+                         ": the marginal estimator (--estimator or --theta-estimator marginal) needs --recon smoother "
+                         "and --marginal-every >= 1");
   require_at_least(where, "uncertainty-every", uncertainty_every, 1);
 }
 

@@ -25,10 +25,10 @@ ReconMethod parse_recon_method(const std::string& what, const std::string& name)
 struct EpisodeParams {
   FormationParams formation;
   FilterParams filter;
-  IdentifierParams identifier;                ///< the RLS estimators (rls-joint, rls-source)
-  EstimatorParams estimators;                 ///< the window estimators and their gates
-  IdentifySchedule schedule;                  ///< windows offered by planners without an identification phase
-  double sigma = 0.1;                         ///< measurement noise std
+  IdentifierParams identifier;  ///< the RLS estimators (rls-joint, rls-source)
+  EstimatorParams estimators;   ///< the window estimators and their gates
+  IdentifySchedule schedule;    ///< windows offered by planners without an identification phase
+  double sigma = 0.1;           ///< measurement noise std
   ViewScopeMode view_scope = ViewScopeMode::estimate;
   /// Which estimator's accepted estimates drive the filter's prediction and the reconstruction.
   Method v_estimator = Method::spacetime;
@@ -36,20 +36,20 @@ struct EpisodeParams {
   /// Use the field file's true theta and v for prediction and reconstruction (an upper bound on
   /// what identification can give); the estimates are still computed and recorded.
   bool known_params = false;
-  int identify_after = 60;                    ///< rls-joint: samples (steps at rest) before its v passes the gate
-  int refine_every = 25;                      ///< steps between RLS refreshes
-  double rerun_dv = 0.05;                     ///< re-run the reconstruction from k = 0 when v_used moves by more (length/time)
-  double rerun_dtheta = 0.05;                 ///< ... or theta_used by more than this fraction
-  int steps = -1;                             ///< T_max; -1: the field file's steps
-  int save_every = 10;                        ///< keep every N-th reconstructed frame (0: none)
+  int identify_after = 60;     ///< rls-joint: samples (steps at rest) before its v passes the gate
+  int refine_every = 25;       ///< steps between RLS refreshes
+  double rerun_dv = 0.05;      ///< re-run the reconstruction from k = 0 when v_used moves by more (length/time)
+  double rerun_dtheta = 0.05;  ///< ... or theta_used by more than this fraction
+  int steps = -1;              ///< T_max; -1: the field file's steps
+  int save_every = 10;         ///< keep every N-th reconstructed frame (0: none)
   ReconMethod recon = ReconMethod::insert;
   SmootherParams smoother;
-  int smoother_every = 10;                    ///< smoother: solve every N steps; in between its map is propagated
-  int marginal_every = 50;                    ///< smoother: the marginal-likelihood estimate of theta, v at most every N steps (0: never)
-  int uncertainty_every = 100;                ///< smoother: the uncertainty map at every N-th step (and the last)
-  bool param_uncertainty = true;              ///< smoother: add theta, v's uncertainty to the map's (not with known_params)
-  double reward_a = 0.01;                     ///< the training reward, recorded for comparison:
-  double r_max = 1000.0;                      ///< a * sum_Gamma z per step, -R_max on leaving, +R_max at T_max
+  int smoother_every = 10;  ///< smoother: solve every N steps; in between its map is propagated
+  int marginal_every = 50;  ///< smoother: the marginal-likelihood estimate of theta, v at most every N steps (0: never)
+  int uncertainty_every = 100;    ///< smoother: the uncertainty map at every N-th step (and the last)
+  bool param_uncertainty = true;  ///< smoother: add theta, v's uncertainty to the map's (not with known_params)
+  double reward_a = 0.01;         ///< the training reward, recorded for comparison:
+  double r_max = 1000.0;          ///< a * sum_Gamma z per step, -R_max on leaving, +R_max at T_max
 
   void validate(const char* where) const;
 };
@@ -57,42 +57,42 @@ struct EpisodeParams {
 /// Everything an episode produced, one entry per step k = 0..K-1.
 struct EpisodeRecord {
   std::string planner;
-  std::string recon = "insert";                ///< recon_method_name of the map below
+  std::string recon = "insert";  ///< recon_method_name of the map below
   Cell start;
   std::uint64_t seed = 0;
   std::vector<Cell> centre;
-  std::vector<int> action;                     ///< action taken at k (-1 at the last step)
-  std::vector<int> mode;                       ///< planner Mode of the action at k (-1 at the last step)
+  std::vector<int> action;  ///< action taken at k (-1 at the last step)
+  std::vector<int> mode;    ///< planner Mode of the action at k (-1 at the last step)
   std::vector<std::array<double, 4>> measurements;
-  std::vector<CooperativeKF::Vec> filter_state;   ///< [z_c, dz/dx, dz/dy, Hxx, Hxy, Hyy]
-  std::vector<CooperativeKF::Vec> filter_var;     ///< diagonal of P
+  std::vector<CooperativeKF::Vec> filter_state;  ///< [z_c, dz/dx, dz/dy, Hxx, Hxy, Hyy]
+  std::vector<CooperativeKF::Vec> filter_var;    ///< diagonal of P
   std::vector<double> theta_source, theta_joint, theta_used;
   std::vector<Vec2> v_joint, v_used;
-  std::vector<double> e_map, field_mass;       ///< e_M(k) and sum |z(k)|
-  std::vector<double> reward;                  ///< reward of the step into k (0 at k = 0; +-R_max at the end)
+  std::vector<double> e_map, field_mass;  ///< e_M(k) and sum |z(k)|
+  std::vector<double> reward;             ///< reward of the step into k (0 at k = 0; +-R_max at the end)
   double episode_return = 0.0;
   std::vector<int> saved_k;
   std::vector<Frame> saved_frames;
-  Frame final_frame;                           ///< the reconstruction at the last step
-  int identified_at = -1;                      ///< first step at which v_used came from an accepted estimate (-1: never)
-  std::vector<WindowEstimate> estimates;       ///< every estimator's estimate at every refresh, with its verdict
-  std::vector<int> reruns;                     ///< steps at which the reconstruction was re-run from k = 0
-  std::vector<double> rmse;                    ///< root mean square of z - z_hat over all cells, per step
-  std::vector<int> uncertainty_k;              ///< smoother: steps with an uncertainty map
-  std::vector<Frame> uncertainty;              ///< posterior standard deviation per cell at those steps
-  std::vector<double> coverage2, nlpd;         ///< share of interior cells within +-2 sd; mean negative log density
-  std::vector<Eigen::Vector3d> param_sd;       ///< standard deviations of theta, vx, vy behind those maps (NaN: none added)
+  Frame final_frame;                      ///< the reconstruction at the last step
+  int identified_at = -1;                 ///< first step at which v_used came from an accepted estimate (-1: never)
+  std::vector<WindowEstimate> estimates;  ///< every estimator's estimate at every refresh, with its verdict
+  std::vector<int> reruns;                ///< steps at which the reconstruction was re-run from k = 0
+  std::vector<double> rmse;               ///< root mean square of z - z_hat over all cells, per step
+  std::vector<int> uncertainty_k;         ///< smoother: steps with an uncertainty map
+  std::vector<Frame> uncertainty;         ///< posterior standard deviation per cell at those steps
+  std::vector<double> coverage2, nlpd;    ///< share of interior cells within +-2 sd; mean negative log density
+  std::vector<Eigen::Vector3d> param_sd;  ///< standard deviations of theta, vx, vy behind those maps (NaN: none added)
   struct PriorFit {
     int k;
     double length, amplitude, model_sd, lml_per_measurement;
     int measurements;
   };
-  std::vector<PriorFit> prior_fits;            ///< smoother: the marginal-likelihood fits of the prior
+  std::vector<PriorFit> prior_fits;  ///< smoother: the marginal-likelihood fits of the prior
   double seconds_smoother_factor = 0, seconds_smoother_mean = 0, seconds_smoother_variance = 0,
          seconds_smoother_fit = 0, seconds_smoother_marginal = 0;  // marginal: within seconds_identify
-  PlannerLog planner_log;                      ///< detections and destinations (planners that make them)
-  std::string end_reason;                      ///< "t_max", "left_domain" or "wall" (high fidelity)
-  std::vector<RobotPoses> robot_poses;         ///< high fidelity: true, odometry and localised poses per step
+  PlannerLog planner_log;               ///< detections and destinations (planners that make them)
+  std::string end_reason;               ///< "t_max", "left_domain" or "wall" (high fidelity)
+  std::vector<RobotPoses> robot_poses;  ///< high fidelity: true, odometry and localised poses per step
   double seconds_solver = 0, seconds_filter = 0, seconds_error = 0, seconds_planner = 0, seconds_identify = 0;
 
   int steps() const { return static_cast<int>(centre.size()); }

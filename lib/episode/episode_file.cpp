@@ -73,8 +73,8 @@ void write_uncertainty(H5::Group& root, const EpisodeRecord& rec, const Grid& g)
   const hsize_t n = rec.uncertainty_k.size();
   std::vector<long long> uk(rec.uncertainty_k.begin(), rec.uncertainty_k.end());
   io::write_ints(root, "uncertainty_k", uk.data(), {n}, "step");
-  H5::DataSet uf = io::create_frames(root, "uncertainty", n, static_cast<hsize_t>(g.rows),
-                                     static_cast<hsize_t>(g.cols), "concentration (posterior standard deviation)");
+  H5::DataSet uf = io::create_frames(root, "uncertainty", n, static_cast<hsize_t>(g.rows), static_cast<hsize_t>(g.cols),
+                                     "concentration (posterior standard deviation)");
   for (hsize_t i = 0; i < n; ++i)
     io::write_frame(uf, i, rec.uncertainty[i].data(), static_cast<hsize_t>(g.rows), static_cast<hsize_t>(g.cols));
   io::write_doubles(root, "coverage2", rec.coverage2.data(), {n}, "share of interior cells with |z - z_hat| <= 2 sd");
@@ -189,7 +189,8 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   io::write_ints(root, "centre_cells", centre.data(), {K, 2}, "cells (row, col)");
   io::write_ints(root, "robot_cells", robots.data(), {K, 4, 2}, "cells (row, col)");
   H5::DataSet a = io::write_ints(root, "action", action.data(), {K}, "action index");
-  io::set_attr(a, "names", "0 stay, 1 up, 2 down, 3 left, 4 right, 5 up_left, 6 up_right, 7 down_left, 8 down_right; -1 none");
+  io::set_attr(a, "names",
+               "0 stay, 1 up, 2 down, 3 left, 4 right, 5 up_left, 6 up_right, 7 down_left, 8 down_right; -1 none");
   H5::DataSet md = io::write_ints(root, "mode", mode.data(), {K}, "planner mode of the action at k");
   io::set_attr(md, "names", std::string(kModeNames) + "; -1 none");
   io::write_doubles(root, "measurements", meas.data(), {K, 4}, "concentration");
@@ -209,9 +210,9 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   io::write_doubles(root, "field_mass", rec.field_mass.data(), {K}, "concentration (sum over cells)");
   write_estimates(root, rec.estimates);
   // The reconstruction at the last step, always (recon-eval's forecast starts from it).
-  H5::DataSet fin = io::write_doubles(root, "recon_final", rec.final_frame.data(),
-                                      {static_cast<hsize_t>(meta.grid.rows), static_cast<hsize_t>(meta.grid.cols)},
-                                      "concentration");
+  H5::DataSet fin =
+      io::write_doubles(root, "recon_final", rec.final_frame.data(),
+                        {static_cast<hsize_t>(meta.grid.rows), static_cast<hsize_t>(meta.grid.cols)}, "concentration");
   io::set_attr(fin, "k", static_cast<long long>(K) - 1);
   write_planner_log(root, rec.planner_log);
   if (!rec.robot_poses.empty()) write_robot_poses(root, rec.robot_poses, meta);

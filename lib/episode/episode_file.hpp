@@ -21,13 +21,13 @@ struct EpisodeMeta {
   FieldParams field_params;
   Grid grid;
   double ts = 0.1;
-  std::string options;   ///< the command line / options that produced it, as text
+  std::string options;  ///< the command line / options that produced it, as text
   // High fidelity (group robots, written when the record has robot poses):
-  std::string arena;            ///< the arena's name
-  double cell_m = 0;            ///< metres per field cell
-  int ticks_per_step = 0;       ///< control ticks per decision step
-  double tick_s = 0;            ///< seconds per tick
-  std::string status_names;     ///< the localiser's status codes
+  std::string arena;         ///< the arena's name
+  double cell_m = 0;         ///< metres per field cell
+  int ticks_per_step = 0;    ///< control ticks per decision step
+  double tick_s = 0;         ///< seconds per tick
+  std::string status_names;  ///< the localiser's status codes
 };
 
 void write_episode_file(const std::string& path, const EpisodeRecord& rec, const EpisodeParams& params,

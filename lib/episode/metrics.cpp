@@ -102,8 +102,8 @@ double forecast_error(const EpisodeSummary& e, const Frame& z_hat_T, const Field
   for (int k : {0, T}) {
     const double m = truth.frame(k).abs().sum(), want = e.field_mass[static_cast<size_t>(k)];
     if (std::abs(m - want) > 1e-9 * std::max(1.0, want))
-      throw InputError(what + "does not continue the episode's field (sum |z| at step " + std::to_string(k) +
-                       " is " + fmt_num(m) + ", the episode recorded " + fmt_num(want) + ")");
+      throw InputError(what + "does not continue the episode's field (sum |z| at step " + std::to_string(k) + " is " +
+                       fmt_num(m) + ", the episode recorded " + fmt_num(want) + ")");
   }
   Frame z = z_hat_T;
   if (horizon > 0) {
@@ -156,13 +156,15 @@ void write_metrics_h5(const std::string& path, const Aggregate& a, const std::ve
   }
   io::write_doubles(root, "final_e_map_norm", final_norm.data(), {ne}, "1 (per file, in the order of 'files')");
   io::write_doubles(root, "final_rmse", rmse.data(), {ne}, "concentration (per file; NaN: not recorded)");
-  io::write_doubles(root, "coverage2", cover.data(), {ne}, "share within +-2 sd at the last step (per file; NaN: no uncertainty)");
+  io::write_doubles(root, "coverage2", cover.data(), {ne},
+                    "share within +-2 sd at the last step (per file; NaN: no uncertainty)");
   io::write_doubles(root, "nlpd", nlpd.data(), {ne}, "nats per cell at the last step (per file; NaN: no uncertainty)");
   io::write_ints(root, "identified", identified.data(), {ne}, "1: an accepted v (per file)");
   io::write_doubles(root, "v_err", v_err.data(), {ne}, "length/time (per file)");
   io::write_doubles(root, "theta_err", th_err.data(), {ne}, "1, relative (per file)");
   io::write_ints(root, "first_identified_k", first.data(), {ne}, "step (-1: never)");
-  H5::DataSet f = io::write_doubles(root, "forecast_err", fc.data(), {ne}, "1, sum|z - z_forecast| / sum|z| (NaN: not computed)");
+  H5::DataSet f =
+      io::write_doubles(root, "forecast_err", fc.data(), {ne}, "1, sum|z - z_forecast| / sum|z| (NaN: not computed)");
   io::set_attr(f, "horizon", scores.horizon);
   out.commit();
 }

@@ -20,7 +20,8 @@ void SmootherMap::measure(int k, const std::array<Vec2, 4>& positions, const std
   // the edge, as the sensor does.
   std::vector<Vec2> pos;
   for (const Vec2& q : positions)
-    pos.emplace_back(std::clamp(q.x(), 0.0, solver_.grid().rows - 1.0), std::clamp(q.y(), 0.0, solver_.grid().cols - 1.0));
+    pos.emplace_back(std::clamp(q.x(), 0.0, solver_.grid().rows - 1.0),
+                     std::clamp(q.y(), 0.0, solver_.grid().cols - 1.0));
   sm_.add(k, pos, std::vector<double>(meas.begin(), meas.end()));
 }
 
@@ -51,12 +52,13 @@ const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, b
 }
 
 void SmootherMap::estimate(int k, const FieldParams& start, std::vector<WindowEstimate>& out) {
-  if (p_.marginal_every == 0 || sm_.measurements() < 100 || (last_marginal_ >= 0 && k - last_marginal_ < p_.marginal_every))
+  if (p_.marginal_every == 0 || sm_.measurements() < 100 ||
+      (last_marginal_ >= 0 && k - last_marginal_ < p_.marginal_every))
     return;
   last_marginal_ = k;
   // From the last accepted marginal estimate, a smaller first simplex.
-  const Smoother::ParamFit fit = sm_.fit_field_params(start, p_.estimators.theta_max, p_.estimators.v_max, 120,
-                                                      marginal_accepted_ ? 0.33 : 1.0);
+  const Smoother::ParamFit fit =
+      sm_.fit_field_params(start, p_.estimators.theta_max, p_.estimators.v_max, 120, marginal_accepted_ ? 0.33 : 1.0);
   WindowEstimate e;
   e.method = Method::marginal;
   e.made_at = e.k1 = k;

@@ -24,7 +24,8 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                "dqn-only may pick a move that takes a robot off the grid (ending the episode with -R_max), as the "
                "network alone would; by default it is greedy over the moves that stay inside, like the baselines");
   o.o_start = app.add_option("--start", o.start_text, "start centre ROW,COL in cells");
-  o.o_starts = app.add_option("--starts", o.starts, "number of random starts (reproducible with --seed)")->check(cli::at_least(1));
+  o.o_starts = app.add_option("--starts", o.starts, "number of random starts (reproducible with --seed)")
+                   ->check(cli::at_least(1));
   o.o_start->excludes(o.o_starts);
   app.add_option("--seed", o.seed, "seed (>= 0) for starts, noise, the random planner and destinations")
       ->capture_default_str()
@@ -37,9 +38,11 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "the raw measurements")
       ->capture_default_str()
       ->group("sensing");
-  app.add_option("--estimator", o.v_estimator, "whose accepted v drives the filter and the reconstruction: spacetime | "
-                 "peak | eq21 | rls-joint | marginal (the smoother's marginal likelihood, needs --recon smoother); default: "
-                 "marginal with the smoother, spacetime with insert")
+  app.add_option(
+         "--estimator", o.v_estimator,
+         "whose accepted v drives the filter and the reconstruction: spacetime | "
+         "peak | eq21 | rls-joint | marginal (the smoother's marginal likelihood, needs --recon smoother); default: "
+         "marginal with the smoother, spacetime with insert")
       ->group("estimation");
   app.add_option("--theta-estimator", o.theta_estimator,
                  "whose accepted theta: spacetime | peak | rls-joint | rls-source | marginal (needs --recon smoother); "
@@ -48,77 +51,111 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
   app.add_flag("--known-params", o.p.known_params, "use the field's true theta and v instead of the estimates")
       ->group("estimation");
   app.add_option("--fit-steps", o.p.estimators.fit_steps, "spacetime: steps fitted (the last of each window)")
-      ->capture_default_str()->group("estimation");
+      ->capture_default_str()
+      ->group("estimation");
   app.add_option("--fit-degree", o.p.estimators.degree, "spacetime: degree of the polynomial shape")
-      ->capture_default_str()->group("estimation");
+      ->capture_default_str()
+      ->group("estimation");
   app.add_option("--gate-min-samples", o.p.estimators.min_samples, "gate: usable steps in a window")
-      ->capture_default_str()->group("estimation");
-  app.add_option("--gate-max-v-std", o.p.estimators.max_v_std, "gate: standard error of v (peak, spacetime) at most this")
-      ->capture_default_str()->group("estimation");
+      ->capture_default_str()
+      ->group("estimation");
+  app.add_option("--gate-max-v-std", o.p.estimators.max_v_std,
+                 "gate: standard error of v (peak, spacetime) at most this")
+      ->capture_default_str()
+      ->group("estimation");
   app.add_option("--gate-max-v-std-rel", o.p.estimators.max_v_std_rel, "... or at most this fraction of |v_hat|")
-      ->capture_default_str()->group("estimation");
+      ->capture_default_str()
+      ->group("estimation");
   app.add_option("--gate-max-residual", o.p.estimators.max_residual, "gate: spacetime rms residual, in units of sigma")
-      ->capture_default_str()->group("estimation");
-  app.add_option("--gate-v-max", o.p.estimators.v_max, "gate: largest |v| accepted")->capture_default_str()->group("estimation");
+      ->capture_default_str()
+      ->group("estimation");
+  app.add_option("--gate-v-max", o.p.estimators.v_max, "gate: largest |v| accepted")
+      ->capture_default_str()
+      ->group("estimation");
   app.add_option("--gate-theta-max", o.p.estimators.theta_max, "gate: largest theta accepted")
-      ->capture_default_str()->group("estimation");
-  app.add_option("--identify-every", o.p.schedule.every, "planners without an identification phase: steps between windows")
-      ->capture_default_str()->group("estimation");
+      ->capture_default_str()
+      ->group("estimation");
+  app.add_option("--identify-every", o.p.schedule.every,
+                 "planners without an identification phase: steps between windows")
+      ->capture_default_str()
+      ->group("estimation");
   app.add_option("--identify-window", o.p.schedule.window, "... and the window's length")
-      ->capture_default_str()->group("estimation");
+      ->capture_default_str()
+      ->group("estimation");
   app.add_option("--identify-after", o.p.identify_after, "rls-joint: samples at rest before its v passes the gate")
       ->capture_default_str()
       ->group("estimation");
   app.add_option("--rerun-dv", o.p.rerun_dv, "re-run the reconstruction when v_used moves by more than this")
-      ->capture_default_str()->group("estimation");
+      ->capture_default_str()
+      ->group("estimation");
   app.add_option("--rerun-dtheta", o.p.rerun_dtheta, "... or theta_used by more than this fraction")
-      ->capture_default_str()->group("estimation");
+      ->capture_default_str()
+      ->group("estimation");
   app.add_option("--detector-window", o.fp.detector.window, "dqn: W, states in the detector's moving means")
-      ->capture_default_str()->group("dqn planner");
+      ->capture_default_str()
+      ->group("dqn planner");
   app.add_option("--detector-zmin", o.fp.detector.z_min, "dqn: stationary when the mean z >= this")
-      ->capture_default_str()->group("dqn planner");
+      ->capture_default_str()
+      ->group("dqn planner");
   app.add_option("--detector-eps", o.fp.detector.epsilon, "dqn: ... and both mean gradient components within +-this")
-      ->capture_default_str()->group("dqn planner");
+      ->capture_default_str()
+      ->group("dqn planner");
   app.add_option("--detector-zlost", o.fp.detector.z_lost,
                  "dqn: when the mean z over W states stays below this, search elsewhere (a destination)")
-      ->capture_default_str()->group("dqn planner");
+      ->capture_default_str()
+      ->group("dqn planner");
   app.add_option("--identify-steps", o.fp.identify_steps, "dqn: M, DQN steps after a detection before identifying")
-      ->capture_default_str()->group("dqn planner");
+      ->capture_default_str()
+      ->group("dqn planner");
   app.add_option("--identify-phases", o.fp.identify_phases,
                  "dqn: detections that start an identification phase; later ones go to a new destination (0: all, "
                  "as the source)")
-      ->capture_default_str()->group("dqn planner");
+      ->capture_default_str()
+      ->group("dqn planner");
   app.add_option("--destination-distance", o.fp.destination.distance_cells, "dqn: d, candidates' distance, cells")
-      ->capture_default_str()->group("dqn planner");
+      ->capture_default_str()
+      ->group("dqn planner");
   app.add_option("--destination-candidates", o.fp.destination.candidates, "dqn: directions tried")
-      ->capture_default_str()->group("dqn planner");
-  app.add_option("--destination-temperature", o.fp.destination.temperature, "dqn: draw with probability ~ exp(w / this)")
-      ->capture_default_str()->group("dqn planner");
-  app.add_option("--destination-rule", o.destination_rule,
-                 "dqn: source (the thesis' eq. 22) | toward (cosine towards the unvisited centroid) | uncertainty (most "
-                 "posterior variance weighted by the expected concentration; needs --recon smoother); default: uncertainty "
-                 "with the smoother, toward with insert")
+      ->capture_default_str()
+      ->group("dqn planner");
+  app.add_option("--destination-temperature", o.fp.destination.temperature,
+                 "dqn: draw with probability ~ exp(w / this)")
+      ->capture_default_str()
+      ->group("dqn planner");
+  app.add_option(
+         "--destination-rule", o.destination_rule,
+         "dqn: source (the thesis' eq. 22) | toward (cosine towards the unvisited centroid) | uncertainty (most "
+         "posterior variance weighted by the expected concentration; needs --recon smoother); default: uncertainty "
+         "with the smoother, toward with insert")
       ->group("dqn planner");
   app.add_option("--recon", o.recon_name,
                  "insert (the source's: write the view scope, propagate) | smoother (every measurement under the "
                  "PDE, with an uncertainty map)")
-      ->capture_default_str()->group("reconstruction");
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_option("--smoother-every", o.p.smoother_every, "smoother: solve every N steps, propagate in between")
-      ->capture_default_str()->group("reconstruction");
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_option("--marginal-every", o.p.marginal_every,
                  "smoother: the marginal-likelihood estimate of theta, v at most every N steps (0: never)")
-      ->capture_default_str()->group("estimation");
+      ->capture_default_str()
+      ->group("estimation");
   app.add_option("--uncertainty-every", o.p.uncertainty_every, "smoother: uncertainty map every N steps and at the end")
-      ->capture_default_str()->group("reconstruction");
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_option("--prior-length", o.p.smoother.length, "smoother: prior correlation length, cells (start of the fit)")
-      ->capture_default_str()->group("reconstruction");
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_option("--prior-amplitude", o.p.smoother.amplitude, "smoother: prior standard deviation (start of the fit)")
-      ->capture_default_str()->group("reconstruction");
-  app.add_flag("--fixed-prior", o.fixed_prior, "smoother: keep --prior-length/--prior-amplitude (no marginal-likelihood fit)")
+      ->capture_default_str()
+      ->group("reconstruction");
+  app.add_flag("--fixed-prior", o.fixed_prior,
+               "smoother: keep --prior-length/--prior-amplitude (no marginal-likelihood fit)")
       ->group("reconstruction");
   app.add_option("--prior-fit-measurements", o.p.smoother.fit_max_measurements,
                  "smoother: the fit uses every q-th step so that at most this many measurements enter")
-      ->capture_default_str()->group("reconstruction");
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_flag("--no-parameter-uncertainty", o.no_param_uncertainty,
                "smoother: the uncertainty map leaves out that of theta_hat, v_hat (Laplace, delta method)")
       ->group("reconstruction");
@@ -127,7 +164,8 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
       ->group("reconstruction");
   app.add_option("--variance-stride", o.p.smoother.variance_stride,
                  "smoother: variance exact every N-th cell, bilinear between (0: length / 4)")
-      ->capture_default_str()->group("reconstruction");
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_option("--save-every", o.p.save_every, "keep every N-th reconstructed frame (0: none)")
       ->capture_default_str()
       ->group("output");
@@ -147,7 +185,8 @@ void resolve_episode_options(EpisodeOptions& o) {
   const bool smoother = o.p.recon == ReconMethod::smoother;
   const std::string default_method = method_name(smoother ? Method::marginal : Method::spacetime);
   o.p.v_estimator = parse_method("--estimator", o.v_estimator.empty() ? default_method : o.v_estimator);
-  o.p.theta_estimator = parse_method("--theta-estimator", o.theta_estimator.empty() ? default_method : o.theta_estimator);
+  o.p.theta_estimator =
+      parse_method("--theta-estimator", o.theta_estimator.empty() ? default_method : o.theta_estimator);
   if (o.p.v_estimator == Method::rls_source)
     throw UsageError("--estimator: rls-source estimates theta only (use it with --theta-estimator)");
   if (o.p.theta_estimator == Method::eq21)
@@ -175,9 +214,9 @@ std::vector<Cell> episode_starts(const EpisodeOptions& o, const io::FieldFile& f
   const bool uses_net = o.planner == "dqn" || o.planner == "dqn-only";
   if (uses_net && !o.weights_grid.same_as(field.grid))
     throw InputError(o.weights_path + ": trained on a " + std::to_string(o.weights_grid.rows) + "x" +
-                     std::to_string(o.weights_grid.cols) + " grid (dx " + fmt_num(o.weights_grid.dx) + "), " + field_path + " is " +
-                     std::to_string(field.grid.rows) + "x" + std::to_string(field.grid.cols) + " (dx " +
-                     fmt_num(field.grid.dx) + ")");
+                     std::to_string(o.weights_grid.cols) + " grid (dx " + fmt_num(o.weights_grid.dx) + "), " +
+                     field_path + " is " + std::to_string(field.grid.rows) + "x" + std::to_string(field.grid.cols) +
+                     " (dx " + fmt_num(field.grid.dx) + ")");
   std::vector<Cell> cells;
   if (o.o_start->count()) {
     double r = 0, c = 0;
@@ -189,13 +228,16 @@ std::vector<Cell> episode_starts(const EpisodeOptions& o, const io::FieldFile& f
     cells = random_starts(field.grid, o.p.formation, o.starts, o.seed);
   }
   if (o.p.steps > field.steps)
-    throw ParameterError("--steps " + std::to_string(o.p.steps) + " exceeds the field file's " + std::to_string(field.steps));
+    throw ParameterError("--steps " + std::to_string(o.p.steps) + " exceeds the field file's " +
+                         std::to_string(field.steps));
   const int t_max = o.p.steps < 0 ? field.steps : o.p.steps;
   if (o.planner == "dqn") {
     if (o.fp.detector.window > t_max)
-      throw ParameterError("--detector-window " + std::to_string(o.fp.detector.window) + " exceeds T_max " + std::to_string(t_max));
+      throw ParameterError("--detector-window " + std::to_string(o.fp.detector.window) + " exceeds T_max " +
+                           std::to_string(t_max));
     if (o.fp.identify_steps > t_max)
-      throw ParameterError("--identify-steps " + std::to_string(o.fp.identify_steps) + " exceeds T_max " + std::to_string(t_max));
+      throw ParameterError("--identify-steps " + std::to_string(o.fp.identify_steps) + " exceeds T_max " +
+                           std::to_string(t_max));
     const int reach = std::max(field.grid.rows, field.grid.cols);
     if (o.fp.destination.distance_cells >= reach)
       throw ParameterError("--destination-distance " + std::to_string(o.fp.destination.distance_cells) +
@@ -221,7 +263,7 @@ void check_episode_budget(const EpisodeOptions& o, const std::string& field_path
   const io::FieldShape shape = io::field_file_shape(field_path);
   const int t_shape = p.steps < 0 ? static_cast<int>(shape.steps) : p.steps;
   const double saved = (p.save_every > 0 ? t_shape / p.save_every + 2.0 : 0.0) + 1.0 +  // + recon_final
-                       (smoother ? t_shape / p.uncertainty_every + 2.0 : 0.0);        // + uncertainty maps
+                       (smoother ? t_shape / p.uncertainty_every + 2.0 : 0.0);          // + uncertainty maps
   const int n_episodes = o.o_starts->count() ? o.starts : 1;
   // The smoother's factor: m = 4 (T + 1) measurements, an m x m matrix, and as much again while
   // an uncertainty map is made.

@@ -28,8 +28,8 @@ struct EpisodeOptions {
   bool unmasked = false, fixed_prior = false, no_param_uncertainty = false, no_model_error = false;
   int starts = 0;
   std::uint64_t seed = 1;
-  int threads = 2;      ///< episodes run in parallel
-  bool quiet = false;   ///< no progress messages
+  int threads = 2;     ///< episodes run in parallel
+  bool quiet = false;  ///< no progress messages
   CLI::Option* o_start = nullptr;
   CLI::Option* o_starts = nullptr;
   // Filled by resolve_episode_options:

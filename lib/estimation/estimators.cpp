@@ -93,7 +93,8 @@ void EstimatorParams::validate(const char* where) const {
   require_finite_nonnegative(where, "theta_min", theta_min);
   require_finite_positive(where, "gate-theta-max", theta_max);
   if (theta_max <= theta_min)
-    throw ParameterError(w, "gate-theta-max", "must exceed theta_min " + fmt_num(theta_min) + " (got " + fmt_num(theta_max) + ")");
+    throw ParameterError(w, "gate-theta-max",
+                         "must exceed theta_min " + fmt_num(theta_min) + " (got " + fmt_num(theta_max) + ")");
   require_finite_positive(where, "gate-v-max", v_max);
   require_finite_positive(where, "gate-max-v-std", max_v_std);
   require_finite_nonnegative(where, "gate-max-v-std-rel", max_v_std_rel);
@@ -164,8 +165,7 @@ WindowEstimate estimate_peak(const Track& t, int k0, int k1, double ts, const Es
   // integral of L over time is a line of slope theta.
   const Line lt = fit_line(cum_l, zp);
   if (cum_l.back() - cum_l.front() < -1e-9) e.theta = lt.slope;
-  if (v_std_ok(e, p) && within_bounds(e, p))
-    e.accepted = true;
+  if (v_std_ok(e, p) && within_bounds(e, p)) e.accepted = true;
   return e;
 }
 

@@ -31,22 +31,22 @@ Method parse_method(const std::string& option, const std::string& name);
 std::string method_names_attr();
 
 struct EstimatorParams {
-  int fit_steps = 90;               ///< spacetime: the fit covers the last fit_steps steps up to the window's end
-  int degree = 5;                   ///< spacetime: degree of F (2..6)
-  double length_scale = 8.0;        ///< spacetime: coordinates are divided by this (conditioning), length
+  int fit_steps = 90;         ///< spacetime: the fit covers the last fit_steps steps up to the window's end
+  int degree = 5;             ///< spacetime: degree of F (2..6)
+  double length_scale = 8.0;  ///< spacetime: coordinates are divided by this (conditioning), length
   // The gate (every estimator; each applies the checks its evidence allows).
-  int min_samples = 30;             ///< usable steps in the window
-  double theta_min = 0.02;          ///< bounds of an accepted theta, length^2 / time
+  int min_samples = 30;     ///< usable steps in the window
+  double theta_min = 0.02;  ///< bounds of an accepted theta, length^2 / time
   double theta_max = 20.0;
-  double v_max = 5.0;               ///< bound of an accepted |v|, length / time
-  double max_v_std = 0.05;          ///< peak, spacetime: standard error of each v component at most this,
-  double max_v_std_rel = 0.2;       ///< ... or at most this fraction of |v_hat| (noisier sensors, faster plumes)
-  double max_residual = 3.0;        ///< spacetime: rms residual at most this times sigma
-  double residual_floor = 0.05;     ///< spacetime: ... and at least this (model error at sigma ~ 0)
-  double peak_min_curvature = 0.02; ///< peak: smallest eigenvalue of -H, concentration / length^2
-  double peak_max_offset = 6.0;     ///< peak: |H^-1 grad z| at most this, length (the peak near the formation)
-  double eq21_max_gradient = 0.6;   ///< eq21: mean |grad z| over the window at most this (on the peak)
-  double eq21_min_value = 13.0;     ///< eq21: ... and mean z at least this (the detector's z_min)
+  double v_max = 5.0;                ///< bound of an accepted |v|, length / time
+  double max_v_std = 0.05;           ///< peak, spacetime: standard error of each v component at most this,
+  double max_v_std_rel = 0.2;        ///< ... or at most this fraction of |v_hat| (noisier sensors, faster plumes)
+  double max_residual = 3.0;         ///< spacetime: rms residual at most this times sigma
+  double residual_floor = 0.05;      ///< spacetime: ... and at least this (model error at sigma ~ 0)
+  double peak_min_curvature = 0.02;  ///< peak: smallest eigenvalue of -H, concentration / length^2
+  double peak_max_offset = 6.0;      ///< peak: |H^-1 grad z| at most this, length (the peak near the formation)
+  double eq21_max_gradient = 0.6;    ///< eq21: mean |grad z| over the window at most this (on the peak)
+  double eq21_min_value = 13.0;      ///< eq21: ... and mean z at least this (the detector's z_min)
 
   void validate(const char* where) const;
 };
@@ -54,8 +54,8 @@ struct EstimatorParams {
 /// One estimate from one window, with the gate's verdict.
 struct WindowEstimate {
   Method method = Method::eq21;
-  int made_at = -1;   ///< step at which it was made
-  int k0 = 0, k1 = 0; ///< window
+  int made_at = -1;                                         ///< step at which it was made
+  int k0 = 0, k1 = 0;                                       ///< window
   double theta = std::numeric_limits<double>::quiet_NaN();  ///< NaN: this method gives no theta
   Vec2 v = Vec2::Constant(std::numeric_limits<double>::quiet_NaN());
   double residual = std::numeric_limits<double>::quiet_NaN();  ///< rms fit residual (method's units)

@@ -42,9 +42,9 @@ void Identifier::add(const FilterSnapshot& at_k, const FilterSnapshot& at_k1, co
   joint_.update(phi3, y);
 }
 
-Estimates identify_history(const Track& h, const FilterParams& filter, const FormationParams& formation,
-                           double dx, double ts, const IdentifierParams& params, double theta_assumed,
-                           const Vec2& v_assumed, int min_samples_for_v, bool joint) {
+Estimates identify_history(const Track& h, const FilterParams& filter, const FormationParams& formation, double dx,
+                           double ts, const IdentifierParams& params, double theta_assumed, const Vec2& v_assumed,
+                           int min_samples_for_v, bool joint) {
   Estimates e;
   double theta = std::clamp(theta_assumed, 0.0, params.theta_max);
   Vec2 v = v_assumed;

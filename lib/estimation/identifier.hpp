@@ -34,7 +34,6 @@ struct IdentifierParams {
   void validate(const char* where) const;
 };
 
-
 class Identifier {
  public:
   Identifier(const IdentifierParams& params, double ts);
@@ -66,8 +65,8 @@ struct Estimates {
 /// params.passes times, each pass assuming the previous pass's estimates: with joint, the joint
 /// theta and v (v only once min_samples_for_v samples back it; before that v = 0); otherwise the
 /// source's theta and v_assumed unchanged (the source identifies v separately).
-Estimates identify_history(const Track& h, const FilterParams& filter, const FormationParams& formation,
-                           double dx, double ts, const IdentifierParams& params, double theta_assumed,
-                           const Vec2& v_assumed, int min_samples_for_v, bool joint = true);
+Estimates identify_history(const Track& h, const FilterParams& filter, const FormationParams& formation, double dx,
+                           double ts, const IdentifierParams& params, double theta_assumed, const Vec2& v_assumed,
+                           int min_samples_for_v, bool joint = true);
 
 }  // namespace adfield

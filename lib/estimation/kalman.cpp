@@ -8,7 +8,8 @@ namespace adfield {
 
 void FilterParams::validate(const char* where) const {
   require_finite_nonnegative(where, "sigma", sigma);
-  for (double q : {q_value, q_gradient, q_hessian, q_hessian_move}) require_finite_nonnegative(where, "filter noise", q);
+  for (double q : {q_value, q_gradient, q_hessian, q_hessian_move})
+    require_finite_nonnegative(where, "filter noise", q);
   for (double p : {p0_value, p0_gradient, p0_hessian}) require_finite_positive(where, "filter initial variance", p);
 }
 
@@ -41,8 +42,8 @@ void CooperativeKF::init(const std::array<double, 4>& p) {
   s_(2) = ((p[1] + p[3]) - (p[0] + p[2])) / (4.0 * a);
   s_(4) = (p[0] - p[1] - p[2] + p[3]) / (4.0 * a * a);
   P_.setZero();
-  P_.diagonal() << params_.p0_value, params_.p0_gradient, params_.p0_gradient, params_.p0_hessian,
-      params_.p0_hessian, params_.p0_hessian;
+  P_.diagonal() << params_.p0_value, params_.p0_gradient, params_.p0_gradient, params_.p0_hessian, params_.p0_hessian,
+      params_.p0_hessian;
 }
 
 void CooperativeKF::predict(const Vec2& delta, double ts, double theta, const Vec2& v) {

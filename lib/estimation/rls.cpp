@@ -8,7 +8,8 @@ Rls::Rls(int n, double beta0, double p0, double lambda)
     : beta_(Eigen::VectorXd::Constant(n, beta0)), P_(p0 * Eigen::MatrixXd::Identity(n, n)), lambda_(lambda) {
   if (n < 1) throw ParameterError("Rls: need at least one parameter");
   require_finite_positive("Rls", "p0", p0);
-  if (!(lambda > 0.0 && lambda <= 1.0)) throw ParameterError("Rls: forgetting factor must be in (0, 1] (got " + fmt_num(lambda) + ")");
+  if (!(lambda > 0.0 && lambda <= 1.0))
+    throw ParameterError("Rls: forgetting factor must be in (0, 1] (got " + fmt_num(lambda) + ")");
 }
 
 void Rls::update(const Eigen::VectorXd& phi, double y) {

@@ -25,8 +25,8 @@ struct Term {
 /// row of the design matrix reads one contiguous array).
 struct HeatBasis {
   std::vector<Term> terms;
-  std::vector<int> start;   // [power slot] -> first term; slots of monomial j: first[j] .. first[j+1]-1
-  std::vector<int> first;   // [monomial] -> first power slot
+  std::vector<int> start;  // [power slot] -> first term; slots of monomial j: first[j] .. first[j+1]-1
+  std::vector<int> first;  // [monomial] -> first power slot
   int max_power = 0;
 
   explicit HeatBasis(int degree) {
@@ -96,8 +96,9 @@ Eigen::VectorXd residuals(const Samples& s, const HeatBasis& hb, double scale, d
     const Vec2 u = (s.r[static_cast<size_t>(i)] - v * s.tau[static_cast<size_t>(i)]) * inv;
     const double kappa = theta * s.tau[static_cast<size_t>(i)] * inv * inv;
     px[0] = py[0] = 1.0;
-    for (int d = 1; d < 8; ++d) px[static_cast<size_t>(d)] = px[static_cast<size_t>(d - 1)] * u.x(),
-                                py[static_cast<size_t>(d)] = py[static_cast<size_t>(d - 1)] * u.y();
+    for (int d = 1; d < 8; ++d)
+      px[static_cast<size_t>(d)] = px[static_cast<size_t>(d - 1)] * u.x(),
+      py[static_cast<size_t>(d)] = py[static_cast<size_t>(d - 1)] * u.y();
     kn[0] = 1.0;
     for (int p = 1; p <= hb.max_power; ++p)
       kn[static_cast<size_t>(p)] = kn[static_cast<size_t>(p - 1)] * (kappa / static_cast<double>(p));
@@ -150,12 +151,15 @@ Eigen::Vector3d nelder_mead(F f, const Eigen::Vector3d& x0, const Eigen::Vector3
       const Eigen::Vector3d xe = c + 2.0 * (c - x[worst]);
       const double fe = f(xe);
       ++evals;
-      if (fe < fr) x[worst] = xe, fx[worst] = fe;
-      else x[worst] = xr, fx[worst] = fr;
+      if (fe < fr)
+        x[worst] = xe, fx[worst] = fe;
+      else
+        x[worst] = xr, fx[worst] = fr;
     } else if (fr < fx[second]) {
       x[worst] = xr, fx[worst] = fr;
     } else {
-      const Eigen::Vector3d xc = fr < fx[worst] ? Eigen::Vector3d(c + 0.5 * (xr - c)) : Eigen::Vector3d(c + 0.5 * (x[worst] - c));
+      const Eigen::Vector3d xc =
+          fr < fx[worst] ? Eigen::Vector3d(c + 0.5 * (xr - c)) : Eigen::Vector3d(c + 0.5 * (x[worst] - c));
       const double fc = f(xc);
       ++evals;
       if (fc < std::min(fr, fx[worst])) {

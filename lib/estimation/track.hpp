@@ -20,10 +20,10 @@ struct FilterSnapshot {
 };
 
 struct Track {
-  std::vector<Vec2> centre;                          ///< formation centre at step k, length units
-  std::vector<Vec2> delta;                           ///< the move into step k, length units (delta[0] = 0)
-  std::vector<std::array<double, 4>> measurements;   ///< p_i(k), robots in robot_cells order
-  std::vector<FilterSnapshot> filter;                ///< filter posterior at step k
+  std::vector<Vec2> centre;                         ///< formation centre at step k, length units
+  std::vector<Vec2> delta;                          ///< the move into step k, length units (delta[0] = 0)
+  std::vector<std::array<double, 4>> measurements;  ///< p_i(k), robots in robot_cells order
+  std::vector<FilterSnapshot> filter;               ///< filter posterior at step k
 
   int size() const { return static_cast<int>(centre.size()); }
   void push(const Vec2& c, const Vec2& d, const std::array<double, 4>& p, const FilterSnapshot& f) {

@@ -1,9 +1,9 @@
 #include "field/field_config.hpp"
 
+#include <toml++/toml.h>
 #include <fstream>
 #include <set>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "common/errors.hpp"
 

@@ -10,12 +10,12 @@ namespace adfield {
 
 struct FieldConfig {
   std::string name = "field";
-  Grid grid;                 ///< [grid] rows, cols, dx
-  double ts = 0.1;           ///< [time] ts: time units per decision step
-  int steps = 300;           ///< [time] steps: T_max, frames 0..steps are simulated
-  FieldParams params;        ///< [physics] theta, v = [vx, vy]
-  std::vector<Blob> blobs;   ///< [[blob]] row, col, amplitude, sigma_row, sigma_col (cells)
-  std::string initial;       ///< [initial] source = "FILE:DATASET"; replaces the blobs when set
+  Grid grid;                ///< [grid] rows, cols, dx
+  double ts = 0.1;          ///< [time] ts: time units per decision step
+  int steps = 300;          ///< [time] steps: T_max, frames 0..steps are simulated
+  FieldParams params;       ///< [physics] theta, v = [vx, vy]
+  std::vector<Blob> blobs;  ///< [[blob]] row, col, amplitude, sigma_row, sigma_col (cells)
+  std::string initial;      ///< [initial] source = "FILE:DATASET"; replaces the blobs when set
 
   /// Throws ParameterError naming the first invalid value.
   /// Throws ParameterError "<where>: ..."; where names the config file or "options".

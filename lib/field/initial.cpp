@@ -52,8 +52,8 @@ Frame resample_bilinear(const Frame& src, int rows, int cols) {
       double wc;
       coord(c, cols, src.cols(), c0, wc);
       const Eigen::Index c1 = std::min<Eigen::Index>(c0 + 1, src.cols() - 1);
-      out(r, c) = (1 - wr) * ((1 - wc) * src(r0, c0) + wc * src(r0, c1)) +
-                  wr * ((1 - wc) * src(r1, c0) + wc * src(r1, c1));
+      out(r, c) =
+          (1 - wr) * ((1 - wc) * src(r0, c0) + wc * src(r0, c1)) + wr * ((1 - wc) * src(r1, c0) + wc * src(r1, c1));
     }
   }
   return out;

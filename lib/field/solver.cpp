@@ -40,8 +40,8 @@ Solver::Solver(const Grid& grid, const FieldParams& params, double ts, int max_s
   const double n = std::ceil(ts / dt_max);
   if (!(n <= max_substeps))
     throw ParameterError("theta, v, dx, ts: theta=" + fmt_num(params.theta) + ", |v|=" + fmt_num(params.v.norm()) +
-                         ", dx=" + fmt_num(grid.dx) + " would need " + fmt_num(n) + " sub-steps per step of ts=" +
-                         fmt_num(ts) + " (limit " + std::to_string(max_substeps) +
+                         ", dx=" + fmt_num(grid.dx) + " would need " + fmt_num(n) +
+                         " sub-steps per step of ts=" + fmt_num(ts) + " (limit " + std::to_string(max_substeps) +
                          "): lower theta, |v| or ts, or use coarser cells");
   substeps_ = std::max(1, static_cast<int>(n));
   dt_ = ts / substeps_;
@@ -64,8 +64,8 @@ namespace {
 // 5-point stencil. The caller folds b, h and the stencil into w = {N, S, W, E, centre}:
 // out = a * base + wN uN + wS uS + wW uW + wE uE + wC u. base and out may be the same array.
 __attribute__((target_clones("avx2", "default"))) void stage_row(const double* base, const double* __restrict u,
-                                                                  double* out, int r, int C, double a,
-                                                                  const double* __restrict w) {
+                                                                 double* out, int r, int C, double a,
+                                                                 const double* __restrict w) {
   const double cN = w[0], cS = w[1], cW = w[2], cE = w[3], cC = w[4];
   const double* up = u + (r - 1) * C;
   const double* mid = u + r * C;

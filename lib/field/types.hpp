@@ -23,8 +23,8 @@ struct Grid {
 
 /// PDE parameters: dz/dt = theta * lap(z) - v . grad(z), transport along +v.
 struct FieldParams {
-  double theta = 1.0;          ///< diffusion coefficient, length^2 / time
-  Vec2 v = Vec2(0.0, 0.0);     ///< drift [vx (rows), vy (cols)], length / time
+  double theta = 1.0;       ///< diffusion coefficient, length^2 / time
+  Vec2 v = Vec2(0.0, 0.0);  ///< drift [vx (rows), vy (cols)], length / time
 
   /// Throws ParameterError unless theta >= 0 and v are finite.
   void validate(const char* where) const;

@@ -38,7 +38,8 @@ void ScanLog::check(const std::string& where) const {
   std::vector<double> last(static_cast<size_t>(robots), -INFINITY);
   for (size_t i = 0; i < n; ++i) {
     if (robot[i] < 0 || robot[i] >= robots)
-      bad("scan " + std::to_string(i) + ": robot " + std::to_string(robot[i]) + " is not in 0.." + std::to_string(robots - 1));
+      bad("scan " + std::to_string(i) + ": robot " + std::to_string(robot[i]) + " is not in 0.." +
+          std::to_string(robots - 1));
     if (!std::isfinite(time[i])) bad("scan " + std::to_string(i) + ": time is not finite");
     double& l = last[static_cast<size_t>(robot[i])];
     if (time[i] < l) bad("scan " + std::to_string(i) + ": time goes backwards for robot " + std::to_string(robot[i]));
@@ -51,7 +52,8 @@ void ScanLog::check(const std::string& where) const {
     if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.yaw))) bad("initial_pose is not finite");
 }
 
-H5::DataSet write_poses(H5::Group& g, const std::string& name, const std::vector<Pose2>& poses, const std::string& frame) {
+H5::DataSet write_poses(H5::Group& g, const std::string& name, const std::vector<Pose2>& poses,
+                        const std::string& frame) {
   std::vector<double> v;
   v.reserve(3 * poses.size());
   for (const Pose2& q : poses) v.insert(v.end(), {q.x, q.y, q.yaw});

@@ -18,13 +18,13 @@ struct ScanLog {
   int robots = 0;
   int beams = 0;
   double angle_min = 0, angle_increment = 0, range_min = 0, range_max = 0;
-  std::vector<double> time;         ///< s, per scan
-  std::vector<int> robot;           ///< which robot, 0..robots-1
-  std::vector<float> ranges;        ///< scans x beams, m; +inf: no return, -inf: too near, NaN: invalid
-  std::vector<Pose2> odometry;      ///< odom -> laser at the scan (each robot's own odom frame)
-  std::vector<Pose2> truth;         ///< map -> laser at the scan; empty when unknown
-  std::vector<Pose2> initial;       ///< per robot: map -> odom at the start (the initial pose estimate)
-  std::string arena_toml;           ///< the arena the log was made in (empty when none)
+  std::vector<double> time;     ///< s, per scan
+  std::vector<int> robot;       ///< which robot, 0..robots-1
+  std::vector<float> ranges;    ///< scans x beams, m; +inf: no return, -inf: too near, NaN: invalid
+  std::vector<Pose2> odometry;  ///< odom -> laser at the scan (each robot's own odom frame)
+  std::vector<Pose2> truth;     ///< map -> laser at the scan; empty when unknown
+  std::vector<Pose2> initial;   ///< per robot: map -> odom at the start (the initial pose estimate)
+  std::string arena_toml;       ///< the arena the log was made in (empty when none)
   std::string arena_name;
 
   size_t scans() const { return time.size(); }
@@ -35,7 +35,8 @@ struct ScanLog {
 };
 
 /// Poses as an N x 3 dataset (x, y, yaw; units "m, m, rad"), with a `frame` attribute when given.
-H5::DataSet write_poses(H5::Group& g, const std::string& name, const std::vector<Pose2>& poses, const std::string& frame = "");
+H5::DataSet write_poses(H5::Group& g, const std::string& name, const std::vector<Pose2>& poses,
+                        const std::string& frame = "");
 /// Reads an N x 3 dataset of poses; InputError naming the file unless it is N x 3.
 std::vector<Pose2> read_poses(const io::InFile& in, const std::string& name);
 

@@ -2,8 +2,8 @@
 
 #include <random>
 
-#include "common/errors.hpp"
 #include "common/clock.hpp"
+#include "common/errors.hpp"
 #include "episode/episode.hpp"
 
 namespace adfield {
@@ -24,13 +24,13 @@ struct SimulatedFormation::Robot {
   Odometry odometry;
   Lidar lidar;
   Localizer localizer;
-  Pose2 initial;      ///< map -> odom at the start (the true start pose: the initial pose estimate)
-  Pose2 estimate;     ///< map -> laser as the robot believes
+  Pose2 initial;   ///< map -> odom at the start (the true start pose: the initial pose estimate)
+  Pose2 estimate;  ///< map -> laser as the robot believes
   int status = 0;
 };
 
-SimulatedFormation::SimulatedFormation(const Arena& arena, const FormationParams& f,
-                                       const HifiParams& p, std::uint64_t seed, ScanLog* log)
+SimulatedFormation::SimulatedFormation(const Arena& arena, const FormationParams& f, const HifiParams& p,
+                                       std::uint64_t seed, ScanLog* log)
     : arena_(arena), f_(f), p_(p), seed_(seed), log_(log), matcher_(arena, p.icp) {
   p_.validate("high fidelity");
   // The world: the map's polygons with every vertex moved by N(0, wall_error) (a closed polygon
@@ -46,8 +46,8 @@ SimulatedFormation::SimulatedFormation(const Arena& arena, const FormationParams
   };
   std::vector<std::vector<Eigen::Vector2d>> obstacles;
   for (const auto& o : arena.obstacles()) obstacles.push_back(moved(o));
-  world_ = std::make_unique<Arena>(moved(arena.outline()), std::move(obstacles), arena.cell(), arena.name() + " (world)",
-                                   "high fidelity: --wall-error " + fmt_num(p_.wall_error));
+  world_ = std::make_unique<Arena>(moved(arena.outline()), std::move(obstacles), arena.cell(),
+                                   arena.name() + " (world)", "high fidelity: --wall-error " + fmt_num(p_.wall_error));
   if (log_) {
     log_->robots = 4;
     log_->beams = p_.lidar.beams;
@@ -79,7 +79,9 @@ std::string formation_blocked(const Arena& arena, const FormationParams& f, doub
   return {};
 }
 
-std::string SimulatedFormation::blocked(Cell goal) const { return formation_blocked(arena_, f_, p_.robot.radius, goal); }
+std::string SimulatedFormation::blocked(Cell goal) const {
+  return formation_blocked(arena_, f_, p_.robot.radius, goal);
+}
 
 void SimulatedFormation::scan_and_localise(Robot& r, size_t i) {
   auto t0 = Clock::now();
@@ -127,9 +129,9 @@ FormationFix SimulatedFormation::place(Cell start) {
     const Pose2 pose{g[i].x(), g[i].y(), p_.start_yaw};
     if (log_) log_->initial.push_back(pose);
     const std::uint64_t s = derive_seed(seed_, 100 + i);
-    robots_.push_back(std::unique_ptr<Robot>(new Robot{DiffDrive(p_.robot, pose), Odometry(p_.odometry, derive_seed(s, 1)),
-                                                       Lidar(p_.lidar, derive_seed(s, 2)), Localizer(matcher_, pose), pose,
-                                                       pose, 0}));
+    robots_.push_back(std::unique_ptr<Robot>(
+        new Robot{DiffDrive(p_.robot, pose), Odometry(p_.odometry, derive_seed(s, 1)),
+                  Lidar(p_.lidar, derive_seed(s, 2)), Localizer(matcher_, pose), pose, pose, 0}));
   }
   // Every robot stands before any scans (each sees the others).
   for (size_t i = 0; i < 4; ++i) scan_and_localise(*robots_[i], i);

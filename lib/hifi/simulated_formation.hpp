@@ -49,8 +49,8 @@ std::string formation_blocked(const Arena& arena, const FormationParams& f, doub
 class SimulatedFormation : public Mobility {
  public:
   /// log: where every scan goes (nullptr: none kept).
-  SimulatedFormation(const Arena& arena, const FormationParams& f, const HifiParams& p,
-                     std::uint64_t seed, ScanLog* log);
+  SimulatedFormation(const Arena& arena, const FormationParams& f, const HifiParams& p, std::uint64_t seed,
+                     ScanLog* log);
   ~SimulatedFormation() override;
   FormationFix place(Cell start) override;
   FormationFix move(Cell goal) override;
@@ -64,7 +64,7 @@ class SimulatedFormation : public Mobility {
   FormationFix fix() const;
   void scan_and_localise(Robot& r, size_t i);
 
-  const Arena& arena_;     ///< the map: goals, ICP
+  const Arena& arena_;            ///< the map: goals, ICP
   std::unique_ptr<Arena> world_;  ///< the walls the LiDAR sees (the map's, moved by wall_error)
   FormationParams f_;
   HifiParams p_;

@@ -33,7 +33,8 @@ void write_field_file(const std::string& path, const FieldConfig& cfg, const Fra
   if (!cfg.blobs.empty() && cfg.initial.empty()) {
     std::vector<double> b;
     for (const Blob& x : cfg.blobs) b.insert(b.end(), {x.row, x.col, x.amplitude, x.sigma_row, x.sigma_col});
-    H5::DataSet ds = write_doubles(root, "blobs", b.data(), {cfg.blobs.size(), 5}, "cells,cells,concentration,cells,cells");
+    H5::DataSet ds =
+        write_doubles(root, "blobs", b.data(), {cfg.blobs.size(), 5}, "cells,cells,concentration,cells,cells");
     set_attr(ds, "columns", "row,col,amplitude,sigma_row,sigma_col");
   }
   const hsize_t R = cfg.grid.rows, C = cfg.grid.cols;

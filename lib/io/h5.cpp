@@ -1,7 +1,7 @@
 #include "io/h5.hpp"
 
-#include <hdf5.h>
 #include <fcntl.h>
+#include <hdf5.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -119,7 +119,8 @@ std::string check_output_path(const std::string& path) {
   // Permission bits say little to root or on a read-only or special file system: create the
   // temporary file once and remove it, so an unwritable output fails before any work.
   const int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0644);
-  if (fd < 0 && errno != EEXIST) throw OutputError(path + ": cannot create a file in '" + dir + "' (" + std::strerror(errno) + ")");
+  if (fd < 0 && errno != EEXIST)
+    throw OutputError(path + ": cannot create a file in '" + dir + "' (" + std::strerror(errno) + ")");
   if (fd >= 0) {
     close(fd);
     unlink(tmp.c_str());
@@ -213,8 +214,8 @@ InFile::InFile(const std::string& path, const std::string& schema, int max_versi
   if (got != schema) throw InputError(path + ": schema is '" + got + "', expected '" + schema + "'");
   const long long v = has_attr("schema_version") ? attr_int("schema_version") : -1;
   if (v < 1 || v > max_version)
-    throw InputError(path + ": schema_version " + std::to_string(v) + " of '" + schema + "' is not supported (this build reads 1.." +
-                     std::to_string(max_version) + ")");
+    throw InputError(path + ": schema_version " + std::to_string(v) + " of '" + schema +
+                     "' is not supported (this build reads 1.." + std::to_string(max_version) + ")");
 }
 
 bool InFile::has_attr(const std::string& name) const { return root_->attrExists(name); }
@@ -264,8 +265,7 @@ std::vector<double> InFile::attr_doubles(const std::string& name) const {
   try {
     H5::Attribute a = root_->openAttribute(name);
     const auto cls = a.getTypeClass();
-    if (cls != H5T_FLOAT && cls != H5T_INTEGER)
-      throw InputError(path_ + ": attribute '" + name + "' is not numeric");
+    if (cls != H5T_FLOAT && cls != H5T_INTEGER) throw InputError(path_ + ": attribute '" + name + "' is not numeric");
     std::vector<double> v(static_cast<size_t>(a.getSpace().getSimpleExtentNpoints()));
     a.read(H5::PredType::NATIVE_DOUBLE, v.data());
     return v;
@@ -316,7 +316,8 @@ void InFile::read_frame(const std::string& name, hsize_t k, std::vector<double>&
   try {
     H5::DataSet ds = root_->openDataSet(name);
     H5::DataSpace sp = ds.getSpace();
-    if (sp.getSimpleExtentNdims() != 3) throw InputError(path_ + ": dataset '" + name + "' is not [frames][rows][cols]");
+    if (sp.getSimpleExtentNdims() != 3)
+      throw InputError(path_ + ": dataset '" + name + "' is not [frames][rows][cols]");
     hsize_t dims[3];
     sp.getSimpleExtentDims(dims);
     if (k >= dims[0]) throw InputError(path_ + ": frame " + std::to_string(k) + " of '" + name + "' does not exist");
@@ -339,7 +340,9 @@ void set_attr(H5::H5Object& obj, const std::string& name, const std::string& val
   type.setCset(H5T_CSET_UTF8);
   make_attr(obj, name, type, H5::DataSpace(H5S_SCALAR)).write(type, value);
 }
-void set_attr(H5::H5Object& obj, const std::string& name, const char* value) { set_attr(obj, name, std::string(value)); }
+void set_attr(H5::H5Object& obj, const std::string& name, const char* value) {
+  set_attr(obj, name, std::string(value));
+}
 void set_attr(H5::H5Object& obj, const std::string& name, double value) {
   make_attr(obj, name, H5::PredType::IEEE_F64LE, H5::DataSpace(H5S_SCALAR)).write(H5::PredType::NATIVE_DOUBLE, &value);
 }

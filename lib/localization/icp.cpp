@@ -21,8 +21,9 @@ void IcpParams::validate(const char* where) const {
   require_finite_positive(where, "icp-max-correspondence", max_correspondence);
   require_finite_positive(where, "icp-min-correspondence", min_correspondence);
   if (min_correspondence > max_correspondence)
-    throw ParameterError(where, "icp-min-correspondence",
-                         "exceeds --icp-max-correspondence (" + fmt_num(min_correspondence) + " > " + fmt_num(max_correspondence) + ")");
+    throw ParameterError(
+        where, "icp-min-correspondence",
+        "exceeds --icp-max-correspondence (" + fmt_num(min_correspondence) + " > " + fmt_num(max_correspondence) + ")");
   require_finite_positive(where, "icp trim_sigma", trim_sigma);
   require_at_least(where, "icp-min-points", min_points, 3);
   require_at_least(where, "icp min_inliers", min_inliers, 3);
@@ -40,12 +41,18 @@ IcpStatus final_icp_status(bool converged, bool singular_step, double constraint
 
 const char* icp_status_name(IcpStatus s) {
   switch (s) {
-    case IcpStatus::converged: return "converged";
-    case IcpStatus::too_few_points: return "too_few_points";
-    case IcpStatus::too_few_inliers: return "too_few_inliers";
-    case IcpStatus::max_iterations: return "max_iterations";
-    case IcpStatus::diverged: return "diverged";
-    case IcpStatus::degenerate: return "degenerate";
+    case IcpStatus::converged:
+      return "converged";
+    case IcpStatus::too_few_points:
+      return "too_few_points";
+    case IcpStatus::too_few_inliers:
+      return "too_few_inliers";
+    case IcpStatus::max_iterations:
+      return "max_iterations";
+    case IcpStatus::diverged:
+      return "diverged";
+    case IcpStatus::degenerate:
+      return "degenerate";
   }
   return "unknown";
 }
@@ -60,7 +67,9 @@ struct ScanMatcher::Index {
   size_t kdtree_get_point_count() const { return pts.size(); }
   double kdtree_get_pt(size_t i, size_t d) const { return pts[i][static_cast<Eigen::Index>(d)]; }
   template <class BBox>
-  bool kdtree_get_bbox(BBox&) const { return false; }
+  bool kdtree_get_bbox(BBox&) const {
+    return false;
+  }
 
   using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Index>, Index, 2>;
   std::unique_ptr<Tree> tree;

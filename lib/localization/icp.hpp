@@ -18,16 +18,16 @@ namespace adfield {
 
 struct IcpParams {
   int max_iterations = 30;
-  double max_correspondence = 0.3;   ///< m: the first gate (and the largest)
-  double min_correspondence = 0.03;  ///< m: the gate never shrinks below this
-  double trim_sigma = 3.0;           ///< the gate: this times the residual RMSE of the last iteration
-  int min_points = 30;               ///< valid beams needed to try
-  int min_inliers = 30;              ///< matched points needed to trust the result
+  double max_correspondence = 0.3;      ///< m: the first gate (and the largest)
+  double min_correspondence = 0.03;     ///< m: the gate never shrinks below this
+  double trim_sigma = 3.0;              ///< the gate: this times the residual RMSE of the last iteration
+  int min_points = 30;                  ///< valid beams needed to try
+  int min_inliers = 30;                 ///< matched points needed to trust the result
   double converged_translation = 1e-4;  ///< m: converged when a step is below this ...
   double converged_rotation = 1e-4;     ///< rad: ... and below this
-  double max_jump = 0.5;             ///< m: further from the guess is "diverged"
-  double min_constraint = 0.02;      ///< below this smallest eigenvalue of mean(n n^T): "degenerate"
-  double map_resolution = 0.01;      ///< m: wall sampling for the KD-tree
+  double max_jump = 0.5;                ///< m: further from the guess is "diverged"
+  double min_constraint = 0.02;         ///< below this smallest eigenvalue of mean(n n^T): "degenerate"
+  double map_resolution = 0.01;         ///< m: wall sampling for the KD-tree
 
   void validate(const char* where) const;
 };
@@ -51,12 +51,12 @@ const char* icp_status_name(IcpStatus s);
 IcpStatus final_icp_status(bool converged, bool singular_step, double constraint, double min_constraint);
 
 struct IcpResult {
-  Pose2 pose;                  ///< map -> laser (the guess when the match failed)
+  Pose2 pose;  ///< map -> laser (the guess when the match failed)
   IcpStatus status = IcpStatus::too_few_points;
   int iterations = 0;
-  int points = 0;              ///< valid beams
-  int inliers = 0;             ///< matched at the last iteration
-  double rmse = 0;             ///< m, point-to-line residual over the inliers
+  int points = 0;                                               ///< valid beams
+  int inliers = 0;                                              ///< matched at the last iteration
+  double rmse = 0;                                              ///< m, point-to-line residual over the inliers
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Constant(NAN);  ///< of (x, y, yaw): s^2 (J^T J)^-1
   /// Smallest eigenvalue of the mean of n n^T over the inliers' wall normals: 0 when every wall
   /// seen is parallel (position along them undetermined), 0.5 at most (walls in every direction).

@@ -11,8 +11,8 @@
 namespace adfield {
 
 struct Localized {
-  Pose2 pose;       ///< map -> laser
-  Pose2 map_odom;   ///< map -> odom after this scan
+  Pose2 pose;      ///< map -> laser
+  Pose2 map_odom;  ///< map -> odom after this scan
   IcpResult icp;
   bool fallback = false;  ///< ICP failed: pose is the odometry's, through the last map -> odom
 };

@@ -19,7 +19,8 @@ TrajectoryError trajectory_error(const std::vector<Pose2>& est, const std::vecto
   double sp = 0, sh = 0;
   Eigen::Vector2d me = Eigen::Vector2d::Zero(), mt = Eigen::Vector2d::Zero();
   for (size_t i = 0; i < n; ++i) {
-    const double dp = (est[i].position() - truth[i].position()).norm(), dh = std::abs(wrap_angle(est[i].yaw - truth[i].yaw));
+    const double dp = (est[i].position() - truth[i].position()).norm(),
+                 dh = std::abs(wrap_angle(est[i].yaw - truth[i].yaw));
     sp += dp * dp;
     sh += dh * dh;
     e.position_max = std::max(e.position_max, dp);

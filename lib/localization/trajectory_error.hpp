@@ -13,9 +13,9 @@ namespace adfield {
 
 struct TrajectoryError {
   int poses = 0;
-  double position_rmse = 0, position_max = 0;  ///< m
-  double heading_rmse = 0, heading_max = 0;    ///< rad
-  double ate = 0;                              ///< m, after alignment
+  double position_rmse = 0, position_max = 0;    ///< m
+  double heading_rmse = 0, heading_max = 0;      ///< rad
+  double ate = 0;                                ///< m, after alignment
   double rpe_translation = 0, rpe_rotation = 0;  ///< m and rad over the lag
 };
 

@@ -17,9 +17,12 @@ void DestinationParams::validate(const char* where) const {
 
 const char* destination_rule_name(DestinationRule r) {
   switch (r) {
-    case DestinationRule::source: return "source";
-    case DestinationRule::toward: return "toward";
-    case DestinationRule::uncertainty: return "uncertainty";
+    case DestinationRule::source:
+      return "source";
+    case DestinationRule::toward:
+      return "toward";
+    case DestinationRule::uncertainty:
+      return "uncertainty";
   }
   return "?";
 }
@@ -119,7 +122,8 @@ bool choose_destination_uncertainty(const Grid& g, const FormationParams& f, con
         const double s = sd(r, q), m = mean(r, q);
         if (!(s > 0)) continue;
         const double u = m / s;
-        const double pos = m * 0.5 * std::erfc(-u / std::sqrt(2.0)) + s * std::exp(-0.5 * u * u) / std::sqrt(2.0 * 3.14159265358979323846);
+        const double pos = m * 0.5 * std::erfc(-u / std::sqrt(2.0)) +
+                           s * std::exp(-0.5 * u * u) / std::sqrt(2.0 * 3.14159265358979323846);
         score += s * s * pos;
       }
     out.weights.push_back(score);

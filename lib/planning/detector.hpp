@@ -9,9 +9,9 @@
 namespace adfield {
 
 struct DetectorParams {
-  int window = 30;        ///< W, states
-  double z_min = 13.0;    ///< concentration
-  double epsilon = 0.3;   ///< concentration / length
+  int window = 30;       ///< W, states
+  double z_min = 13.0;   ///< concentration
+  double epsilon = 0.3;  ///< concentration / length
   /// Beyond the source: lost when the mean z over a full window stays below this (no plume in
   /// view, nothing for the controller to climb); the full planner then searches elsewhere.
   double z_lost = 1.0;

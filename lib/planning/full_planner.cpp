@@ -54,7 +54,8 @@ int FullPlanner::act(const PlannerInput& in) {
     if (p_.destination.rule == DestinationRule::uncertainty) {
       Frame mean, sd;
       if (!in.posterior || !(*in.posterior)(mean, sd))
-        throw ParameterError("--destination-rule uncertainty: the reconstruction has no uncertainty map (use --recon smoother)");
+        throw ParameterError(
+            "--destination-rule uncertainty: the reconstruction has no uncertainty map (use --recon smoother)");
       chosen = choose_destination_uncertainty(in.grid, in.formation, *visited_, in.centre, p_.destination, mean, sd,
                                               rng_, d);
     } else {

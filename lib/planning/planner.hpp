@@ -1,8 +1,8 @@
 #pragma once
 // Planners choose one of the nine actions per step from what the formation knows: the filter's
 // estimate at the centre and where the centre is. The baselines need no network.
-#include <functional>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <random>
 #include <string>

@@ -25,8 +25,8 @@ void gemm(bool ta, bool tb, double alpha, const CRef& A, const CRef& B, double b
     C *= beta;
     return;
   }
-  cblas_dgemm(CblasColMajor, ta ? CblasTrans : CblasNoTrans, tb ? CblasTrans : CblasNoTrans, m, n, k, alpha,
-              A.data(), ld(A.outerStride()), B.data(), ld(B.outerStride()), beta, C.data(), ld(C.outerStride()));
+  cblas_dgemm(CblasColMajor, ta ? CblasTrans : CblasNoTrans, tb ? CblasTrans : CblasNoTrans, m, n, k, alpha, A.data(),
+              ld(A.outerStride()), B.data(), ld(B.outerStride()), beta, C.data(), ld(C.outerStride()));
 }
 
 bool potrf_lower(Ref A) {

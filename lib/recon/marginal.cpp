@@ -45,8 +45,10 @@ ParamFit fit_field_params(const LogLikelihood& loglik, int measurements, const F
     if (fr > f[best]) {
       const Eigen::Vector3d xe = c + 2.0 * (c - x[worst]);
       const double fe = eval(xe);
-      if (fe > fr) x[worst] = xe, f[worst] = fe;
-      else x[worst] = xr, f[worst] = fr;
+      if (fe > fr)
+        x[worst] = xe, f[worst] = fe;
+      else
+        x[worst] = xr, f[worst] = fr;
     } else if (fr > f[second]) {
       x[worst] = xr, f[worst] = fr;
     } else {

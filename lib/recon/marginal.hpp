@@ -12,7 +12,7 @@ struct ParamFit {
   FieldParams params;
   double lml_start = NAN, lml = NAN;  ///< per measurement of the subset, at start and at the optimum
   int evaluations = 0, measurements = 0;
-  bool converged = false;             ///< the simplex shrank below the tolerance (not the evaluation cap)
+  bool converged = false;  ///< the simplex shrank below the tolerance (not the evaluation cap)
 };
 
 using LogLikelihood = std::function<double(const FieldParams&)>;

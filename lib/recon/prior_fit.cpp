@@ -22,7 +22,7 @@ void products(const Mat& V, const std::vector<int>& idx, int n, double len, Mat&
 }  // namespace
 
 PriorSearch fit_prior(const FitSubset& s, const Mat& U, const Mat& W, double sigma, const SmootherParams& p,
-                   const SmootherPrior& current, bool first) {
+                      const SmootherPrior& current, bool first) {
   PriorSearch out;
   const int nr = static_cast<int>(U.rows()), nc = static_cast<int>(W.rows());
   // Products cached per length.

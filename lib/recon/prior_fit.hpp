@@ -18,6 +18,6 @@ struct PriorSearch {
 /// first fit (first) searches widely, later ones near the last answer. U, W: the factor vectors
 /// (columns indexed by the subset's rf, cf) under the current theta, v; sigma the sensor noise.
 PriorSearch fit_prior(const FitSubset& s, const Eigen::MatrixXd& U, const Eigen::MatrixXd& W, double sigma,
-                   const SmootherParams& params, const SmootherPrior& current, bool first);
+                      const SmootherParams& params, const SmootherPrior& current, bool first);
 
 }  // namespace adfield

@@ -52,11 +52,20 @@ Eigen::MatrixXd expm_tridiagonal(int n, double lower, double diag, double upper)
 Eigen::MatrixXd expm(const Eigen::MatrixXd& a) {
   // Scaling and squaring with the degree-13 Pade approximant (Higham 2005, Alg. 2.3 at its
   // highest degree), products through OpenBLAS.
-  static constexpr double b[14] = {64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
-                                   1187353796428800.0,  129060195264000.0,   10559470521600.0,
-                                   670442572800.0,      33522128640.0,       1323241920.0,
-                                   40840800.0,          960960.0,            16380.0,
-                                   182.0,               1.0};
+  static constexpr double b[14] = {64764752532480000.0,
+                                   32382376266240000.0,
+                                   7771770303897600.0,
+                                   1187353796428800.0,
+                                   129060195264000.0,
+                                   10559470521600.0,
+                                   670442572800.0,
+                                   33522128640.0,
+                                   1323241920.0,
+                                   40840800.0,
+                                   960960.0,
+                                   16380.0,
+                                   182.0,
+                                   1.0};
   constexpr double theta13 = 5.371920351148152;
   const Eigen::Index n = a.rows();
   const double norm1 = a.cwiseAbs().colwise().sum().maxCoeff();
@@ -90,8 +99,7 @@ Eigen::MatrixXd Propagator::col_operator(const Grid& g, const FieldParams& p) {
   return tridiagonal(g.cols - 2, p.theta / (g.dx * g.dx), p.v.y() / (2.0 * g.dx));
 }
 
-Propagator::Propagator(const Grid& grid, const FieldParams& params, double ts)
-    : grid_(grid), params_(params), ts_(ts) {
+Propagator::Propagator(const Grid& grid, const FieldParams& params, double ts) : grid_(grid), params_(params), ts_(ts) {
   grid.validate("Propagator");
   params.validate("Propagator");
   require_finite_positive("Propagator", "ts", ts);

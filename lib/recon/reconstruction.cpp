@@ -52,7 +52,8 @@ void Reconstruction::insert(Cell c, const Frame& patch) {
 
 void Reconstruction::advance(int k, double theta, const Vec2& v, Cell centre, const Frame& patch) {
   if (k != last_step() + 1)
-    throw ParameterError("Reconstruction::advance: step " + std::to_string(k) + " after " + std::to_string(last_step()));
+    throw ParameterError("Reconstruction::advance: step " + std::to_string(k) + " after " +
+                         std::to_string(last_step()));
   if (k > 0) propagate(theta, v);
   insert(centre, patch);
   centres_.push_back(centre);

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <string>
 
-#include "common/errors.hpp"
 #include "common/clock.hpp"
+#include "common/errors.hpp"
 #include "recon/dense.hpp"
 #include "recon/factor_vectors.hpp"
 #include "recon/kernel.hpp"
@@ -135,8 +135,8 @@ void Smoother::add(int k, const std::vector<Vec2>& positions, const std::vector<
     const Vec2& q = positions[i];
     if (!std::isfinite(q.x()) || !std::isfinite(q.y()) || !std::isfinite(values[i]) || q.x() < 0 || q.y() < 0 ||
         q.x() > grid_.rows - 1 || q.y() > grid_.cols - 1)
-      throw ParameterError("smoother: measurement at (" + fmt_num(q.x()) + ", " + fmt_num(q.y()) + ") = " +
-                           fmt_num(values[i]) + " is not finite or not on the grid");
+      throw ParameterError("smoother: measurement at (" + fmt_num(q.x()) + ", " + fmt_num(q.y()) +
+                           ") = " + fmt_num(values[i]) + " is not finite or not on the grid");
     meas_.push_back(Measurement{k, factor(row_f_, k, q.x()), factor(col_f_, k, q.y()), values[i]});
   }
 }
@@ -350,9 +350,7 @@ double Smoother::log_marginal_likelihood() {
   return -0.5 * b_.squaredNorm() - 0.5 * logdet_ - 0.5 * m * kLog2Pi;
 }
 
-FitSubset Smoother::fit_subset() const {
-  return make_fit_subset(meas_, row_f_, col_f_, p_.fit_max_measurements);
-}
+FitSubset Smoother::fit_subset() const { return make_fit_subset(meas_, row_f_, col_f_, p_.fit_max_measurements); }
 
 SubsetProblem Smoother::subset_problem(const FitSubset& s) const {
   return SubsetProblem(grid_, ts_, s, kr_, kc_, prior_.amplitude * prior_.amplitude, noise_var());
@@ -373,8 +371,8 @@ Frame Smoother::parameter_variance(int k, const FieldParams& p, const Eigen::Mat
   compute_vectors();
   const FitSubset sub = fit_subset();
   const SubsetProblem prob = subset_problem(sub);
-  const Frame var = delta_method_variance([&](const FieldParams& fp, Frame* mean) { return prob.eval(fp, k, mean); },
-                                          p, cov, grid_.rows, grid_.cols);
+  const Frame var = delta_method_variance([&](const FieldParams& fp, Frame* mean) { return prob.eval(fp, k, mean); }, p,
+                                          cov, grid_.rows, grid_.cols);
   seconds_variance += since(t0);
   return var;
 }

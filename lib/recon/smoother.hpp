@@ -122,20 +122,20 @@ class Smoother {
   SmootherPrior prior_;
   FieldParams params_;
   int nr_, nc_;
-  Mat ar_, ac_;            // one-step exponentials of the 1-D operators
+  Mat ar_, ac_;  // one-step exponentials of the 1-D operators
   int pow_k_ = 0;
-  Mat pow_r_, pow_c_;      // Ar^pow_k_, Ac^pow_k_ (for the mean and the variance at a step)
+  Mat pow_r_, pow_c_;  // Ar^pow_k_, Ac^pow_k_ (for the mean and the variance at a step)
   int jump_d_ = -1;
-  Mat jump_r_, jump_c_;    // Ar^jump_d_, Ac^jump_d_
+  Mat jump_r_, jump_c_;               // Ar^jump_d_, Ac^jump_d_
   std::vector<Mat> bins_r_, bins_c_;  // Ar^(2^j), Ac^(2^j) (for the factor vectors)
   std::vector<Measurement> meas_;
   std::vector<Factor> row_f_, col_f_;
-  Grow U_, W_;             // factor vectors u (nr x nfr), w (nc x nfc)
-  Grow UK_, WK_;           // Kr U, Kc W
-  Grow Pr_, Pc_;           // U^T Kr U, W^T Kc W
+  Grow U_, W_;    // factor vectors u (nr x nfr), w (nc x nfc)
+  Grow UK_, WK_;  // Kr U, Kc W
+  Grow Pr_, Pc_;  // U^T Kr U, W^T Kc W
   Mat kr_, kc_;
-  Grow L_;                 // lower Cholesky factor of S (m_fact x m_fact)
-  Eigen::VectorXd b_;      // L^{-1} y
+  Grow L_;             // lower Cholesky factor of S (m_fact x m_fact)
+  Eigen::VectorXd b_;  // L^{-1} y
   double logdet_ = 0;
   int vec_r_ = 0, vec_c_ = 0;    // factors whose vectors are computed
   int prod_r_ = 0, prod_c_ = 0;  // factors whose products are in UK_/Pr_ (WK_/Pc_)

@@ -4,18 +4,18 @@
 namespace adfield {
 
 struct SmootherParams {
-  double length = 14.0;           ///< prior correlation length l, cells (start of the search when fitting)
-  double amplitude = 10.0;        ///< prior standard deviation a, field units (likewise)
-  bool fit = true;                ///< choose l and a by the marginal likelihood
+  double length = 14.0;            ///< prior correlation length l, cells (start of the search when fitting)
+  double amplitude = 10.0;         ///< prior standard deviation a, field units (likewise)
+  bool fit = true;                 ///< choose l and a by the marginal likelihood
   int fit_max_measurements = 300;  ///< the fit uses every q-th step so that at most this many enter
-  double fit_tolerance = 0.05;    ///< a fitted prior within this fraction of the current one is not applied
+  double fit_tolerance = 0.05;     ///< a fitted prior within this fraction of the current one is not applied
   double length_min = 2.0, length_max = 60.0;        ///< search bounds, cells
   double amplitude_min = 1e-3, amplitude_max = 1e4;  ///< search bounds
-  int variance_stride = 0;        ///< variance exact every s-th interior cell, bilinear between; 0: max(1, round(l / 4))
-  double model_sd = 0.0;          ///< tau: model error added to the noise, sigma^2 + tau^2 (start of the fit)
-  bool fit_model_error = true;    ///< fit tau with l and a (captures the error of theta_hat, v_hat and the prior)
+  int variance_stride = 0;      ///< variance exact every s-th interior cell, bilinear between; 0: max(1, round(l / 4))
+  double model_sd = 0.0;        ///< tau: model error added to the noise, sigma^2 + tau^2 (start of the fit)
+  bool fit_model_error = true;  ///< fit tau with l and a (captures the error of theta_hat, v_hat and the prior)
   double model_sd_min = 1e-3, model_sd_max = 1e3;  ///< search bounds of tau
-  double nugget = 1e-6;           ///< added to sigma^2 as a fraction of a^2 (keeps S positive definite at sigma = 0)
+  double nugget = 1e-6;  ///< added to sigma^2 as a fraction of a^2 (keeps S positive definite at sigma = 0)
 
   void validate(const char* where) const;
 };

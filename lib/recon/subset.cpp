@@ -46,8 +46,8 @@ FitSubset make_fit_subset(const std::vector<SmootherMeasurement>& meas, const st
   return s;
 }
 
-double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Eigen::MatrixXd& Pc, double a2,
-                         double nv, Eigen::MatrixXd* alpha) {
+double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Eigen::MatrixXd& Pc, double a2, double nv,
+                         Eigen::MatrixXd* alpha) {
   const int m = s.size();
   Eigen::MatrixXd S(m, m);
   for (int l = 0; l < m; ++l)

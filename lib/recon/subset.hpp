@@ -35,8 +35,8 @@ FitSubset make_fit_subset(const std::vector<SmootherMeasurement>& meas, const st
 /// log p(y_s) with S = a2 Pr[lr, lr] .* Pc[lc, lc] + nv I over the subset (Pr, Pc: the Gram
 /// matrices of rf's and cf's factor vectors); with alpha, also S^{-1} y_s. -inf when S is not
 /// positive definite.
-double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Eigen::MatrixXd& Pc, double a2,
-                         double nv, Eigen::MatrixXd* alpha);
+double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Eigen::MatrixXd& Pc, double a2, double nv,
+                         Eigen::MatrixXd* alpha);
 
 /// The subset's problem under a fixed prior, for any theta and v.
 class SubsetProblem {

@@ -23,10 +23,10 @@ struct ObsScale {
 struct EnvParams {
   FormationParams formation;
   FilterParams filter;
-  double sigma = 0.1;        ///< measurement noise std
-  double reward_a = 0.01;    ///< reward per step a * sum over the view scope of z
-  double r_max = 1000.0;     ///< -R_max on leaving, +R_max at T_max
-  int steps = -1;            ///< T_max; -1: each field's steps
+  double sigma = 0.1;      ///< measurement noise std
+  double reward_a = 0.01;  ///< reward per step a * sum over the view scope of z
+  double r_max = 1000.0;   ///< -R_max on leaving, +R_max at T_max
+  int steps = -1;          ///< T_max; -1: each field's steps
   /// With steps > 0: each episode starts at a random frame k0 in [0, field steps - steps] and ends
   /// at k0 + steps (training on shorter windows of the fields; the observation never holds k).
   bool random_start_frame = false;

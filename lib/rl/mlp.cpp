@@ -33,7 +33,8 @@ void write_weights_file(const std::string& path, const Mlp& net, const WeightsMe
   io::set_attr(root, "widths", widths);
   io::set_attr(root, "obs_scale", std::vector<double>(net.scale.scale.begin(), net.scale.scale.end()));
   io::set_attr(root, "obs", "z_c,dz_dx,dz_dy (scaled by obs_scale)");
-  io::set_attr(root, "actions", "0 stay, 1 up, 2 down, 3 left, 4 right, 5 up_left, 6 up_right, 7 down_left, 8 down_right");
+  io::set_attr(root, "actions",
+               "0 stay, 1 up, 2 down, 3 left, 4 right, 5 up_left, 6 up_right, 7 down_left, 8 down_right");
   io::set_attr(root, "preset", meta.preset);
   io::set_attr(root, "config", meta.config_toml);
   io::set_attr(root, "fields", meta.fields);
@@ -47,7 +48,8 @@ void write_weights_file(const std::string& path, const Mlp& net, const WeightsMe
     const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> w = net.weight[l].cast<double>();
     const Eigen::VectorXd b = net.bias[l].cast<double>();
     const std::string name = "layer" + std::to_string(l);
-    io::write_doubles(root, name + "_weight", w.data(), {static_cast<hsize_t>(w.rows()), static_cast<hsize_t>(w.cols())}, "1");
+    io::write_doubles(root, name + "_weight", w.data(),
+                      {static_cast<hsize_t>(w.rows()), static_cast<hsize_t>(w.cols())}, "1");
     io::write_doubles(root, name + "_bias", b.data(), {static_cast<hsize_t>(b.size())}, "1");
   }
   out.commit();
@@ -57,10 +59,12 @@ Mlp read_weights_file(const std::string& path, WeightsMeta* meta) {
   io::InFile in(path, kWeightsSchema, 1);
   Mlp net;
   const long long layers = in.attr_int("layers");
-  if (layers < 1 || layers > 64) throw InputError(path + ": 'layers' = " + std::to_string(layers) + " is not a network");
+  if (layers < 1 || layers > 64)
+    throw InputError(path + ": 'layers' = " + std::to_string(layers) + " is not a network");
   const auto scale = in.attr_doubles("obs_scale");
   if (scale.size() != 3) throw InputError(path + ": 'obs_scale' must hold 3 values");
-  for (int i = 0; i < 3; ++i) net.scale.scale[static_cast<size_t>(i)] = static_cast<float>(scale[static_cast<size_t>(i)]);
+  for (int i = 0; i < 3; ++i)
+    net.scale.scale[static_cast<size_t>(i)] = static_cast<float>(scale[static_cast<size_t>(i)]);
   long long prev = 3;
   for (long long l = 0; l < layers; ++l) {
     const std::string name = "layer" + std::to_string(l);

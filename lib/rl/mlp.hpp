@@ -27,7 +27,7 @@ struct WeightsMeta {
   std::string config_toml;  ///< all hyper-parameters
   std::string fields;       ///< newline-separated field names and paths trained on
   long long seed = 0;
-  long long steps = 0;      ///< environment interactions trained
+  long long steps = 0;  ///< environment interactions trained
   long long episodes = 0;
   double final_mean_return = 0.0;  ///< mean return of the last 100 training episodes
   Grid grid;                       ///< grid of the training fields

@@ -1,10 +1,10 @@
 #include "robots/arena.hpp"
 
+#include <toml++/toml.h>
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "common/errors.hpp"
 
@@ -53,7 +53,8 @@ void check_polygon(const std::vector<V>& poly, const std::string& where) {
   double area = 0;
   for (size_t i = 0; i < n; ++i) {
     area += cross(poly[i], poly[i + 1]);
-    if (poly[i] == poly[i + 1]) throw ParameterError(where + ": vertex " + std::to_string(i + 1) + " repeats the one before");
+    if (poly[i] == poly[i + 1])
+      throw ParameterError(where + ": vertex " + std::to_string(i + 1) + " repeats the one before");
   }
   for (size_t i = 0; i < n; ++i)
     for (size_t j = i + 1; j < n; ++j) {
@@ -112,8 +113,8 @@ double Arena::raycast(const V& origin, double angle, double max_range) const {
     const double den = cross(d, e);
     if (std::abs(den) < 1e-15) continue;  // parallel
     const V w = s.a - origin;
-    const double t = cross(w, e) / den;   // along the ray
-    const double u = cross(w, d) / den;   // along the segment
+    const double t = cross(w, e) / den;  // along the ray
+    const double u = cross(w, d) / den;  // along the segment
     if (t >= 0 && u >= 0 && u <= 1 && t < best) best = t;
   }
   return best <= max_range ? best : std::numeric_limits<double>::infinity();
@@ -180,7 +181,8 @@ Arena parse_arena(const std::string& text, const std::string& source) {
       const toml::table* ot = ob.as_table();
       if (!ot || !ot->get("points")) throw InputError(at(source, ob) + ": every [[obstacle]] needs 'points'");
       for (const auto& [key, node] : *ot)
-        if (key.str() != "points") throw InputError(at(source, node) + ": unknown key 'obstacle." + std::string(key.str()) + "'");
+        if (key.str() != "points")
+          throw InputError(at(source, node) + ": unknown key 'obstacle." + std::string(key.str()) + "'");
       obstacles.push_back(read_points(*ot->get("points"), at(source, ob) + ": obstacle.points"));
     }
   }

@@ -77,7 +77,8 @@ WheelCommand go_to_goal(const Pose2& pose, const Eigen::Vector2d& goal, const Go
   const double omega = std::clamp(g.k_angular * err, -wmax, wmax);
   // Turn first; then drive with the heading corrected on the way, slowing as cos(err) and near the goal.
   const double v = std::abs(err) > g.turn_threshold ? 0.0 : dir * std::min(vmax, g.k_linear * dist) * std::cos(err);
-  double left = (v - 0.5 * omega * d.wheel_base) / d.wheel_radius, right = (v + 0.5 * omega * d.wheel_base) / d.wheel_radius;
+  double left = (v - 0.5 * omega * d.wheel_base) / d.wheel_radius,
+         right = (v + 0.5 * omega * d.wheel_base) / d.wheel_radius;
   const double over = std::max(std::abs(left), std::abs(right)) / d.max_wheel_speed;
   if (over > 1) left /= over, right /= over;
   c.left = left;

@@ -10,11 +10,11 @@
 namespace adfield {
 
 struct DiffDriveParams {
-  double wheel_radius = 0.033;     ///< m
-  double wheel_base = 0.160;       ///< distance between the wheels, m
-  double max_wheel_speed = 6.67;   ///< rad/s (0.22 m/s at the rim)
-  double max_wheel_accel = 20.0;   ///< rad/s^2
-  double radius = 0.105;           ///< footprint radius, m: the clearance kept from walls
+  double wheel_radius = 0.033;    ///< m
+  double wheel_base = 0.160;      ///< distance between the wheels, m
+  double max_wheel_speed = 6.67;  ///< rad/s (0.22 m/s at the rim)
+  double max_wheel_accel = 20.0;  ///< rad/s^2
+  double radius = 0.105;          ///< footprint radius, m: the clearance kept from walls
 
   void validate(const char* where) const;
   double max_speed() const { return max_wheel_speed * wheel_radius; }
@@ -47,9 +47,10 @@ Pose2 arc_motion(double left, double right, double wheel_base);
 
 struct GoToGoalParams {
   double position_tolerance = 0.005;  ///< m: at the goal within this
-  double turn_threshold = 1.2;        ///< rad: turn in place while the heading error exceeds this (else drive, slowed by cos e)
-  double k_linear = 2.0;              ///< 1/s: forward speed = k * distance (slowing near the goal), capped
-  double k_angular = 4.0;             ///< 1/s: turn rate = k * heading error, capped
+  double turn_threshold =
+      1.2;                 ///< rad: turn in place while the heading error exceeds this (else drive, slowed by cos e)
+  double k_linear = 2.0;   ///< 1/s: forward speed = k * distance (slowing near the goal), capped
+  double k_angular = 4.0;  ///< 1/s: turn rate = k * heading error, capped
 
   void validate(const char* where) const;
 };
@@ -60,7 +61,8 @@ struct WheelCommand {
   double left = 0, right = 0;
   bool at_goal = false;
 };
-WheelCommand go_to_goal(const Pose2& pose, const Eigen::Vector2d& goal, const GoToGoalParams& g, const DiffDriveParams& d);
+WheelCommand go_to_goal(const Pose2& pose, const Eigen::Vector2d& goal, const GoToGoalParams& g,
+                        const DiffDriveParams& d);
 
 /// The odometry motion model of Thrun, Burgard and Fox (Probabilistic Robotics, table 5.6, and ROS
 /// amcl's "diff"): a motion is rot1, trans, rot2, and each is disturbed by zero-mean Gaussian

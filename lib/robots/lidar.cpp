@@ -14,7 +14,8 @@ void LidarParams::validate(const char* where) const {
   require_finite_nonnegative(where, "lidar-range", range_min);
   require_finite_positive(where, "lidar-range", range_max);
   if (range_max <= range_min)
-    throw ParameterError(where, "lidar-range", "MAX must exceed MIN (got " + fmt_num(range_min) + "," + fmt_num(range_max) + ")");
+    throw ParameterError(where, "lidar-range",
+                         "MAX must exceed MIN (got " + fmt_num(range_min) + "," + fmt_num(range_max) + ")");
   require_finite_positive(where, "lidar-rate", rate);
   require_finite_nonnegative(where, "lidar-range-sd", range_sd);
 }
@@ -40,8 +41,10 @@ std::vector<double> Lidar::scan(const Arena& arena, const Pose2& laser, const st
     if (d > p_.range_max + 5 * p_.range_sd) d = std::numeric_limits<double>::infinity();
     if (std::isfinite(d)) {
       d += p_.range_sd * normal_(rng_);
-      if (d > p_.range_max) d = std::numeric_limits<double>::infinity();
-      else if (d < p_.range_min) d = -std::numeric_limits<double>::infinity();
+      if (d > p_.range_max)
+        d = std::numeric_limits<double>::infinity();
+      else if (d < p_.range_min)
+        d = -std::numeric_limits<double>::infinity();
     }
     r[static_cast<size_t>(i)] = d;
   }

@@ -24,10 +24,10 @@ double ray_disc(const Eigen::Vector2d& origin, double angle, const Disc& d);
 
 struct LidarParams {
   int beams = 720;
-  double angle_min = -M_PI;           ///< rad, first beam
+  double angle_min = -M_PI;                 ///< rad, first beam
   double range_min = 0.1, range_max = 6.0;  ///< m
-  double rate = 10.0;                 ///< Hz
-  double range_sd = 0.01;             ///< m, Gaussian range noise
+  double rate = 10.0;                       ///< Hz
+  double range_sd = 0.01;                   ///< m, Gaussian range noise
 
   void validate(const char* where) const;
   double increment() const { return 2.0 * M_PI / beams; }

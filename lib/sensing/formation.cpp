@@ -30,7 +30,8 @@ void FormationParams::validate(const char* where) const {
 
 std::array<Cell, 4> robot_cells(const FormationParams& f, Cell c) {
   const int h = f.h_cells;
-  return {Cell{c.row - h, c.col - h}, Cell{c.row - h, c.col + h}, Cell{c.row + h, c.col - h}, Cell{c.row + h, c.col + h}};
+  return {Cell{c.row - h, c.col - h}, Cell{c.row - h, c.col + h}, Cell{c.row + h, c.col - h},
+          Cell{c.row + h, c.col + h}};
 }
 
 std::array<Vec2, 4> robot_offsets(const FormationParams& f, double dx) {
@@ -58,11 +59,12 @@ std::array<double, 4> Sensor::measure_at(const Eigen::Ref<const Frame>& z, const
     const double rmax = static_cast<double>(z.rows() - 1), cmax = static_cast<double>(z.cols() - 1);
     const Vec2 q(std::clamp(raw.x(), 0.0, rmax), std::clamp(raw.y(), 0.0, cmax));
     const Eigen::Index r0 = std::min<Eigen::Index>(static_cast<Eigen::Index>(q.x()), z.rows() - 1),
-                        c0 = std::min<Eigen::Index>(static_cast<Eigen::Index>(q.y()), z.cols() - 1);
+                       c0 = std::min<Eigen::Index>(static_cast<Eigen::Index>(q.y()), z.cols() - 1);
     const double fr = q.x() - static_cast<double>(r0), fc = q.y() - static_cast<double>(c0);
     double v = z(r0, c0);
     if (fr > 0 || fc > 0) {
-      const Eigen::Index r1 = std::min<Eigen::Index>(r0 + 1, z.rows() - 1), c1 = std::min<Eigen::Index>(c0 + 1, z.cols() - 1);
+      const Eigen::Index r1 = std::min<Eigen::Index>(r0 + 1, z.rows() - 1),
+                         c1 = std::min<Eigen::Index>(c0 + 1, z.cols() - 1);
       v = (1 - fr) * ((1 - fc) * z(r0, c0) + fc * z(r0, c1)) + fr * ((1 - fc) * z(r1, c0) + fc * z(r1, c1));
     }
     p[i] = v + sigma_ * normal_(rng_);

@@ -122,45 +122,45 @@ TEST_CASE("the learner's gradient is autograd's, with dropout, for DQN, double D
   for (const bool double_dqn : {false, true})
     for (const bool huber : {false, true})
       for (const bool dueling : {false, true}) {
-      CAPTURE(double_dqn, huber, dueling);
-      LearnerOptions o;
-      o.dueling = dueling;
-      o.hidden = {16, 12};
-      o.dropout = 0.25;
-      o.double_dqn = double_dqn;
-      o.huber = huber;
-      o.batch = 32;
-      o.lr = 1e-2;
-      QLearner L(o, 11);
-      std::mt19937 rng(5);
-      for (int k = 0; k < 3; ++k) L.update(random_batch(o.batch, rng).view());  // online moves away from target
-      const std::vector<float> before = L.online(), target = L.target();
-      REQUIRE(max_abs_diff(before, target) > 1e-3);
-      const BatchData bd = random_batch(o.batch, rng);
-      const double loss = L.update(bd.view());
+        CAPTURE(double_dqn, huber, dueling);
+        LearnerOptions o;
+        o.dueling = dueling;
+        o.hidden = {16, 12};
+        o.dropout = 0.25;
+        o.double_dqn = double_dqn;
+        o.huber = huber;
+        o.batch = 32;
+        o.lr = 1e-2;
+        QLearner L(o, 11);
+        std::mt19937 rng(5);
+        for (int k = 0; k < 3; ++k) L.update(random_batch(o.batch, rng).view());  // online moves away from target
+        const std::vector<float> before = L.online(), target = L.target();
+        REQUIRE(max_abs_diff(before, target) > 1e-3);
+        const BatchData bd = random_batch(o.batch, rng);
+        const double loss = L.update(bd.view());
 
-      const std::vector<torch::Tensor> masks = masks_of(L, o.batch);
-      // Dropout really dropped about a quarter of the units, and scaled the rest by 1/(1-p).
-      const torch::Tensor all = torch::cat({masks[0].flatten(), masks[1].flatten()});
-      const double dropped = (all == 0).to(torch::kFloat).mean().item<double>();
-      CHECK(dropped > 0.18);
-      CHECK(dropped < 0.32);
-      CHECK(all.max().item<float>() == Approx(1.0 / 0.75));
+        const std::vector<torch::Tensor> masks = masks_of(L, o.batch);
+        // Dropout really dropped about a quarter of the units, and scaled the rest by 1/(1-p).
+        const torch::Tensor all = torch::cat({masks[0].flatten(), masks[1].flatten()});
+        const double dropped = (all == 0).to(torch::kFloat).mean().item<double>();
+        CHECK(dropped > 0.18);
+        CHECK(dropped < 0.32);
+        CHECK(all.max().item<float>() == Approx(1.0 / 0.75));
 
-      const TorchNet net(L, before, true), tnet(L, target, false);
-      const torch::Tensor ref = reference_loss(net, tnet, bd, o, &masks);
-      ref.backward();
-      CHECK(loss == Approx(ref.item<double>()).epsilon(1e-5));
-      std::vector<float> g(L.online().size());
-      const auto& dims = L.dims();
-      for (size_t l = 0; l + 1 < dims.size(); ++l) {
-        const auto gw = net.W[l].grad().contiguous(), gb = net.b[l].grad().contiguous();
-        std::copy(gw.data_ptr<float>(), gw.data_ptr<float>() + gw.numel(), g.begin() + L.weight_offset(int(l)));
-        std::copy(gb.data_ptr<float>(), gb.data_ptr<float>() + gb.numel(), g.begin() + L.bias_offset(int(l)));
+        const TorchNet net(L, before, true), tnet(L, target, false);
+        const torch::Tensor ref = reference_loss(net, tnet, bd, o, &masks);
+        ref.backward();
+        CHECK(loss == Approx(ref.item<double>()).epsilon(1e-5));
+        std::vector<float> g(L.online().size());
+        const auto& dims = L.dims();
+        for (size_t l = 0; l + 1 < dims.size(); ++l) {
+          const auto gw = net.W[l].grad().contiguous(), gb = net.b[l].grad().contiguous();
+          std::copy(gw.data_ptr<float>(), gw.data_ptr<float>() + gw.numel(), g.begin() + L.weight_offset(int(l)));
+          std::copy(gb.data_ptr<float>(), gb.data_ptr<float>() + gb.numel(), g.begin() + L.bias_offset(int(l)));
+        }
+        REQUIRE(max_abs(g) > 1e-4);
+        CHECK(max_abs_diff(g, L.last_grad()) <= 1e-5 * max_abs(g));
       }
-      REQUIRE(max_abs(g) > 1e-4);
-      CHECK(max_abs_diff(g, L.last_grad()) <= 1e-5 * max_abs(g));
-    }
 }
 
 TEST_CASE("the learner's steps are torch::optim::Adam's, with and without clipping", "[dqn]") {
@@ -238,8 +238,8 @@ TEST_CASE("two lanes give the same bits as one; the two GEMM back-ends agree", "
   o.batch = 64;
   o.lr = 1e-3;
   std::vector<std::vector<float>> out;
-  for (const auto& [lanes, gemm] : {std::pair{1, GemmBackend::onednn}, std::pair{2, GemmBackend::onednn},
-                                    std::pair{2, GemmBackend::aten}}) {
+  for (const auto& [lanes, gemm] :
+       {std::pair{1, GemmBackend::onednn}, std::pair{2, GemmBackend::onednn}, std::pair{2, GemmBackend::aten}}) {
     o.lanes = lanes;
     o.gemm = gemm;
     QLearner L(o, 21);
@@ -251,7 +251,7 @@ TEST_CASE("two lanes give the same bits as one; the two GEMM back-ends agree", "
     out.push_back(L.online());
   }
   CHECK(out[0] == out[1]);
-  CHECK(out[0] != out[2]);  // rounding differs between the libraries...
+  CHECK(out[0] != out[2]);                     // rounding differs between the libraries...
   CHECK(max_abs_diff(out[0], out[2]) < 1e-4);  // ...and nothing more
 }
 

@@ -1,7 +1,7 @@
 #include <catch2/catch.hpp>
 
-#include <cmath>
 #include <unistd.h>
+#include <cmath>
 
 #include "common/errors.hpp"
 #include "episode/comparison.hpp"
@@ -161,9 +161,9 @@ TEST_CASE("coverage regresses when it moves away from the nominal 95 %, either w
   auto has_coverage = [](const std::vector<Regression>& r) {
     return std::any_of(r.begin(), r.end(), [](const Regression& x) { return x.metric == "coverage"; });
   };
-  CHECK_FALSE(has_coverage(gate(ref, run(0.957), {})));  // as near nominal, within the allowance
-  CHECK(has_coverage(gate(ref, run(0.90), {})));          // overconfident
-  CHECK(has_coverage(gate(ref, run(1.00), {})));          // too wide: as wrong the other way
+  CHECK_FALSE(has_coverage(gate(ref, run(0.957), {})));       // as near nominal, within the allowance
+  CHECK(has_coverage(gate(ref, run(0.90), {})));              // overconfident
+  CHECK(has_coverage(gate(ref, run(1.00), {})));              // too wide: as wrong the other way
   CHECK_FALSE(has_coverage(gate(run(0.85), run(0.95), {})));  // towards nominal is better
 }
 
@@ -211,7 +211,7 @@ TEST_CASE("the comparison table round-trips through CSV and HDF5", "[episode]") 
           continue;
         }
         CHECK(back[i].m[c].value == Approx(rows[i].m[c].value).epsilon(1e-5));  // CSV keeps 6 digits
-        CHECK(back[i].m[c].se == Approx(rows[i].m[c].se).epsilon(1e-2));       // ... and 3 of the se
+        CHECK(back[i].m[c].se == Approx(rows[i].m[c].se).epsilon(1e-2));        // ... and 3 of the se
       }
     }
     // A table read back gates as its own reference.

@@ -62,7 +62,8 @@ Track record(const Plume& z, int steps, const Vec2& start, const Vec2& v, double
   for (int k = 0; k < steps; ++k) {
     const Vec2 c = follow(start, v, k);
     std::array<double, 4> p{};
-    for (int i = 0; i < 4; ++i) p[static_cast<size_t>(i)] = z(c + off[static_cast<size_t>(i)], k * kTs) + sigma * n(rng);
+    for (int i = 0; i < 4; ++i)
+      p[static_cast<size_t>(i)] = z(c + off[static_cast<size_t>(i)], k * kTs) + sigma * n(rng);
     t.push(c, Vec2::Zero(), p, FilterSnapshot{});
   }
   return t;

@@ -1,5 +1,5 @@
-#include <catch2/catch.hpp>
 #include <Eigen/Eigenvalues>
+#include <catch2/catch.hpp>
 #include <cmath>
 
 #include "estimation/kalman.hpp"

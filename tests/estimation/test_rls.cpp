@@ -1,5 +1,5 @@
-#include <catch2/catch.hpp>
 #include <Eigen/QR>
+#include <catch2/catch.hpp>
 #include <random>
 
 #include "common/errors.hpp"

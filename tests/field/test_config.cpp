@@ -1,7 +1,7 @@
+#include <unistd.h>
 #include <catch2/catch.hpp>
 #include <cstdio>
 #include <fstream>
-#include <unistd.h>
 #include <string>
 
 #include "common/errors.hpp"
@@ -13,8 +13,7 @@ namespace {
 std::string write_tmp(const std::string& text) {
   // ctest runs test cases in parallel processes: the pid keeps their files apart.
   static int n = 0;
-  const std::string path =
-      "/tmp/adfield_test_config_" + std::to_string(getpid()) + "_" + std::to_string(n++) + ".toml";
+  const std::string path = "/tmp/adfield_test_config_" + std::to_string(getpid()) + "_" + std::to_string(n++) + ".toml";
   std::ofstream(path) << text;
   return path;
 }
@@ -61,6 +60,7 @@ TEST_CASE("config errors name the file, the line and the key", "[field]") {
   CHECK_THROWS_WITH(load_field_config(write_tmp("[[blob]]\nrow = 1\n")), Catch::Contains("missing 'col'"));
   FieldConfig c = load_field_config(write_tmp("[physics]\ntheta = -1.0\n[[blob]]\nrow=1\ncol=1\namplitude=1\n"));
   CHECK_THROWS_AS(c.validate(), ParameterError);
-  CHECK_THROWS_WITH(load_field_config(write_tmp("[physics]\ntheta = nan\n[[blob]]\nrow=1\ncol=1\namplitude=1\n")).validate(),
-                    Catch::Contains("theta"));
+  CHECK_THROWS_WITH(
+      load_field_config(write_tmp("[physics]\ntheta = nan\n[[blob]]\nrow=1\ncol=1\namplitude=1\n")).validate(),
+      Catch::Contains("theta"));
 }

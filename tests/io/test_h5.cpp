@@ -1,7 +1,7 @@
-#include <catch2/catch.hpp>
-#include <fstream>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <catch2/catch.hpp>
+#include <fstream>
 
 #include "common/errors.hpp"
 #include "field/initial.hpp"
@@ -81,8 +81,7 @@ TEST_CASE("reading checks the schema and names it", "[io]") {
     io::OutFile out(path, "adfield.other", 1, "test");
     out.commit();
   }
-  CHECK_THROWS_WITH(io::read_field_file(path),
-                    Catch::Contains("schema is 'adfield.other', expected 'adfield.field'"));
+  CHECK_THROWS_WITH(io::read_field_file(path), Catch::Contains("schema is 'adfield.other', expected 'adfield.field'"));
   CHECK_THROWS_WITH(io::InFile(path, "adfield.other", 0), Catch::Contains("schema_version"));
   std::ofstream("/tmp/adfield_test_garbage.h5") << "not hdf5 at all";
   CHECK_THROWS_WITH(io::read_field_file("/tmp/adfield_test_garbage.h5"), Catch::Contains("not an HDF5 file"));

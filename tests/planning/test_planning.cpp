@@ -189,8 +189,10 @@ TEST_CASE("after its identification phases the full planner goes straight to new
     const size_t detections = planner.log()->detections.size();
     INFO("phases " << phases << ": " << detections << " detections, " << windows << " windows");
     REQUIRE(detections >= 3);
-    if (phases == 0) CHECK(windows >= static_cast<int>(detections) - 1);  // every detection (the last may be cut off)
-    else CHECK(windows == phases);
+    if (phases == 0)
+      CHECK(windows >= static_cast<int>(detections) - 1);  // every detection (the last may be cut off)
+    else
+      CHECK(windows == phases);
     CHECK(identify_steps >= 20 * windows);
   }
   FullPlannerParams bad;

@@ -52,7 +52,8 @@ TEST_CASE("the view-scope estimate is the filter's second-order Taylor patch", "
   const auto q = [](double x, double y) { return 9.0 + 0.2 * x - 0.1 * y - 0.05 * (x * x + y * y) + 0.02 * x * y; };
   std::array<double, 4> p{};
   const auto d = robot_offsets(f, dx);
-  for (int i = 0; i < 4; ++i) p[static_cast<size_t>(i)] = q(d[static_cast<size_t>(i)].x(), d[static_cast<size_t>(i)].y());
+  for (int i = 0; i < 4; ++i)
+    p[static_cast<size_t>(i)] = q(d[static_cast<size_t>(i)].x(), d[static_cast<size_t>(i)].y());
   kf.init(p);
   const Frame patch = view_scope_estimate(kf, f, dx);
   REQUIRE(patch.rows() == 11);

@@ -88,8 +88,8 @@ TEST_CASE("expm agrees with Eigen's matrix exponential, including with scaling",
 
 TEST_CASE("the tridiagonal expm agrees with Eigen's and the Pade one, at any norm", "[recon][smoother]") {
   const Grid g{40, 50, 0.8};
-  for (const FieldParams& p : {FieldParams{1.0, Vec2(0.6, -0.8)}, FieldParams{0.05, Vec2(2.5, 0.0)},
-                              FieldParams{3.0, Vec2(-1.0, 0.3)}})
+  for (const FieldParams& p :
+       {FieldParams{1.0, Vec2(0.6, -0.8)}, FieldParams{0.05, Vec2(2.5, 0.0)}, FieldParams{3.0, Vec2(-1.0, 0.3)}})
     for (double ts : {0.01, 0.1, 0.9, 5.0}) {  // norms from below 1 (no squaring) to 2^8 or so
       const Mat L = ts * Propagator::row_operator(g, p);
       const Mat want = L.exp();
@@ -283,7 +283,9 @@ TEST_CASE("the lattice variance is close to the exact one and the prior fit rais
   }
   const Frame exact = sm.variance_exact(80), approx = sm.variance(80);
   REQUIRE(sm.variance_stride() == 2);
-  INFO("variance max " << exact.maxCoeff() << ", mean " << exact.mean() << "; error max " << (exact - approx).abs().maxCoeff() << ", mean " << (exact - approx).abs().mean() << "; std error max " << (exact.sqrt() - approx.sqrt()).abs().maxCoeff());
+  INFO("variance max " << exact.maxCoeff() << ", mean " << exact.mean() << "; error max "
+                       << (exact - approx).abs().maxCoeff() << ", mean " << (exact - approx).abs().mean()
+                       << "; std error max " << (exact.sqrt() - approx.sqrt()).abs().maxCoeff());
   // Bilinear between lattice points: worst next to a measurement, where the variance dips
   // sharply (here 19 % of the largest variance); 5 % on average.
   CHECK((exact - approx).abs().maxCoeff() < 0.25 * exact.maxCoeff());
@@ -333,8 +335,8 @@ TEST_CASE("the marginal likelihood identifies theta and v from a sweep", "[recon
     sm.set_field_params(fit.params);
     sm.fit_prior();
     fit = sm.fit_field_params(fit.params, 20.0, 5.0, 300);
-    UNSCOPED_INFO("round " << round << ": theta " << fit.params.theta << ", v " << fit.params.v.transpose() << ", prior "
-                           << sm.prior().length << ", " << sm.prior().amplitude);
+    UNSCOPED_INFO("round " << round << ": theta " << fit.params.theta << ", v " << fit.params.v.transpose()
+                           << ", prior " << sm.prior().length << ", " << sm.prior().amplitude);
   }
   INFO("theta " << fit.params.theta << ", v " << fit.params.v.transpose() << " after " << fit.evaluations
                 << " evaluations; lml/m " << fit.lml_start << " -> " << fit.lml);

@@ -33,8 +33,8 @@ Problem random_problem(int steps, int per, int n, std::uint64_t seed) {
     for (int i = 0; i < per; ++i) {
       p.rows.push_back(FactorKey{k, pos(rng)});
       p.cols.push_back(FactorKey{k, pos(rng)});
-      p.meas.push_back(SmootherMeasurement{k, static_cast<int>(p.rows.size()) - 1, static_cast<int>(p.cols.size()) - 1,
-                                           val(rng)});
+      p.meas.push_back(
+          SmootherMeasurement{k, static_cast<int>(p.rows.size()) - 1, static_cast<int>(p.cols.size()) - 1, val(rng)});
     }
   return p;
 }
@@ -75,7 +75,7 @@ TEST_CASE("factor vectors by binary powers equal (A^k)^T e by repeated products"
 }
 
 TEST_CASE("the fit subset takes every q-th step and indexes its factors", "[recon][smoother]") {
-  const Problem p = random_problem(40, 4, 10, 3);  // m = 160
+  const Problem p = random_problem(40, 4, 10, 3);                   // m = 160
   const FitSubset s = make_fit_subset(p.meas, p.rows, p.cols, 50);  // q = 4: steps 0, 4, ..., 36
   REQUIRE(s.size() == 40);
   for (int j = 0; j < s.size(); ++j) {
@@ -108,7 +108,8 @@ TEST_CASE("the subset likelihood equals a dense Gaussian log density", "[recon][
     y(j) = s.y[static_cast<size_t>(j)];
     for (int l = 0; l < m; ++l)
       S(j, l) = a2 * Pr(s.lr[static_cast<size_t>(j)], s.lr[static_cast<size_t>(l)]) *
-                    Pc(s.lc[static_cast<size_t>(j)], s.lc[static_cast<size_t>(l)]) + (j == l ? nv : 0.0);
+                    Pc(s.lc[static_cast<size_t>(j)], s.lc[static_cast<size_t>(l)]) +
+                (j == l ? nv : 0.0);
   }
   const Eigen::LLT<Mat> llt(S);
   const Eigen::VectorXd a = llt.solve(y);

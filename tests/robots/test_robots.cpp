@@ -163,7 +163,7 @@ TEST_CASE("rays meet discs where the closed form says", "[robots]") {
   const double c = 4.0, r = 1.0, a = 0.1;
   const double expect = c * std::cos(a) - std::sqrt(r * r - c * c * std::sin(a) * std::sin(a));
   CHECK_THAT(ray_disc(V(0, 0), a, Disc{V(c, 0), r}), WithinAbs(expect, 1e-12));
-  CHECK(std::isinf(ray_disc(V(0, 0), 0.5, Disc{V(c, 0), r})));     // misses
-  CHECK(std::isinf(ray_disc(V(0, 0), M_PI, Disc{V(c, 0), r})));    // behind
-  CHECK(std::isinf(ray_disc(V(3.2, 1.0), 0.0, d)));                // from inside
+  CHECK(std::isinf(ray_disc(V(0, 0), 0.5, Disc{V(c, 0), r})));   // misses
+  CHECK(std::isinf(ray_disc(V(0, 0), M_PI, Disc{V(c, 0), r})));  // behind
+  CHECK(std::isinf(ray_disc(V(3.2, 1.0), 0.0, d)));              // from inside
 }

@@ -1,8 +1,8 @@
 #pragma once
 // The shared check of the bad-input contract: one line on stderr starting with the tool's name
 // and naming the problem, a documented exit status, and no output file.
-#include <catch2/catch.hpp>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <string>
 
 #include "run.hpp"

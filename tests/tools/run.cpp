@@ -21,7 +21,8 @@ std::string slurp(const std::string& p) {
 RunResult run_tool(const std::string& tool, const std::string& args) {
   static int n = 0;
   const std::string base = "/tmp/adfield_run_" + std::to_string(::getpid()) + "_" + std::to_string(n++);
-  const std::string cmd = std::string(ADFIELD_BIN_DIR) + "/" + tool + " " + args + " >" + base + ".out 2>" + base + ".err";
+  const std::string cmd =
+      std::string(ADFIELD_BIN_DIR) + "/" + tool + " " + args + " >" + base + ".out 2>" + base + ".err";
   const int raw = std::system(cmd.c_str());
   RunResult r{WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, slurp(base + ".out"), slurp(base + ".err")};
   std::remove((base + ".out").c_str());

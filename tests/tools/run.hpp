@@ -3,7 +3,7 @@
 #include <string>
 
 struct RunResult {
-  int status;          ///< exit status, or -1 when the process did not exit normally
+  int status;  ///< exit status, or -1 when the process did not exit normally
   std::string stdout_text;
   std::string stderr_text;
 };

@@ -24,7 +24,7 @@ TEST_CASE("adfield-gen writes a field file with every frame and what produced it
   CHECK(f.name == "field-1");
   CHECK(f.frames() == 21);
   CHECK(f.params.theta == 0.5);
-  CHECK(f.params.v.x() == 0.6);  // from the config
+  CHECK(f.params.v.x() == 0.6);   // from the config
   CHECK(f.params.v.y() == 0.25);  // overridden
   CHECK(f.frame(0)(17, 41) == Approx(20.9).epsilon(1e-3));
 }
@@ -47,7 +47,8 @@ TEST_CASE("adfield-gen resamples an initial condition from any HDF5 dataset", "[
     io::write_doubles(out.root(), "line", line.data(), {10}, "1");
     out.commit();
   }
-  const RunResult r = run_tool("adfield-gen", "-q --rows 99 --cols 99 --steps 3 --initial " + d + "/ic.h5:grp_ic -o " + d + "/f.h5");
+  const RunResult r =
+      run_tool("adfield-gen", "-q --rows 99 --cols 99 --steps 3 --initial " + d + "/ic.h5:grp_ic -o " + d + "/f.h5");
   REQUIRE(r.status == 0);
   const io::FieldFile f = io::read_field_file(d + "/f.h5");
   CHECK(f.grid.rows == 99);

@@ -85,10 +85,11 @@ TEST_CASE("adfield-gen: the bad-input corpus", "[tools]") {
       {"adfield-gen", cfg + "--max-memory-gib nan", 4, "--max-memory-gib"},
   };
   for (const BadInput& c : cases) check_rejected(c, in.dir + "/out.h5");
-  for (const auto& [out, says, status] : {std::tuple<std::string, std::string, int>{"/proc/adfield-out.h5", "cannot", 5},
-                                          {in.dir + "/no/dir/out.h5", "does not exist", 5},
-                                          {in.field + "/out.h5", "is not a directory", 5},
-                                          {in.dir, "is a directory", 5}}) {
+  for (const auto& [out, says, status] :
+       {std::tuple<std::string, std::string, int>{"/proc/adfield-out.h5", "cannot", 5},
+        {in.dir + "/no/dir/out.h5", "does not exist", 5},
+        {in.field + "/out.h5", "is not a directory", 5},
+        {in.dir, "is a directory", 5}}) {
     const RunResult r = run_tool("adfield-gen", cfg + "-q -o " + out);
     INFO(out << " -> " << r.stderr_text);
     CHECK(r.status == status);
@@ -127,18 +128,24 @@ TEST_CASE("episode-run: the bad-input corpus", "[tools]") {
       {"episode-run", ok + "--recon kriging", 2, "--recon"},
       {"episode-run", ok + "--recon insert --destination-rule uncertainty", 2, "--recon smoother"},
       {"episode-run", ok + "--recon insert --estimator marginal", 4, "--recon smoother"},
-      {"episode-run", ok + "--recon smoother --smoother-every 0", 4, "episode-run: --smoother-every: must be >= 1 (got 0)"},
-      {"episode-run", ok + "--recon smoother --uncertainty-every 0", 4, "episode-run: --uncertainty-every: must be >= 1 (got 0)"},
+      {"episode-run", ok + "--recon smoother --smoother-every 0", 4,
+       "episode-run: --smoother-every: must be >= 1 (got 0)"},
+      {"episode-run", ok + "--recon smoother --uncertainty-every 0", 4,
+       "episode-run: --uncertainty-every: must be >= 1 (got 0)"},
       {"episode-run", ok + "--recon smoother --prior-length -3", 4, "length"},
       {"episode-run", ok + "--recon smoother --prior-amplitude nan", 4, "amplitude"},
-      {"episode-run", ok + "--recon smoother --prior-fit-measurements 2", 4, "episode-run: --prior-fit-measurements: must be >= 8 (got 2)"},
+      {"episode-run", ok + "--recon smoother --prior-fit-measurements 2", 4,
+       "episode-run: --prior-fit-measurements: must be >= 8 (got 2)"},
       {"episode-run", ok + "--fit-degree 9", 4, "episode-run: --fit-degree: must be in 2..6 (got 9)"},
       {"episode-run", ok + "--fit-steps 5", 4, "episode-run: --fit-steps: must be >= 10 (got 5)"},
       {"episode-run", ok + "--gate-min-samples 2", 4, "episode-run: --gate-min-samples: must be >= 3 (got 2)"},
       {"episode-run", ok + "--identify-window 1", 4, "episode-run: --identify-window: must be >= 2 (got 1)"},
-      {"episode-run", ok + "--planner dqn --weights " + kModel + " --destination-distance 0", 4, "episode-run: --destination-distance: must be >= 1 (got 0)"},
-      {"episode-run", ok + "--planner dqn --weights " + kModel + " --detector-window 0", 4, "episode-run: --detector-window: must be >= 1 (got 0)"},
-      {"episode-run", ok + "--estimator marginal --recon insert", 4, "needs --recon smoother and --marginal-every >= 1"},
+      {"episode-run", ok + "--planner dqn --weights " + kModel + " --destination-distance 0", 4,
+       "episode-run: --destination-distance: must be >= 1 (got 0)"},
+      {"episode-run", ok + "--planner dqn --weights " + kModel + " --detector-window 0", 4,
+       "episode-run: --detector-window: must be >= 1 (got 0)"},
+      {"episode-run", ok + "--estimator marginal --recon insert", 4,
+       "needs --recon smoother and --marginal-every >= 1"},
   };
   for (const BadInput& c : cases) check_rejected(c, in.dir + "/out.h5");
   for (const auto& [out, says] : {std::pair<std::string, std::string>{"/proc/adfield-out.h5", "cannot"},
@@ -155,7 +162,8 @@ TEST_CASE("episode-run: the bad-input corpus", "[tools]") {
 TEST_CASE("recon-eval: the bad-input corpus", "[tools]") {
   const Inputs& in = inputs();
   // A valid comparison table of the episode, one that has the header only, and one of another layout.
-  const std::string table = in.dir + "/table.csv", header_only = in.dir + "/header.csv", foreign = in.dir + "/foreign.csv";
+  const std::string table = in.dir + "/table.csv", header_only = in.dir + "/header.csv",
+                    foreign = in.dir + "/foreign.csv";
   REQUIRE(run_tool("recon-eval", "-q --table " + in.episode + " --table-csv " + table).status == 0);
   REQUIRE(std::system(("head -n 1 " + table + " > " + header_only).c_str()) == 0);
   std::ofstream(foreign) << "field,planner,final\nfield-1,dqn,0.1\n";

@@ -4,8 +4,8 @@
 #include <thread>
 
 #include "io/h5.hpp"
-#include "rl/mlp.hpp"
 #include "rejected.hpp"
+#include "rl/mlp.hpp"
 #include "run.hpp"
 
 using namespace adfield;
@@ -16,7 +16,8 @@ std::string field(const std::string& name, const std::string& extra = "") {
   static const std::string d = fresh_dir("dqn_fields");
   const std::string path = d + "/" + name + (extra.empty() ? "" : "-x") + ".h5";
   if (!file_exists(path))
-    REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + name + ".toml --steps 60 " + extra + " -o " + path).status == 0);
+    REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + name + ".toml --steps 60 " + extra + " -o " + path).status ==
+            0);
   return path;
 }
 const std::string kTiny = " --steps 3000 --restarts 1 --hidden 16,16 --seed 3 -q";
@@ -47,8 +48,8 @@ TEST_CASE("dqn-train writes weights episode-run can use, reproducibly", "[tools]
   io::InFile log(d + "/w-log.h5", "adfield.trainlog");
   std::vector<hsize_t> dims;
   CHECK(!log.read_doubles("episode_return", dims, 1).empty());
-  const RunResult r = run_tool("episode-run", "-q -f " + f1 + " --planner dqn-only --weights " + d +
-                                                  "/w.h5 --start 30,30 -o " + d + "/ep.h5");
+  const RunResult r = run_tool(
+      "episode-run", "-q -f " + f1 + " --planner dqn-only --weights " + d + "/w.h5 --start 30,30 -o " + d + "/ep.h5");
   CHECK(r.status == 0);
   CHECK(file_exists(d + "/ep.h5"));
 }
@@ -59,7 +60,8 @@ TEST_CASE("dqn-train stops on Ctrl-C with a checkpoint and resumes it", "[tools]
   // Long enough to be interrupted (~4 s of training here); the checkpoint goes next to the output.
   // Not quiet: the "preset" line on stderr comes right after the Ctrl-C handler is installed.
   const std::string cmd = std::string(ADFIELD_BIN_DIR) + "/dqn-train -f " + f1 +
-                          " --steps 300000 --restarts 1 --hidden 16,16 -o " + d + "/w.h5 2>" + d + "/err & echo $! > " + d + "/pid";
+                          " --steps 300000 --restarts 1 --hidden 16,16 -o " + d + "/w.h5 2>" + d + "/err & echo $! > " +
+                          d + "/pid";
   REQUIRE(std::system(cmd.c_str()) == 0);
   REQUIRE(wait_for_start(d + "/err"));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -122,7 +124,8 @@ TEST_CASE("dqn-train: the bad-input corpus", "[tools][dqn]") {
       {"dqn-train", "-f " + f1 + kTiny + " --seed -1", 4, "dqn-train: --seed: must be >= 0 (got -1)"},
       {"dqn-train", "-f " + f1 + kTiny + " --lr nan", 4, "--lr"},
       {"dqn-train", "-f " + f1 + kTiny + " --sigma -1", 4, "dqn-train: --sigma: must be finite and >= 0 (got -1)"},
-      {"dqn-train", "-f " + f1 + kTiny + " --episode-steps 0", 4, "dqn-train: --episode-steps: must be in 1..1000000 (got 0)"},
+      {"dqn-train", "-f " + f1 + kTiny + " --episode-steps 0", 4,
+       "dqn-train: --episode-steps: must be in 1..1000000 (got 0)"},
       {"dqn-train", "-f " + f1 + kTiny + " --config " + d + "/unknown.toml", 3, "unknown key 'lrr'"},
       {"dqn-train", "-f " + f1 + kTiny + " --config " + d + "/none.toml", 3, "none.toml"},
       {"dqn-train", "-f " + f2 + kTiny + " --resume " + d + "/w-ckpt.h5", 3, "other fields"},
@@ -151,7 +154,8 @@ TEST_CASE("dqn-train exits 143 on SIGTERM, as every tool", "[tools][dqn]") {
   pidf >> pid;
   REQUIRE(pid > 0);
   kill(pid, SIGTERM);
-  for (int i = 0; i < 100 && !file_exists(d + "/status"); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  for (int i = 0; i < 100 && !file_exists(d + "/status"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
   std::ifstream st(d + "/status");
   int status = -1;
   st >> status;

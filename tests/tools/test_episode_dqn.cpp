@@ -73,7 +73,8 @@ TEST_CASE("episode-run --planner dqn runs the full loop and records it", "[tools
   // The source's destination rule is another choice: other destinations.
   REQUIRE(run_tool("episode-run", cmd + " --destination-rule source").status == 0);
   {
-    io::InFile a(d + "/first.h5", kEpisodeSchema, kEpisodeSchemaVersion), b(d + "/ep.h5", kEpisodeSchema, kEpisodeSchemaVersion);
+    io::InFile a(d + "/first.h5", kEpisodeSchema, kEpisodeSchemaVersion),
+        b(d + "/ep.h5", kEpisodeSchema, kEpisodeSchemaVersion);
     CHECK(a.read_ints("destination_cells", dims) != b.read_ints("destination_cells", dims));
   }
   REQUIRE(run_tool("episode-run", cmd).status == 0);

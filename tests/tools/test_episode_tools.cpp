@@ -29,8 +29,9 @@ TEST_CASE("episode-run writes one reproducible episode file per start", "[tools]
   const std::string f1 = field("field-1");
   for (const char* planner : {"lawnmower", "gradient", "random"}) {
     INFO(planner);
-    const RunResult r = run_tool("episode-run", std::string("-q -f ") + f1 + " --planner " + planner +
-                                                   " --starts 3 --seed 7 --save-every 20 -o " + d + "/" + planner + ".h5");
+    const RunResult r =
+        run_tool("episode-run", std::string("-q -f ") + f1 + " --planner " + planner +
+                                    " --starts 3 --seed 7 --save-every 20 -o " + d + "/" + planner + ".h5");
     REQUIRE(r.status == 0);
     const EpisodeSummary s = read_episode_summary(d + "/" + planner + "-002.h5");
     CHECK(s.planner == planner);
@@ -86,7 +87,9 @@ TEST_CASE("episode-run --recon smoother writes the uncertainty and recon-eval sc
 TEST_CASE("recon-eval prints a table, writes aggregates and checks thresholds", "[tools]") {
   const std::string d = fresh_dir("eval_ok");
   const std::string f1 = field("field-1");
-  REQUIRE(run_tool("episode-run", "-q -f " + f1 + " --planner lawnmower --starts 4 --seed 2 -o " + d + "/lm.h5").status == 0);
+  REQUIRE(
+      run_tool("episode-run", "-q -f " + f1 + " --planner lawnmower --starts 4 --seed 2 -o " + d + "/lm.h5").status ==
+      0);
   const RunResult r = run_tool("recon-eval", d + "/lm-*.h5 --out-h5 " + d + "/m.h5 --out-csv " + d + "/m.csv");
   REQUIRE(r.status == 0);
   CHECK(r.stdout_text.find("lawnmower") != std::string::npos);
@@ -136,7 +139,8 @@ TEST_CASE("episode-run and recon-eval reject bad input with one line and no outp
   CHECK_FALSE(file_exists(d + "/m.csv"));
   CHECK(run_tool("recon-eval", "-q " + d + "/e1.h5 " + d + "/e2.h5 --allow-mixed").status == 0);
   // One unwritable output means none is written.
-  const RunResult nodir = run_tool("recon-eval", "-q " + d + "/e1.h5 --out-h5 " + d + "/m.h5 --out-csv " + d + "/no/m.csv");
+  const RunResult nodir =
+      run_tool("recon-eval", "-q " + d + "/e1.h5 --out-h5 " + d + "/m.h5 --out-csv " + d + "/no/m.csv");
   CHECK(nodir.status == 5);
   CHECK_FALSE(file_exists(d + "/m.h5"));
 }

@@ -9,9 +9,9 @@
 
 #include "episode/episode_file.hpp"
 #include "hifi/scan_log.hpp"
-#include "robots/arena.hpp"
 #include "io/h5.hpp"
 #include "rejected.hpp"
+#include "robots/arena.hpp"
 #include "run.hpp"
 
 using namespace adfield;
@@ -69,7 +69,8 @@ void write_raw_log(const std::string& path, const ScanLog& log, bool with_arena 
   io::write_doubles(g, "time", log.time.data(), {log.time.size()}, "s");
   std::vector<long long> rb(log.robot.begin(), log.robot.end());
   io::write_ints(g, "robot", rb.data(), {rb.size()}, "");
-  io::write_floats(g, "ranges", log.ranges.data(), {log.ranges.size() / static_cast<size_t>(log.beams), static_cast<hsize_t>(log.beams)}, "m");
+  io::write_floats(g, "ranges", log.ranges.data(),
+                   {log.ranges.size() / static_cast<size_t>(log.beams), static_cast<hsize_t>(log.beams)}, "m");
   write_poses(g, "odometry", log.odometry);
   write_poses(g, "initial_pose", log.initial);
   if (!log.truth.empty()) write_poses(g, "true_pose", log.truth);
@@ -146,12 +147,15 @@ TEST_CASE("diffdrive-sim stops at walls and draws random starts clear of them", 
       for (int dc : {-5, 5})
         CHECK(arena.free(Eigen::Vector2d(e.start.row + dr, e.start.col + dc) * arena.cell(), 0.105));
   }
-  REQUIRE(run_tool("diffdrive-sim", "--planner lawnmower --starts 3 --seed 5 --steps 2 --recon insert -q -f " + r.field +
-                                        " -o " + d + "/a.h5").status == 0);
+  REQUIRE(run_tool("diffdrive-sim", "--planner lawnmower --starts 3 --seed 5 --steps 2 --recon insert -q -f " +
+                                        r.field + " -o " + d + "/a.h5")
+              .status == 0);
   REQUIRE(run_tool("episode-run", "--planner lawnmower --starts 3 --seed 5 --steps 2 --recon insert -q -f " + r.field +
-                                      " -o " + d + "/b.h5").status == 0);
+                                      " -o " + d + "/b.h5")
+              .status == 0);
   for (int i = 0; i < 3; ++i) {
-    const Cell a = read_episode_summary(numbered(d + "/a.h5", i)).start, b = read_episode_summary(numbered(d + "/b.h5", i)).start;
+    const Cell a = read_episode_summary(numbered(d + "/a.h5", i)).start,
+               b = read_episode_summary(numbered(d + "/b.h5", i)).start;
     CHECK((a.row == b.row && a.col == b.col));
   }
 }
@@ -201,7 +205,8 @@ TEST_CASE("icp-localize flags a scan without valid beams and falls back to odome
   const Run& r = hifi_run();
   ScanLog log = read_scan_log(r.log);
   const size_t bad = 200;
-  for (int b = 0; b < log.beams; ++b) log.ranges[bad * static_cast<size_t>(log.beams) + static_cast<size_t>(b)] = INFINITY;
+  for (int b = 0; b < log.beams; ++b)
+    log.ranges[bad * static_cast<size_t>(log.beams) + static_cast<size_t>(b)] = INFINITY;
   const std::string path = r.dir + "/no-beams.h5", out = r.dir + "/no-beams-loc.h5";
   write_raw_log(path, log);
   REQUIRE(run_tool("icp-localize", "-q -l " + path + " -o " + out).status == 0);
@@ -245,16 +250,21 @@ TEST_CASE("diffdrive-sim and icp-localize reject bad input with one line and no 
       {"diffdrive-sim", sim + "--arena " + d + "/cross.toml", 3, "cross"},
       {"diffdrive-sim", sim + "--arena " + d + "/key.toml", 3, "unknown key 'wall'"},
       {"diffdrive-sim", sim + "--arena " + d + "/none.toml", 3, "none.toml"},
-      {"diffdrive-sim", "-q -f " + r.field + " --planner lawnmower --start 80,50 --arena " + kConfigs + "arena-notch.toml", 4,
+      {"diffdrive-sim",
+       "-q -f " + r.field + " --planner lawnmower --start 80,50 --arena " + kConfigs + "arena-notch.toml", 4,
        "inside a wall"},
       {"diffdrive-sim", sim + "--ticks 0", 4, "ticks"},
       {"diffdrive-sim", sim + "--odometry-alpha 0.1,0.2", 2, "--odometry-alpha"},
-      {"diffdrive-sim", sim + "--odometry-alpha 0.1,0.2,nan,0", 4, "diffdrive-sim: --odometry-alpha: must be finite and >= 0 (got nan)"},
-      {"diffdrive-sim", sim + "--lidar-range 6,0.1", 4, "diffdrive-sim: --lidar-range: MAX must exceed MIN (got 6,0.1)"},
+      {"diffdrive-sim", sim + "--odometry-alpha 0.1,0.2,nan,0", 4,
+       "diffdrive-sim: --odometry-alpha: must be finite and >= 0 (got nan)"},
+      {"diffdrive-sim", sim + "--lidar-range 6,0.1", 4,
+       "diffdrive-sim: --lidar-range: MAX must exceed MIN (got 6,0.1)"},
       {"diffdrive-sim", sim + "--lidar-beams 2", 4, "beams"},
       {"diffdrive-sim", sim + "--wheel-scale 0,1", 4, "diffdrive-sim: --wheel-scale: must be finite and > 0 (got 0)"},
-      {"diffdrive-sim", sim + "--wall-error -0.01", 4, "diffdrive-sim: --wall-error: must be finite and >= 0 (got -0.01)"},
-      {"diffdrive-sim", sim + "--goal-tolerance -1", 4, "diffdrive-sim: --goal-tolerance: must be finite and > 0 (got -1)"},
+      {"diffdrive-sim", sim + "--wall-error -0.01", 4,
+       "diffdrive-sim: --wall-error: must be finite and >= 0 (got -0.01)"},
+      {"diffdrive-sim", sim + "--goal-tolerance -1", 4,
+       "diffdrive-sim: --goal-tolerance: must be finite and > 0 (got -1)"},
       {"diffdrive-sim", sim + "--icp-max-jump 0", 4, "diffdrive-sim: --icp-max-jump: must be finite and > 0 (got 0)"},
       {"diffdrive-sim", sim + "--scan-log " + d + "/missing/s.h5", 5, "missing"},
       {"icp-localize", "-q -l " + d + "/short.h5", 3, "mismatched lengths: odometry"},
@@ -265,8 +275,10 @@ TEST_CASE("diffdrive-sim and icp-localize reject bad input with one line and no 
       {"icp-localize", "-q -l " + r.field, 3, "schema"},
       {"icp-localize", "-q -l " + d + "/nothing.h5", 3, "nothing.h5"},
       {"icp-localize", "-q -l " + r.log + " --rpe-lag 0", 4, "icp-localize: --rpe-lag: must be >= 1 (got 0)"},
-      {"icp-localize", "-q -l " + r.log + " --icp-max-iterations 0", 4, "icp-localize: --icp-max-iterations: must be >= 1 (got 0)"},
-      {"icp-localize", "-q -l " + r.log + " --icp-min-correspondence 1", 4, "icp-localize: --icp-min-correspondence: exceeds --icp-max-correspondence (1 > 0.3)"},
+      {"icp-localize", "-q -l " + r.log + " --icp-max-iterations 0", 4,
+       "icp-localize: --icp-max-iterations: must be >= 1 (got 0)"},
+      {"icp-localize", "-q -l " + r.log + " --icp-min-correspondence 1", 4,
+       "icp-localize: --icp-min-correspondence: exceeds --icp-max-correspondence (1 > 0.3)"},
   };
   for (const auto& c : cases) check_rejected(c, d + "/out.h5");
 }

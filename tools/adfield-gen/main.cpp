@@ -40,7 +40,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> blobs;
   double vx = 0, vy = 0;
   bool quiet = false;
-  app.add_option("-c,--config", config_path, "field config (TOML: name, [grid], [time], [physics], [[blob]], [initial])");
+  app.add_option("-c,--config", config_path,
+                 "field config (TOML: name, [grid], [time], [physics], [[blob]], [initial])");
   app.add_option("-o,--out", out_path, "output field file (.h5)")->required();
   app.add_flag("-q,--quiet", quiet, "no progress messages");
   cli::Limits limits;
@@ -51,10 +52,12 @@ int main(int argc, char** argv) {
   auto* o_dx = app.add_option("--dx", over.grid.dx, "[grid] cell size (length units)")->group("grid");
   auto* o_ts = app.add_option("--ts", over.ts, "[time] time per step")->group("time");
   auto* o_steps = app.add_option("--steps", over.steps, "[time] number of steps T_max")->group("time");
-  auto* o_theta = app.add_option("--theta", over.params.theta, "[physics] diffusion coefficient theta")->group("physics");
+  auto* o_theta =
+      app.add_option("--theta", over.params.theta, "[physics] diffusion coefficient theta")->group("physics");
   auto* o_vx = app.add_option("--vx", vx, "[physics] drift along rows (length/time)")->group("physics");
   auto* o_vy = app.add_option("--vy", vy, "[physics] drift along columns (length/time)")->group("physics");
-  app.add_option("--blob", blobs, "[[blob]] ROW,COL,AMPLITUDE[,SIGMA_ROW,SIGMA_COL] in cells; repeat; replaces the config's blobs")
+  app.add_option("--blob", blobs,
+                 "[[blob]] ROW,COL,AMPLITUDE[,SIGMA_ROW,SIGMA_COL] in cells; repeat; replaces the config's blobs")
       ->group("initial condition");
   app.add_option("--initial", initial, "[initial] source: FILE:DATASET, a 2-D dataset resampled to the grid")
       ->group("initial condition");
@@ -99,8 +102,8 @@ int main(int argc, char** argv) {
     } else {
       z0 = gaussian_blobs(cfg.grid, cfg.blobs);
     }
-    spdlog::info("{}: {}x{} cells, dx={}, theta={}, v=[{}, {}], {} steps of ts={}", cfg.name, cfg.grid.rows, cfg.grid.cols,
-                 cfg.grid.dx, cfg.params.theta, cfg.params.v.x(), cfg.params.v.y(), cfg.steps, cfg.ts);
+    spdlog::info("{}: {}x{} cells, dx={}, theta={}, v=[{}, {}], {} steps of ts={}", cfg.name, cfg.grid.rows,
+                 cfg.grid.cols, cfg.grid.dx, cfg.params.theta, cfg.params.v.x(), cfg.params.v.y(), cfg.steps, cfg.ts);
     const int report_every = std::max(1, cfg.steps / 4);
     io::write_field_file(out_path, cfg, z0, "adfield-gen", [&](int k) {
       if (k > 0 && (k % report_every == 0 || k == cfg.steps)) spdlog::info("step {}/{}", k, cfg.steps);

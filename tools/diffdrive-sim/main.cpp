@@ -38,7 +38,8 @@ int main(int argc, char** argv) {
   app.add_option("--scan-log", log_path, "also write every scan, the odometry and the true poses here (.h5)")
       ->group("high fidelity");
   app.add_option("--ticks", hp.ticks, "control ticks (one LiDAR scan per robot each) per decision step")
-      ->capture_default_str()->group("high fidelity");
+      ->capture_default_str()
+      ->group("high fidelity");
   app.add_flag("--dead-reckoning", hp.dead_reckoning,
                "steer and feed the episode by odometry alone (no ICP), to compare")
       ->group("high fidelity");
@@ -46,26 +47,40 @@ int main(int argc, char** argv) {
   app.add_option("--odometry-alpha", alphas,
                  "alpha1..alpha4: sd(rot1) = sqrt(a1 rot1^2 + a2 trans^2), sd(trans) = sqrt(a3 trans^2 + a4 (rot1^2 + "
                  "rot2^2)), sd(rot2) likewise (Probabilistic Robotics, table 5.6)")
-      ->capture_default_str()->group("high fidelity");
+      ->capture_default_str()
+      ->group("high fidelity");
   app.add_option("--wheel-scale", scales, "LEFT,RIGHT: assumed / true wheel radius (systematic odometry error)")
-      ->capture_default_str()->group("high fidelity");
+      ->capture_default_str()
+      ->group("high fidelity");
   app.add_option("--max-wheel-speed", hp.robot.max_wheel_speed, "rad/s")->capture_default_str()->group("high fidelity");
-  app.add_option("--max-wheel-accel", hp.robot.max_wheel_accel, "rad/s^2")->capture_default_str()->group("high fidelity");
+  app.add_option("--max-wheel-accel", hp.robot.max_wheel_accel, "rad/s^2")
+      ->capture_default_str()
+      ->group("high fidelity");
   app.add_option("--goal-tolerance", hp.control.position_tolerance, "m: a robot at its goal within this")
-      ->capture_default_str()->group("high fidelity");
-  app.add_option("--turn-threshold", hp.control.turn_threshold, "rad: turn in place while the heading error exceeds this")
-      ->capture_default_str()->group("high fidelity");
-  app.add_option("--lidar-beams", hp.lidar.beams, "beams over 360 degrees")->capture_default_str()->group("high fidelity");
+      ->capture_default_str()
+      ->group("high fidelity");
+  app.add_option("--turn-threshold", hp.control.turn_threshold,
+                 "rad: turn in place while the heading error exceeds this")
+      ->capture_default_str()
+      ->group("high fidelity");
+  app.add_option("--lidar-beams", hp.lidar.beams, "beams over 360 degrees")
+      ->capture_default_str()
+      ->group("high fidelity");
   app.add_option("--lidar-range", lidar_range, "MIN,MAX in m")->capture_default_str()->group("high fidelity");
-  app.add_option("--lidar-rate", hp.lidar.rate, "Hz (a tick lasts 1 / rate)")->capture_default_str()->group("high fidelity");
-  app.add_option("--lidar-range-sd", hp.lidar.range_sd, "m, Gaussian range noise")->capture_default_str()->group("high fidelity");
+  app.add_option("--lidar-rate", hp.lidar.rate, "Hz (a tick lasts 1 / rate)")
+      ->capture_default_str()
+      ->group("high fidelity");
+  app.add_option("--lidar-range-sd", hp.lidar.range_sd, "m, Gaussian range noise")
+      ->capture_default_str()
+      ->group("high fidelity");
   bool no_occlusion = false;
   app.add_flag("--no-robot-occlusion", no_occlusion, "the other robots do not stop the LiDAR's beams")
       ->group("high fidelity");
   app.add_option("--wall-error", hp.wall_error,
                  "m: the real walls' vertices are off the map's by N(0, this) per axis (the LiDAR sees them, ICP "
                  "matches the map)")
-      ->capture_default_str()->group("high fidelity");
+      ->capture_default_str()
+      ->group("high fidelity");
   cli::add_icp_options(app, hp.icp);
   cli::Limits limits;
   cli::add_limit_options(app, limits, "field and reconstruction frames, scans", "the episode files and scan logs");
@@ -147,8 +162,10 @@ int main(int argc, char** argv) {
       spdlog::info("episode {}: {} steps ({}), {} scans, {} ICP failures, largest goal miss {:.3f} m", i, rec.steps(),
                    rec.end_reason, st.scans, st.icp_failures, st.max_goal_miss);
     });
-    if (n == 1) spdlog::info("wrote {}{}", out_path, log_path.empty() ? "" : " and " + log_path);
-    else spdlog::info("wrote {} ... {}", numbered_path(out_path, 0, n), numbered_path(out_path, n - 1, n));
+    if (n == 1)
+      spdlog::info("wrote {}{}", out_path, log_path.empty() ? "" : " and " + log_path);
+    else
+      spdlog::info("wrote {} ... {}", numbered_path(out_path, 0, n), numbered_path(out_path, n - 1, n));
     return 0;
   });
 }

@@ -2,8 +2,8 @@
 #include <spdlog/spdlog.h>
 
 #include <atomic>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <functional>
 #include <sstream>
@@ -35,7 +35,8 @@ std::string sibling(const std::string& out, const std::string& suffix) {
 std::vector<int> parse_widths(const std::string& text) {
   std::vector<int> w;
   for (double x : cli::parse_numbers("--hidden", text, "widths like 512,512,512")) {
-    if (x != std::floor(x) || x < 1 || x > 65536) throw UsageError("--hidden: '" + text + "' is not widths like 512,512,512");
+    if (x != std::floor(x) || x < 1 || x > 65536)
+      throw UsageError("--hidden: '" + text + "' is not widths like 512,512,512");
     w.push_back(static_cast<int>(x));
   }
   return w;
@@ -74,7 +75,8 @@ int main(int argc, char** argv) {
       "Train the DQN controller: input [z_c, dz/dx, dz/dy] from the cooperative filter, 9 actions, reward\n"
       "a * sum over the view scope of z, -R_max when a robot would leave, +R_max at T_max (DESIGN \"Training\").\n"
       "Presets: 'thesis' (the source's hyper-parameters, 4M steps) and 'fast' (the default). Options after\n"
-      "--preset override single values. Ctrl-C (SIGTERM) writes a checkpoint and exits 130 (143); --resume continues it."};
+      "--preset override single values. Ctrl-C (SIGTERM) writes a checkpoint and exits 130 (143); --resume continues "
+      "it."};
   cli::init_app(app, "dqn-train");
   app.set_config("--config", "", "read options from a TOML/INI file (keys are the long option names)");
   std::vector<std::string> field_paths;
@@ -129,7 +131,9 @@ int main(int argc, char** argv) {
       ->check(cli::in_range(1, 1000000))
       ->group("environment");
   app.add_option("--sigma", env.sigma, "measurement noise std")->capture_default_str()->group("environment");
-  app.add_option("--h", env.formation.h_cells, "formation half side, cells")->capture_default_str()->group("environment");
+  app.add_option("--h", env.formation.h_cells, "formation half side, cells")
+      ->capture_default_str()
+      ->group("environment");
   app.add_option("--checkpoint-every", checkpoint_every, "write a checkpoint every N steps (0: only on Ctrl-C)")
       ->group("checkpoints");
   app.add_option("--checkpoint", ckpt_path, "checkpoint file (default: OUT-ckpt.h5)")->group("checkpoints");
@@ -203,9 +207,10 @@ int main(int argc, char** argv) {
       const auto now = std::chrono::steady_clock::now();
       if (std::chrono::duration<double>(now - last).count() < 5.0 && p.step < p.total) return;
       last = now;
-      spdlog::info("step {}/{} ({:.0f}%), {:.0f} steps/s, {} episodes, mean return (last 20) {:.1f}, eps {:.3f}, ETA {:.0f} s",
-                   p.step, p.total, 100.0 * double(p.step) / double(p.total), p.steps_per_s, p.episodes,
-                   p.mean_return, p.eps, p.eta_s);
+      spdlog::info(
+          "step {}/{} ({:.0f}%), {:.0f} steps/s, {} episodes, mean return (last 20) {:.1f}, eps {:.3f}, ETA {:.0f} s",
+          p.step, p.total, 100.0 * double(p.step) / double(p.total), p.steps_per_s, p.episodes, p.mean_return, p.eps,
+          p.eta_s);
     });
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!finished) {

@@ -1,17 +1,15 @@
 // episode-run: run a planner over a field from one or many starts; write one episode file each.
 #include <spdlog/spdlog.h>
 
-
 #include "cli/tool.hpp"
 #include "common/errors.hpp"
 #include "episode/episode.hpp"
 #include "episode/episode_file.hpp"
+#include "episode_cli/episode_options.hpp"
 #include "io/field_file.hpp"
 #include "io/h5.hpp"
-#include "episode_cli/episode_options.hpp"
 
 using namespace adfield;
-
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -56,8 +54,10 @@ int main(int argc, char** argv) {
       const EpisodeRecord rec = run_episode(field, p, *pl, cells[static_cast<size_t>(i)], s);
       write_episode_file(numbered_path(out_path, i, n), rec, p, meta);
     });
-    if (n == 1) spdlog::info("wrote {}", out_path);
-    else spdlog::info("wrote {} ... {}", numbered_path(out_path, 0, n), numbered_path(out_path, n - 1, n));
+    if (n == 1)
+      spdlog::info("wrote {}", out_path);
+    else
+      spdlog::info("wrote {} ... {}", numbered_path(out_path, 0, n), numbered_path(out_path, n - 1, n));
     return 0;
   });
 }

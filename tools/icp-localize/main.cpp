@@ -43,7 +43,9 @@ int main(int argc, char** argv) {
   app.add_option("-l,--log", log_path, "scan log (.h5)")->required();
   app.add_option("--arena", arena_path, "arena file (configs/arena-*.toml; default: the arena stored in the log)");
   app.add_option("-o,--out", out_path, "output: localised poses (.h5)")->required();
-  app.add_option("--rpe-lag", lag, "RPE between poses this many scans apart (per robot)")->capture_default_str()->check(cli::at_least(1));
+  app.add_option("--rpe-lag", lag, "RPE between poses this many scans apart (per robot)")
+      ->capture_default_str()
+      ->check(cli::at_least(1));
   cli::add_icp_options(app, ip);
   app.add_flag("-q,--quiet", quiet, "no progress messages");
 
@@ -52,9 +54,9 @@ int main(int argc, char** argv) {
     io::install_interrupt_cleanup();
     ip.validate("options");
     const ScanLog log = read_scan_log(log_path);
-    if (arena_path.empty() && log.arena_toml.empty())
-      throw UsageError(log_path + " holds no arena: give --arena FILE");
-    const Arena arena = arena_path.empty() ? parse_arena(log.arena_toml, log_path + " (its arena)") : read_arena_file(arena_path);
+    if (arena_path.empty() && log.arena_toml.empty()) throw UsageError(log_path + " holds no arena: give --arena FILE");
+    const Arena arena =
+        arena_path.empty() ? parse_arena(log.arena_toml, log_path + " (its arena)") : read_arena_file(arena_path);
     io::check_output_path(out_path);
     const ScanMatcher matcher(arena, ip);
     std::vector<Localizer> loc;
@@ -68,8 +70,9 @@ int main(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     for (size_t i = 0; i < n; ++i) {
       const size_t r = static_cast<size_t>(log.robot[i]);
-      const Localized l = loc[r].update(
-          scan_points(log.ranges_of(i), log.angle_min, log.angle_increment, log.range_min, log.range_max), log.odometry[i]);
+      const Localized l =
+          loc[r].update(scan_points(log.ranges_of(i), log.angle_min, log.angle_increment, log.range_min, log.range_max),
+                        log.odometry[i]);
       pose[i] = l.pose;
       map_odom[i] = l.map_odom;
       status[i] = static_cast<long long>(l.icp.status);
@@ -78,7 +81,8 @@ int main(int argc, char** argv) {
       inliers[i] = l.icp.inliers;
       points[i] = l.icp.points;
       rmse[i] = l.icp.ok() ? l.icp.rmse : NAN;
-      for (int j = 0; j < 9; ++j) cov[9 * i + static_cast<size_t>(j)] = l.icp.ok() ? l.icp.covariance(j / 3, j % 3) : NAN;
+      for (int j = 0; j < 9; ++j)
+        cov[9 * i + static_cast<size_t>(j)] = l.icp.ok() ? l.icp.covariance(j / 3, j % 3) : NAN;
       constraint[i] = l.icp.ok() ? l.icp.constraint : NAN;
       est[r].push_back(l.pose);
       odo[r].push_back(log.initial[r] * log.odometry[i]);
@@ -88,7 +92,8 @@ int main(int argc, char** argv) {
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     long long failed = 0;
     for (long long f : fallback) failed += f;
-    spdlog::info("{} scans in {:.2f} s ({:.0f} scans/s, one core); {} fell back to odometry", n, secs, n / secs, failed);
+    spdlog::info("{} scans in {:.2f} s ({:.0f} scans/s, one core); {} fell back to odometry", n, secs, n / secs,
+                 failed);
 
     io::OutFile out(out_path, kLocalizationSchema, 1, "icp-localize");
     H5::Group& root = out.root();
@@ -102,7 +107,8 @@ int main(int argc, char** argv) {
     io::write_doubles(root, "time", log.time.data(), {N}, "s");
     std::vector<long long> robot(log.robot.begin(), log.robot.end());
     io::write_ints(root, "robot", robot.data(), {N}, "robot index");
-    write_poses(root, "pose", pose, "map -> laser (ICP's, or odometry through the last map -> odom where fallback = 1)");
+    write_poses(root, "pose", pose,
+                "map -> laser (ICP's, or odometry through the last map -> odom where fallback = 1)");
     write_poses(root, "map_to_odom", map_odom);
     H5::DataSet st = io::write_ints(root, "status", status.data(), {N}, "ICP status");
     io::set_attr(st, "names", kIcpStatusNames);

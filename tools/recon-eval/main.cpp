@@ -18,8 +18,8 @@ using namespace adfield;
 namespace {
 
 void print_ident_header(const char* first) {
-  std::printf("%-24s %4s %6s %9s %9s %8s %10s %10s %8s %8s\n", first, "n", "ident", "v_err_med", "v_err_p90",
-              "v<=0.05", "th_err_med", "th_err_p90", "th<=10%", "first_k");
+  std::printf("%-24s %4s %6s %9s %9s %8s %10s %10s %8s %8s\n", first, "n", "ident", "v_err_med", "v_err_p90", "v<=0.05",
+              "th_err_med", "th_err_p90", "th<=10%", "first_k");
 }
 
 void print_ident_row(const std::string& label, const IdentStats& s) {
@@ -77,9 +77,10 @@ int main(int argc, char** argv) {
   app.add_option("--out-csv", out_csv, "write the k-wise aggregate as CSV");
   app.add_flag("--allow-mixed", allow_mixed, "aggregate episodes of different true fields");
   app.add_flag("--by-estimator", by_estimator, "identification scores of every estimator, not only the one used");
-  app.add_option("--truth", truth_path,
-                 "field file continuing the episodes' field past T (adfield-gen with more --steps): prints the forecast "
-                 "error, the reconstruction at T propagated --horizon steps with the theta and v used, against it");
+  app.add_option(
+      "--truth", truth_path,
+      "field file continuing the episodes' field past T (adfield-gen with more --steps): prints the forecast "
+      "error, the reconstruction at T propagated --horizon steps with the theta and v used, against it");
   app.add_option("--horizon", horizon, "forecast horizon, steps")->capture_default_str();
   app.add_option("--max-final-error", max_final, "exit 6 when the mean final e_M exceeds this")->group("regression");
   app.add_option("--max-final-error-norm", max_final_norm, "exit 6 when the mean final e_M / sum|z| exceeds this")
@@ -89,7 +90,8 @@ int main(int argc, char** argv) {
                "print one comparison table over fields, planners and reconstructions (Markdown) instead of the "
                "per-planner tables; episodes of different fields are then allowed")
       ->group("comparison");
-  app.add_option("--table-csv", cmp.csv, "write the comparison table as CSV (value and _se columns)")->group("comparison");
+  app.add_option("--table-csv", cmp.csv, "write the comparison table as CSV (value and _se columns)")
+      ->group("comparison");
   app.add_option("--table-h5", cmp.h5, "write the comparison table as HDF5 (schema adfield.comparison)")
       ->group("comparison");
   app.add_option("--baseline", cmp.baseline,
@@ -110,8 +112,8 @@ int main(int argc, char** argv) {
     cli::setup_logging("recon-eval", quiet);
     if (horizon < 0) throw UsageError("--horizon: must be >= 0 (got " + std::to_string(horizon) + ")");
     // A threshold that is NaN would switch the regression check off without a word.
-    for (const auto& [name, value] : {std::pair<const char*, double>{"--max-final-error", max_final},
-                                      {"--max-final-error-norm", max_final_norm}})
+    for (const auto& [name, value] :
+         {std::pair<const char*, double>{"--max-final-error", max_final}, {"--max-final-error-norm", max_final_norm}})
       if (std::isnan(value) || value == INFINITY)
         throw ParameterError(std::string(name) + ": must be a finite number (got " + fmt_num(value) + ")");
     if (!(cmp.tolerance > 0) || !std::isfinite(cmp.tolerance))
@@ -133,7 +135,8 @@ int main(int argc, char** argv) {
     if (!truth_path.empty()) {
       io::check_memory(io::field_file_shape(truth_path).bytes(), limits.max_memory_gib, truth_path);
       const io::FieldFile truth = io::read_field_file(truth_path);
-      for (const auto& e : eps) scores.forecast.push_back(forecast_error(e, read_final_reconstruction(e.path), truth, horizon));
+      for (const auto& e : eps)
+        scores.forecast.push_back(forecast_error(e, read_final_reconstruction(e.path), truth, horizon));
     }
 
     if (cmp.wanted()) {
@@ -143,8 +146,8 @@ int main(int argc, char** argv) {
       return status;
     }
     if (!quiet)
-      std::printf("%-40s %-10s %-13s %-9s %5s %11s %8s %8s %8s %16s %7s\n", "file", "planner", "field", "start", "steps",
-                  "final_e_M", "e_M/sum", "theta", "theta_e", "v", "v_err");
+      std::printf("%-40s %-10s %-13s %-9s %5s %11s %8s %8s %8s %16s %7s\n", "file", "planner", "field", "start",
+                  "steps", "final_e_M", "e_M/sum", "theta", "theta_e", "v", "v_err");
     struct Sum {
       int n = 0, n_cal = 0;
       double e = 0, en = 0, te = 0, ve = 0, ret = 0, fc = 0, rmse = 0, cover = 0, nlpd = 0;
@@ -161,15 +164,15 @@ int main(int argc, char** argv) {
         char start[32], v[48];
         std::snprintf(start, sizeof start, "%d,%d", e.start.row, e.start.col);
         std::snprintf(v, sizeof v, "[%.3f,%.3f]", e.v_used.x(), e.v_used.y());
-        std::printf("%-40s %-10s %-13s %-9s %5d %11.2f %8.4f %8.4f %8.4f %16s %7.4f\n", e.path.c_str(), e.planner.c_str(),
-                    e.field_name.c_str(), start, e.steps, e.e_map.back(), e.e_map_norm.back(), e.theta_used, th_err, v,
-                    v_err);
+        std::printf("%-40s %-10s %-13s %-9s %5d %11.2f %8.4f %8.4f %8.4f %16s %7.4f\n", e.path.c_str(),
+                    e.planner.c_str(), e.field_name.c_str(), start, e.steps, e.e_map.back(), e.e_map_norm.back(),
+                    e.theta_used, th_err, v, v_err);
       }
       // A planner's episodes with the default reconstruction (the smoother) carry its plain
       // name; the source's (insert) ones are grouped apart as PLANNER/insert, and high-fidelity
       // ones (diffdrive-sim) apart from the grid's (/hifi).
-      const std::string group = e.planner + (e.recon == "smoother" ? "" : "/" + e.recon) +
-                                (e.tool == "diffdrive-sim" ? "/hifi" : "");
+      const std::string group =
+          e.planner + (e.recon == "smoother" ? "" : "/" + e.recon) + (e.tool == "diffdrive-sim" ? "/hifi" : "");
       Sum& s = by_planner[group];
       ++s.n;
       if (!e.rmse.empty()) s.rmse += e.rmse.back();
@@ -193,8 +196,9 @@ int main(int argc, char** argv) {
       if (!scores.forecast.empty()) std::printf("  %17.4f", s.fc / s.n);
       std::printf("\n");
     }
-    std::printf("reconstruction at the last step (coverage: share of interior cells within +-2 sd of the smoother; "
-                "nlpd: mean negative log predictive density, nats per cell)\n");
+    std::printf(
+        "reconstruction at the last step (coverage: share of interior cells within +-2 sd of the smoother; "
+        "nlpd: mean negative log predictive density, nats per cell)\n");
     std::printf("%-24s %4s %12s %10s %10s\n", "planner", "n", "mean_rmse", "coverage2", "nlpd");
     for (const auto& [name, s] : by_planner) {
       std::printf("%-24s %4d %12.4f", name.c_str(), s.n, s.rmse / s.n);
@@ -203,8 +207,9 @@ int main(int argc, char** argv) {
       else
         std::printf(" %10s %10s\n", "-", "-");
     }
-    std::printf("identification (each episode's final estimate; never identified counts as v = 0, theta = 0; first_k:"
-                " median step of the first accepted v)\n");
+    std::printf(
+        "identification (each episode's final estimate; never identified counts as v = 0, theta = 0; first_k:"
+        " median step of the first accepted v)\n");
     print_ident_header("planner");
     for (const auto& [name, s] : by_planner) print_ident_row(name, ident_stats(s.ident));
     if (by_estimator) {
