@@ -11,7 +11,7 @@ SEED    ?= 1
 
 .PHONY: all setup build tools test test-asan test-slow test-page demo fields models episodes eval figures thesis sweep hifi \
   hifi-graph thesis-model sweep-hifi regress regress-update graph-fields graph-models graph-episodes graph-eval graph-figures \
-  bench bench-field bench-episode bench-dqn bench-smoother bench-smoother-scaling bench-gate bench-icp clean
+  bench bench-field bench-episode bench-dqn bench-smoother bench-smoother-scaling bench-gate bench-icp format format-check clean
 
 all: build
 
@@ -35,6 +35,16 @@ test: build
 # Tests tagged [slow] stay out of the default run.
 test-slow: build
 	for t in $(BUILD)/tests/test_*; do $$t "[slow]" || exit 1; done
+
+# The code style (.clang-format, Google's with 120 columns) over every tracked C++ file.
+FORMAT_FILES = git ls-files '*.cpp' '*.hpp'
+format-check:
+	@bash scripts/setup-deps.sh --format
+	@$(FORMAT_FILES) | xargs clang-format --dry-run --Werror && echo "format-check: $$($(FORMAT_FILES) | wc -l) files formatted"
+
+format:
+	@bash scripts/setup-deps.sh --format
+	$(FORMAT_FILES) | xargs clang-format -i
 
 test-asan: setup
 	cmake -S . -B $(ASAN) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DADFIELD_SANITIZE=ON -DADFIELD_WERROR=$(WERROR) \

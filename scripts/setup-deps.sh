@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs from Debian everything adfield's build, tests and figures need.
 # Idempotent: returns in well under a second when all packages are present.
-# usage: setup-deps.sh [--bench]
+# usage: setup-deps.sh [--bench] [--format]
 # Reports which BLAS implementation libtorch will load through libblas.so.3.
 set -euo pipefail
 
@@ -15,9 +15,14 @@ PACKAGES=(
 )
 
 # --bench: also what the benchmarks compare with (PCL for bench/icp), not needed to build or test.
-if [ "${1:-}" = "--bench" ]; then
-  PACKAGES+=(libpcl-dev)
-fi
+# --format: clang-format, for make format and make format-check (CI).
+for arg in "$@"; do
+  case "$arg" in
+    --bench) PACKAGES+=(libpcl-dev) ;;
+    --format) PACKAGES+=(clang-format) ;;
+    *) echo "setup-deps: unknown option '$arg' (--bench, --format)" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${PACKAGES[@]}"; do
