@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <map>
 #include <random>
+#include <stdexcept>
 #include <tuple>
 
 #include "common/errors.hpp"
@@ -14,7 +15,24 @@ namespace adfield {
 namespace {
 
 // Indices into comparison_metrics(); the table below must list them in this order.
-enum Col { final_mean, final_median, area, above_empty, v_within, theta_within, first_k, coverage, nlpd, ret, ncols };
+enum Col {
+  final_mean,
+  final_median,
+  area,
+  above_empty,
+  rise,
+  v_within,
+  theta_within,
+  first_k,
+  coverage_100,
+  coverage_200,
+  coverage,
+  nlpd,
+  nlpd_mean,
+  nlpd_trimmed,
+  ret,
+  ncols
+};
 
 // +-2 sd of a Gaussian holds 95.45 % of the mass: what a calibrated uncertainty map covers.
 constexpr double kNominalCoverage = 0.9545;
@@ -52,8 +70,35 @@ Estimate median_of(const std::vector<double>& x) {
   return {quantile(x, 0.5), spread.se * std::sqrt(static_cast<double>(kResamples))};
 }
 
+// The largest rise of the mean e_M/sum|z|(k) above its running minimum, and its bootstrap
+// standard error over the episodes (fixed seed, as median_of).
+Estimate rise_of(const std::vector<const EpisodeSummary*>& eps) {
+  if (eps.empty()) return {NAN, NAN};
+  constexpr int kResamples = 200;
+  std::mt19937_64 rng(20201217);
+  std::vector<const EpisodeSummary*> draw(eps.size());
+  std::vector<double> rises(kResamples);
+  for (double& r : rises) {
+    for (const EpisodeSummary*& d : draw) d = eps[rng() % eps.size()];
+    r = rise_above_running_min(mean_error_curve(draw)).rise;
+  }
+  const Estimate spread = mean_of(rises);
+  return {rise_above_running_min(mean_error_curve(eps)).rise, spread.se * std::sqrt(static_cast<double>(kResamples))};
+}
+
+// The 10 % trimmed mean, its standard error that of the mean of the values it keeps.
+Estimate trimmed_of(const std::vector<double>& x) {
+  if (x.empty()) return {NAN, NAN};
+  std::vector<double> s = x;
+  std::sort(s.begin(), s.end());
+  const size_t drop = s.size() / 10;
+  const std::vector<double> kept(s.begin() + static_cast<std::ptrdiff_t>(drop),
+                                 s.end() - static_cast<std::ptrdiff_t>(drop));
+  return {trimmed_mean(x, 0.1), mean_of(kept).se};
+}
+
 ComparisonRow row_of(const std::vector<const EpisodeSummary*>& eps, const std::vector<IdentScore>& ident) {
-  std::vector<double> fin, auc, firsts, cover, nl, rets;
+  std::vector<double> fin, auc, firsts, cover, cover100, cover200, nl, rets;
   std::vector<bool> above, vin, thin;
   for (size_t i = 0; i < eps.size(); ++i) {
     const EpisodeSummary& e = *eps[i];
@@ -66,6 +111,8 @@ ComparisonRow row_of(const std::vector<const EpisodeSummary*>& eps, const std::v
     thin.push_back(ident[i].theta_err <= 0.10);
     if (ident[i].first_k >= 0) firsts.push_back(ident[i].first_k);
     if (std::isfinite(e.coverage2)) cover.push_back(e.coverage2);
+    if (std::isfinite(coverage_at(e, 100))) cover100.push_back(coverage_at(e, 100));
+    if (std::isfinite(coverage_at(e, 200))) cover200.push_back(coverage_at(e, 200));
     if (std::isfinite(e.nlpd)) nl.push_back(e.nlpd);
     rets.push_back(e.episode_return);
   }
@@ -76,11 +123,16 @@ ComparisonRow row_of(const std::vector<const EpisodeSummary*>& eps, const std::v
   r.m[final_median] = median_of(fin);
   r.m[area] = mean_of(auc);
   r.m[above_empty] = share_of(above);
+  r.m[rise] = rise_of(eps);
   r.m[v_within] = share_of(vin);
   r.m[theta_within] = share_of(thin);
   r.m[first_k] = median_of(firsts);
+  r.m[coverage_100] = mean_of(cover100);
+  r.m[coverage_200] = mean_of(cover200);
   r.m[coverage] = mean_of(cover);
   r.m[nlpd] = median_of(nl);
+  r.m[nlpd_mean] = mean_of(nl);
+  r.m[nlpd_trimmed] = trimmed_of(nl);
   r.m[ret] = mean_of(rets);
   return r;
 }
@@ -93,14 +145,30 @@ const std::vector<MetricDef>& comparison_metrics() {
       {"final_median", "final median", Worse::higher, 0, "%.4f"},
       {"area", "area under e_M/Σ\\|z\\|(k) / T", Worse::higher, 0, "%.4f"},
       {"above_empty", "worse than empty map", Worse::higher, 0, "%.2f"},
+      {"rise", "mean's rise above its minimum", Worse::higher, 0, "%.3f"},
       {"v_within", "v̂ within 0.05", Worse::lower, 0, "%.2f"},
       {"theta_within", "θ̂ within 10 %", Worse::lower, 0, "%.2f"},
       {"first_k", "first identified (median k)", Worse::higher, 0, "%.0f"},
+      {"coverage_100", "±2σ coverage k=100", Worse::off_nominal, kNominalCoverage, "%.3f"},
+      {"coverage_200", "±2σ coverage k=200", Worse::off_nominal, kNominalCoverage, "%.3f"},
       {"coverage", "±2σ coverage", Worse::off_nominal, kNominalCoverage, "%.3f"},
       {"nlpd_median", "NLPD median", Worse::higher, 0, "%.3f"},
+      {"nlpd_mean", "NLPD mean", Worse::higher, 0, "%.3g"},
+      {"nlpd_trimmed", "NLPD 10 % trimmed mean", Worse::higher, 0, "%.3f"},
       {"return_mean", "return mean", Worse::lower, 0, "%.0f"},
   };
   return defs;
+}
+
+ComparisonRow summarize_episodes(const std::vector<const EpisodeSummary*>& eps, const std::vector<IdentScore>& ident) {
+  return row_of(eps, ident);
+}
+
+double metric_value(const ComparisonRow& r, const std::string& name) {
+  const auto& defs = comparison_metrics();
+  for (size_t c = 0; c < defs.size(); ++c)
+    if (name == defs[c].name) return r.m.at(c).value;
+  throw std::out_of_range("no comparison metric '" + name + "'");
 }
 
 std::string recon_label(const EpisodeSummary& e) {

@@ -49,6 +49,12 @@ std::string recon_label(const EpisodeSummary& e);
 std::vector<ComparisonRow> compare_episodes(const std::vector<EpisodeSummary>& eps,
                                             const std::vector<IdentScore>& ident);
 
+/// Every metric over one group of episodes (a row without its key): what recon-eval's summary
+/// prints per planner.
+ComparisonRow summarize_episodes(const std::vector<const EpisodeSummary*>& eps, const std::vector<IdentScore>& ident);
+/// A row's value of the metric named name (comparison_metrics()); std::out_of_range if none is.
+double metric_value(const ComparisonRow& r, const std::string& name);
+
 /// Markdown table (values only), for stdout and docs/results.md.
 std::string comparison_markdown(const std::vector<ComparisonRow>& rows);
 

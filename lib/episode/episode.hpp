@@ -73,14 +73,15 @@ struct EpisodeRecord {
   double episode_return = 0.0;
   std::vector<int> saved_k;
   std::vector<Frame> saved_frames;
-  Frame final_frame;                      ///< the reconstruction at the last step
-  int identified_at = -1;                 ///< first step at which v_used came from an accepted estimate (-1: never)
-  std::vector<WindowEstimate> estimates;  ///< every estimator's estimate at every refresh, with its verdict
-  std::vector<int> reruns;                ///< steps at which the reconstruction was re-run from k = 0
-  std::vector<double> rmse;               ///< root mean square of z - z_hat over all cells, per step
-  std::vector<int> uncertainty_k;         ///< smoother: steps with an uncertainty map
-  std::vector<Frame> uncertainty;         ///< posterior standard deviation per cell at those steps
-  std::vector<double> coverage2, nlpd;    ///< share of interior cells within +-2 sd; mean negative log density
+  Frame final_frame;                         ///< the reconstruction at the last step
+  int identified_at = -1;                    ///< first step at which v_used came from an accepted estimate (-1: never)
+  std::vector<WindowEstimate> estimates;     ///< every estimator's estimate at every refresh, with its verdict
+  std::vector<int> reruns;                   ///< steps at which the reconstruction was re-run from k = 0
+  std::vector<double> rmse;                  ///< root mean square of z - z_hat over all cells, per step
+  std::vector<int> uncertainty_k;            ///< smoother: steps with an uncertainty map
+  std::vector<Frame> uncertainty;            ///< posterior standard deviation per cell at those steps
+  std::vector<double> coverage2, nlpd;       ///< share of interior cells within +-2 sd; mean negative log density
+  std::vector<double> coverage1, coverage3;  ///< ... within +-1 sd and +-3 sd (the calibration curve)
   std::vector<Eigen::Vector3d> param_sd;  ///< standard deviations of theta, vx, vy behind those maps (NaN: none added)
   struct PriorFit {
     int k;

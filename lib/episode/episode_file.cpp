@@ -78,6 +78,8 @@ void write_uncertainty(H5::Group& root, const EpisodeRecord& rec, const Grid& g)
   for (hsize_t i = 0; i < n; ++i)
     io::write_frame(uf, i, rec.uncertainty[i].data(), static_cast<hsize_t>(g.rows), static_cast<hsize_t>(g.cols));
   io::write_doubles(root, "coverage2", rec.coverage2.data(), {n}, "share of interior cells with |z - z_hat| <= 2 sd");
+  io::write_doubles(root, "coverage1", rec.coverage1.data(), {n}, "share of interior cells with |z - z_hat| <= 1 sd");
+  io::write_doubles(root, "coverage3", rec.coverage3.data(), {n}, "share of interior cells with |z - z_hat| <= 3 sd");
   io::write_doubles(root, "nlpd", rec.nlpd.data(), {n}, "nats per cell (mean negative log predictive density)");
   std::vector<double> psd(3 * n);
   for (hsize_t i = 0; i < n; ++i)
@@ -309,6 +311,9 @@ EpisodeSummary read_episode_summary(const std::string& path) {
     if (cov.size() != uk.size() || nl.size() != uk.size())
       throw InputError(path + ": 'uncertainty_k', 'coverage2' and 'nlpd' differ in length");
     if (!uk.empty() && uk.back() == s.steps - 1) s.coverage2 = cov.back(), s.nlpd = nl.back();
+    s.uncertainty_k = uk;
+    s.coverage2_k = cov;
+    s.nlpd_k = nl;
   }
   return s;
 }

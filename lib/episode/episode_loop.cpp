@@ -1,6 +1,7 @@
 // The episode loop (episode.hpp's run_episode), a stage a method: sense, filter, identify,
 // reconstruct, record, plan, move.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <optional>
 
@@ -57,19 +58,21 @@ double rmse(const Eigen::Ref<const Frame>& z, const Frame& zh) {
   return std::sqrt((z - zh).square().sum() / static_cast<double>(z.size()));
 }
 
-/// Calibration of the uncertainty over the interior cells (the ring is known to be 0): the share
-/// within +-2 sd and the mean negative log predictive density of the true value.
-void calibration(const Eigen::Ref<const Frame>& z, const Frame& mu, const Frame& sd, double& cover, double& nlpd) {
+/// Calibration of the uncertainty over the interior cells (the ring is known to be 0): the shares
+/// within +-1, 2 and 3 sd, and the mean negative log predictive density of the true value.
+void calibration(const Eigen::Ref<const Frame>& z, const Frame& mu, const Frame& sd, std::array<double, 3>& cover,
+                 double& nlpd) {
   constexpr double kHalfLog2Pi = 0.91893853320467274;
-  double inside = 0, nl = 0, n = 0;
+  double inside[3] = {0, 0, 0}, nl = 0, n = 0;
   for (Eigen::Index r = 1; r + 1 < z.rows(); ++r)
     for (Eigen::Index c = 1; c + 1 < z.cols(); ++c) {
       const double e = z(r, c) - mu(r, c), s = std::max(sd(r, c), 1e-6);
-      if (std::abs(e) <= 2.0 * s) inside += 1;
+      for (int j = 0; j < 3; ++j)
+        if (std::abs(e) <= (j + 1.0) * s) inside[j] += 1;
       nl += kHalfLog2Pi + std::log(s) + 0.5 * (e / s) * (e / s);
       n += 1;
     }
-  cover = n > 0 ? inside / n : NAN;
+  for (int j = 0; j < 3; ++j) cover[static_cast<size_t>(j)] = n > 0 ? inside[j] / n : NAN;
   nlpd = n > 0 ? nl / n : NAN;
 }
 
@@ -255,9 +258,12 @@ class EpisodeLoop {
       Eigen::Vector3d psd;
       rec_.uncertainty.push_back(smap_->uncertainty(k, &psd));
       rec_.param_sd.push_back(psd);
-      double cover = NAN, nl = NAN;
+      std::array<double, 3> cover{};
+      double nl = NAN;
       calibration(z, zh, rec_.uncertainty.back(), cover, nl);
-      rec_.coverage2.push_back(cover);
+      rec_.coverage1.push_back(cover[0]);
+      rec_.coverage2.push_back(cover[1]);
+      rec_.coverage3.push_back(cover[2]);
       rec_.nlpd.push_back(nl);
       rec_.seconds_solver += since(t);
     }

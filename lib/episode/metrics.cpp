@@ -46,6 +46,42 @@ void check_same_field(const std::vector<EpisodeSummary>& eps, bool allow_mixed) 
                        eps.front().path + " (pass --allow-mixed to aggregate them anyway)");
 }
 
+double trimmed_mean(std::vector<double> x, double cut) {
+  if (x.empty()) return NAN;
+  std::sort(x.begin(), x.end());
+  const size_t drop = static_cast<size_t>(std::floor(std::clamp(cut, 0.0, 0.5) * static_cast<double>(x.size())));
+  if (2 * drop >= x.size()) return quantile(x, 0.5);
+  double s = 0;
+  for (size_t i = drop; i + drop < x.size(); ++i) s += x[i];
+  return s / static_cast<double>(x.size() - 2 * drop);
+}
+
+std::vector<double> mean_error_curve(const std::vector<const EpisodeSummary*>& eps) {
+  size_t K = 0;
+  for (const EpisodeSummary* e : eps) K = std::max(K, e->e_map_norm.size());
+  std::vector<double> sum(K, 0.0), n(K, 0.0);
+  for (const EpisodeSummary* e : eps)
+    for (size_t k = 0; k < e->e_map_norm.size(); ++k) sum[k] += e->e_map_norm[k], n[k] += 1;
+  for (size_t k = 0; k < K; ++k) sum[k] /= n[k];
+  return sum;
+}
+
+Rise rise_above_running_min(const std::vector<double>& curve) {
+  Rise r;
+  double lowest = INFINITY;
+  for (size_t k = 0; k < curve.size(); ++k) {
+    lowest = std::min(lowest, curve[k]);
+    if (r.k < 0 || curve[k] - lowest > r.rise) r.rise = curve[k] - lowest, r.k = static_cast<int>(k);
+  }
+  return r;
+}
+
+double coverage_at(const EpisodeSummary& e, int k) {
+  for (size_t i = 0; i < e.uncertainty_k.size(); ++i)
+    if (e.uncertainty_k[i] == k) return e.coverage2_k[i];
+  return NAN;
+}
+
 double quantile(std::vector<double> x, double q) {
   if (x.empty()) return NAN;
   std::sort(x.begin(), x.end());

@@ -20,6 +20,21 @@ void check_same_field(const std::vector<EpisodeSummary>& eps, bool allow_mixed);
 
 /// The q-quantile of x with linear interpolation between order statistics (NaN when empty).
 double quantile(std::vector<double> x, double q);
+/// The mean of x without its floor(cut * n) lowest and floor(cut * n) highest values (NaN when
+/// empty): a mean that a few failed episodes cannot dominate (cut = 0.1: the 10 % trimmed mean).
+double trimmed_mean(std::vector<double> x, double cut);
+
+/// The mean over episodes of e_M/sum|z| at each step k, over the episodes that reached k.
+std::vector<double> mean_error_curve(const std::vector<const EpisodeSummary*>& eps);
+/// How far a curve climbs above its running minimum: max over k of curve(k) - min_{j <= k} curve(j)
+/// (0 for a curve that never rises), and the k where it does (-1 for an empty curve).
+struct Rise {
+  double rise = 0;
+  int k = -1;
+};
+Rise rise_above_running_min(const std::vector<double>& curve);
+/// The episode's +-2 sd coverage at step k (NaN without an uncertainty map at k).
+double coverage_at(const EpisodeSummary& e, int k);
 
 /// How well one episode identified theta and v with a method pair: its final combined estimate
 /// (estimators.hpp) against the true parameters. An episode that never passed the gate counts

@@ -99,6 +99,50 @@ TEST_CASE("the comparison groups by field, planner and reconstruction with stand
   CHECK(md.find("| field-2 | lawnmower | insert | 1 |") != std::string::npos);
 }
 
+TEST_CASE("the map along the episode: rise above the running minimum, coverage by step, NLPD three ways", "[episode]") {
+  // fill()'s curves {0.9, 1.2 or 0.7, final}: the mean is 0.9, 0.95, 0.245, so it climbs 0.05
+  // above its running minimum at k = 1; one insert episode 0.9, 0.8 never climbs.
+  const auto rows = two_rows();
+  CHECK(rows[0].m[col("rise")].value == Approx(0.05));
+  CHECK(rows[0].m[col("rise")].se > 0.0);
+  CHECK(rows[1].m[col("rise")].value == 0.0);
+  const EpisodeSummary a = episode("f", "p", "smoother", {0.9, 1.2, 0.3}),
+                       b = episode("f", "p", "smoother", {1.1, 0.2});
+  const std::vector<double> curve = mean_error_curve({&a, &b});
+  REQUIRE(curve.size() == 3);
+  CHECK(curve[1] == Approx(0.7));  // both episodes reached k = 1
+  CHECK(curve[2] == Approx(0.3));  // only a reached k = 2
+  const Rise r = rise_above_running_min({0.5, 0.4, 0.8, 0.3, 0.6});
+  CHECK(r.rise == Approx(0.4));
+  CHECK(r.k == 2);
+
+  // Ten episodes with uncertainty maps at k = 100, 200, 299; one failed identification has an
+  // NLPD of 1e10: the mean is ruined by it, the median and the 10 % trimmed mean are not.
+  std::vector<EpisodeSummary> eps;
+  std::vector<IdentScore> id;
+  for (int i = 0; i < 10; ++i) {
+    EpisodeSummary e = episode("field-1", "lawnmower", "smoother", {0.9, 0.5}, 0.8);
+    e.uncertainty_k = {100, 200, 299};
+    e.coverage2_k = {0.70 + 0.01 * i, 0.85, 0.8};
+    e.nlpd = i == 9 ? 1e10 : -1.0 - 0.1 * i;
+    eps.push_back(e);
+    id.push_back(ident(0.01, 0.01, 60));
+  }
+  const ComparisonRow row = compare_episodes(eps, id).at(0);
+  CHECK(row.m[col("coverage_100")].value == Approx(0.745));
+  CHECK(row.m[col("coverage_200")].value == Approx(0.85));
+  CHECK(row.m[col("coverage")].value == Approx(0.8));
+  CHECK(row.m[col("nlpd_mean")].value > 1e8);
+  CHECK(row.m[col("nlpd_median")].value == Approx(-1.35));
+  CHECK(row.m[col("nlpd_trimmed")].value == Approx(-1.35));  // -1.7 .. -1.0, without -1.8 and 1e10
+  CHECK(metric_value(row, "coverage_200") == Approx(0.85));
+  CHECK(coverage_at(eps[0], 100) == Approx(0.70));
+  CHECK(std::isnan(coverage_at(eps[0], 150)));
+  CHECK(trimmed_mean({1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 1000}, 0.1) == Approx(6.0));
+  CHECK(trimmed_mean({3, 1}, 0.5) == Approx(2.0));  // nothing left to average: the median
+  CHECK(std::isnan(trimmed_mean({}, 0.1)));
+}
+
 TEST_CASE("the gate names every metric that got worse beyond its standard errors", "[episode]") {
   std::vector<EpisodeSummary> eps;
   std::vector<IdentScore> id;

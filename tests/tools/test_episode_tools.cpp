@@ -81,7 +81,9 @@ TEST_CASE("episode-run --recon smoother writes the uncertainty and recon-eval sc
   CHECK(r.stdout_text.find("\nlawnmower ") != std::string::npos);
   CHECK(r.stdout_text.find("\nlawnmower/insert ") != std::string::npos);
   CHECK(r.stdout_text.find("lawnmower/smoother") == std::string::npos);
-  CHECK(r.stdout_text.find("coverage2") != std::string::npos);
+  CHECK(r.stdout_text.find("cov_end") != std::string::npos);
+  CHECK(r.stdout_text.find("nlpd_trim") != std::string::npos);
+  CHECK(r.stdout_text.find("above_empty") != std::string::npos);
 }
 
 TEST_CASE("recon-eval prints a table, writes aggregates and checks thresholds", "[tools]") {

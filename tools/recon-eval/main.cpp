@@ -56,6 +56,40 @@ int compare(const CompareOptions& c, const std::vector<EpisodeSummary>& eps, con
   return regs.empty() ? 0 : static_cast<int>(ExitCode::regression);
 }
 
+/// One planner group's sums for the summary tables.
+struct Sum {
+  int n = 0;
+  double e = 0, en = 0, te = 0, ve = 0, ret = 0, fc = 0, rmse = 0;
+  std::vector<IdentScore> ident;
+  std::vector<const EpisodeSummary*> eps;
+};
+
+/// The map along the episode and its calibration, per group: how often and how far the map is
+/// worse than the empty one before the end, the +-2 sd coverage at k = 100, 200 and the last
+/// step, and the NLPD at the last step three ways (a few failed identifications dominate the mean).
+void print_calibration(const std::map<std::string, Sum>& groups) {
+  std::printf(
+      "the map along the episode (above_empty: share of episodes with e_M/sum|z| > 1 at some step; rise: largest "
+      "rise of the mean e_M/sum|z|(k) above its running minimum) and its calibration (coverage: share of interior "
+      "cells within +-2 sd; nlpd: negative log predictive density at the last step, nats per cell)\n");
+  std::printf("%-24s %4s %10s %11s %7s %9s %9s %9s %10s %10s %10s\n", "planner", "n", "mean_rmse", "above_empty",
+              "rise", "cov_k100", "cov_k200", "cov_end", "nlpd_mean", "nlpd_med", "nlpd_trim");
+  for (const auto& [name, s] : groups) {
+    const ComparisonRow r = summarize_episodes(s.eps, s.ident);
+    std::printf("%-24s %4d %10.4f %11.2f %7.3f", name.c_str(), s.n, s.rmse / s.n, metric_value(r, "above_empty"),
+                metric_value(r, "rise"));
+    for (const char* m : {"coverage_100", "coverage_200", "coverage"}) {
+      const double v = metric_value(r, m);
+      std::isfinite(v) ? std::printf(" %9.4f", v) : std::printf(" %9s", "-");
+    }
+    for (const char* m : {"nlpd_mean", "nlpd_median", "nlpd_trimmed"}) {
+      const double v = metric_value(r, m);
+      std::isfinite(v) ? std::printf(" %10.4g", v) : std::printf(" %10s", "-");
+    }
+    std::printf("\n");
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -148,12 +182,6 @@ int main(int argc, char** argv) {
     if (!quiet)
       std::printf("%-40s %-10s %-13s %-9s %5s %11s %8s %8s %8s %16s %7s\n", "file", "planner", "field", "start",
                   "steps", "final_e_M", "e_M/sum", "theta", "theta_e", "v", "v_err");
-    struct Sum {
-      int n = 0, n_cal = 0;
-      double e = 0, en = 0, te = 0, ve = 0, ret = 0, fc = 0, rmse = 0, cover = 0, nlpd = 0;
-      std::vector<IdentScore> ident;
-      std::vector<const EpisodeSummary*> eps;
-    };
     std::map<std::string, Sum> by_planner;
     double mean_final = 0, mean_norm = 0;
     for (size_t i = 0; i < eps.size(); ++i) {
@@ -176,7 +204,6 @@ int main(int argc, char** argv) {
       Sum& s = by_planner[group];
       ++s.n;
       if (!e.rmse.empty()) s.rmse += e.rmse.back();
-      if (std::isfinite(e.coverage2)) ++s.n_cal, s.cover += e.coverage2, s.nlpd += e.nlpd;
       s.e += e.e_map.back();
       s.en += e.e_map_norm.back();
       s.te += th_err;
@@ -196,17 +223,7 @@ int main(int argc, char** argv) {
       if (!scores.forecast.empty()) std::printf("  %17.4f", s.fc / s.n);
       std::printf("\n");
     }
-    std::printf(
-        "reconstruction at the last step (coverage: share of interior cells within +-2 sd of the smoother; "
-        "nlpd: mean negative log predictive density, nats per cell)\n");
-    std::printf("%-24s %4s %12s %10s %10s\n", "planner", "n", "mean_rmse", "coverage2", "nlpd");
-    for (const auto& [name, s] : by_planner) {
-      std::printf("%-24s %4d %12.4f", name.c_str(), s.n, s.rmse / s.n);
-      if (s.n_cal > 0)
-        std::printf(" %10.4f %10.4f\n", s.cover / s.n_cal, s.nlpd / s.n_cal);
-      else
-        std::printf(" %10s %10s\n", "-", "-");
-    }
+    print_calibration(by_planner);
     std::printf(
         "identification (each episode's final estimate; never identified counts as v = 0, theta = 0; first_k:"
         " median step of the first accepted v)\n");
