@@ -4,7 +4,28 @@
 #include <cmath>
 #include <string>
 
+#include "common/errors.hpp"
+
 namespace adfield {
+
+namespace {
+/// The marginal estimator searches theta in (0, theta_max] and |v| <= v_max, the gate's own bounds.
+/// An optimum within this fraction of either bound is the search stopped by the wall of its box,
+/// not an estimate (issue 19: theta 19.97 of 20 accepted, |v| 4.9 of 5), and is refused.
+constexpr double kBoundMargin = 0.02;
+
+bool on_search_bound(WindowEstimate& e, const EstimatorParams& p) {
+  if (e.theta >= (1.0 - kBoundMargin) * p.theta_max) {
+    e.reason = "theta " + fmt_num(e.theta) + " on the search bound " + fmt_num(p.theta_max);
+    return true;
+  }
+  if (e.v.norm() >= (1.0 - kBoundMargin) * p.v_max) {
+    e.reason = "|v| " + fmt_num(e.v.norm()) + " on the search bound " + fmt_num(p.v_max);
+    return true;
+  }
+  return false;
+}
+}  // namespace
 
 SmootherMap::SmootherMap(const FieldSeries& field, const EpisodeParams& p, const FieldParams& start, int steps)
     : p_(p),
@@ -69,7 +90,7 @@ void SmootherMap::estimate(int k, const FieldParams& start, std::vector<WindowEs
   e.samples = fit.measurements;
   if (!fit.converged)
     e.reason = "no convergence in " + std::to_string(fit.evaluations) + " evaluations";
-  else if (within_bounds(e, p_.estimators))
+  else if (within_bounds(e, p_.estimators) && !on_search_bound(e, p_.estimators))
     e.accepted = true;
   marginal_accepted_ = marginal_accepted_ || e.accepted;
   out.push_back(e);

@@ -1,5 +1,7 @@
 #include <catch2/catch.hpp>
 
+#include <H5Cpp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -84,6 +86,31 @@ TEST_CASE("episode-run --recon smoother writes the uncertainty and recon-eval sc
   CHECK(r.stdout_text.find("cov_end") != std::string::npos);
   CHECK(r.stdout_text.find("nlpd_trim") != std::string::npos);
   CHECK(r.stdout_text.find("above_empty") != std::string::npos);
+}
+
+TEST_CASE("the marginal estimator refuses an optimum on its search bound", "[tools]") {
+  // field-1's theta is 1: with the search box cut to theta <= 0.7 the likelihood climbs to the box's
+  // wall (theta-hat 0.70 at k = 225 from this start), which is no estimate and must not pass the gate.
+  const std::string d = fresh_dir("episode_bound");
+  const std::string f = d + "/field-1.h5";
+  REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-1.toml --steps 250 -o " + f).status == 0);
+  REQUIRE(run_tool("episode-run",
+                   "-q -f " + f + " --planner lawnmower --start 30,30 --gate-theta-max 0.7 -o " + d + "/ep.h5")
+              .status == 0);
+  const EpisodeSummary s = read_episode_summary(d + "/ep.h5");
+  int near_bound = 0;
+  for (const WindowEstimate& e : s.estimates)
+    if (e.method == Method::marginal && e.theta >= 0.98 * 0.7) {
+      ++near_bound;
+      CHECK_FALSE(e.accepted);
+    }
+  CHECK(near_bound >= 1);
+  // The reason is on record: the file's reasons attribute says which bound.
+  H5::H5File h5(d + "/ep.h5", H5F_ACC_RDONLY);
+  const H5::Attribute reasons = h5.openDataSet("ident_accepted").openAttribute("reasons");
+  std::string text;
+  reasons.read(reasons.getStrType(), text);
+  CHECK(text.find("on the search bound 0.7") != std::string::npos);
 }
 
 TEST_CASE("recon-eval prints a table, writes aggregates and checks thresholds", "[tools]") {
