@@ -96,7 +96,9 @@ int main(int argc, char** argv) {
   CLI::App app{
       "Read episode files (episode-run output) and print one row per file: planner, field, start, steps, final\n"
       "mapping error e_M and e_M / sum|z|, and the errors of the theta and v used. Then per planner: the mapping\n"
-      "error, the identification scores of the episodes' own estimators (--by-estimator: of every estimator), and\n"
+      "error; the map along the episode (how often it is worse than the empty map, how far the mean climbs above\n"
+      "its lowest) and its calibration (+-2 sd coverage at k = 100, 200 and the end; NLPD mean, median, trimmed\n"
+      "mean); the identification scores of the episodes' own estimators (--by-estimator: of every estimator);\n"
       "with --truth the forecast error. The k-wise mean / min / max of e_M(k) go to HDF5 and CSV. Thresholds turn\n"
       "it into a regression check (exit 6 when exceeded)."};
   cli::init_app(app, "recon-eval");
