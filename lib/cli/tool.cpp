@@ -79,12 +79,10 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) 
   } catch (const ParameterError& e) {
     std::cerr << tool << ": " << parameter_message(app, e) << "\n";
     return static_cast<int>(e.code());
-  } catch (const Error& e) {
+  } catch (...) {  // every other exception, by the one rule (common/errors.hpp current_error)
+    const Error e = current_error(std::current_exception());
     std::cerr << tool << ": " << e.what() << "\n";
     return static_cast<int>(e.code());
-  } catch (const std::exception& e) {
-    std::cerr << tool << ": internal error: " << e.what() << "\n";
-    return static_cast<int>(ExitCode::failure);
   }
 }
 

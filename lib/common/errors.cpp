@@ -2,8 +2,25 @@
 
 #include <cmath>
 #include <cstdio>
+#include <new>
 
 namespace adfield {
+
+Error current_error(std::exception_ptr e) {
+  try {
+    std::rethrow_exception(e);
+  } catch (const Error& err) {
+    return err;
+  } catch (const std::bad_alloc&) {
+    return Error(ExitCode::parameter,
+                 "out of memory: the run needs more than this machine can give (smaller inputs, fewer --threads, or "
+                 "a lower --max-memory-gib to refuse such runs up front)");
+  } catch (const std::exception& err) {
+    return Error(ExitCode::failure, std::string("internal error: ") + err.what());
+  } catch (...) {
+    return Error(ExitCode::failure, "internal error: an exception of unknown type");
+  }
+}
 
 std::string fmt_num(double value) {
   char buf[64];

@@ -1,6 +1,7 @@
 #pragma once
 // Typed errors shared by the library and the tools. Library code throws; each tool catches at
 // the top, prints "tool-name: message" on stderr and returns the exit status of the error.
+#include <exception>
 #include <stdexcept>
 #include <string>
 
@@ -58,6 +59,12 @@ struct OutputError : Error {
 struct UsageError : Error {
   explicit UsageError(const std::string& m) : Error(ExitCode::usage, m) {}
 };
+
+/// Whatever was thrown, as the tools report it (the one place that decides): an adfield::Error as
+/// it is; std::bad_alloc as the resource limit's status (4, a run too large for the memory there
+/// is: "out of memory ..."); any other exception as an internal failure (1, "internal error:
+/// <what>"). For a catch (...) block: current_error(std::current_exception()).
+Error current_error(std::exception_ptr e);
 
 /// Throws the named ParameterError "<where>: <name> must be >= lo (got <value>)" unless value >= lo.
 void require_at_least(const char* where, const char* name, long long value, long long lo);

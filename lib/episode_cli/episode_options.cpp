@@ -303,7 +303,8 @@ void run_episodes(int n, int threads, const std::function<void(int)>& job) {
         if (n > 1 && (d % 10 == 0 || d == n))
           spdlog::info("{}/{} episodes, {:.2f} s", d, n,
                        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-      } catch (const Error& e) {
+      } catch (...) {  // anything at all: an escaping exception would terminate the process
+        const Error e = current_error(std::current_exception());
         std::lock_guard<std::mutex> lock(mu);
         if (first_error.empty()) first_error = e.what(), first_code = e.code();
         next = n;

@@ -56,7 +56,8 @@ void check_episode_budget(const EpisodeOptions& o, const std::string& field_path
 /// Episode i of n's output: OUT.h5 itself when n = 1, else OUT-007.h5 for i = 7.
 std::string numbered_path(const std::string& out, int i, int n);
 /// Runs job(i) for i in 0..n-1 on `threads` threads, logging progress every 10 (when n > 1); the
-/// first adfield::Error stops the rest and is rethrown.
+/// first exception of any type stops the rest and is rethrown as an adfield::Error
+/// (current_error: std::bad_alloc becomes status 4, anything foreign an internal error, 1).
 void run_episodes(int n, int threads, const std::function<void(int)>& job);
 
 }  // namespace adfield
