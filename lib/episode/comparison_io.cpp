@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "common/errors.hpp"
@@ -72,13 +73,12 @@ std::vector<ComparisonRow> read_h5(const std::string& path) {
   const auto planners = split(in.attr_string("planners"), '\n');
   const auto recons = split(in.attr_string("recons"), '\n');
   std::vector<hsize_t> dims;
-  const auto n = in.read_ints("n", dims, 1);
+  const auto n = in.read_ints("n", dims, 1, 0, std::numeric_limits<int>::max());
   if (fields.size() != n.size() || planners.size() != n.size() || recons.size() != n.size())
     throw InputError(path + ": the row labels and 'n' differ in length");
   std::vector<ComparisonRow> rows(n.size());
   for (size_t i = 0; i < n.size(); ++i)
-    rows[i].field = fields[i], rows[i].planner = planners[i], rows[i].recon = recons[i],
-    rows[i].n = static_cast<int>(n[i]);
+    rows[i].field = fields[i], rows[i].planner = planners[i], rows[i].recon = recons[i], rows[i].n = n[i];
   for (const auto& d : comparison_metrics()) {
     const auto v = in.read_doubles(d.name, dims, 1);
     const auto se = in.read_doubles(std::string(d.name) + "_se", dims, 1);

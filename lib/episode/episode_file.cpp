@@ -1,6 +1,7 @@
 #include "episode/episode_file.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include "common/errors.hpp"
 #include "io/h5.hpp"
@@ -246,8 +247,9 @@ EpisodeSummary read_episode_summary(const std::string& path) {
   const auto st = in.attr_doubles("start");
   if (v.size() != 2 || st.size() != 2) throw InputError(path + ": attributes 'field_v' and 'start' must hold 2 values");
   s.true_v = Vec2(v[0], v[1]);
-  s.start = Cell{static_cast<int>(st[0]), static_cast<int>(st[1])};
-  s.identified_at = static_cast<int>(in.attr_int("identified_at"));
+  s.start = Cell{io::whole_number(st[0], path + ": attribute 'start'"),
+                 io::whole_number(st[1], path + ": attribute 'start'")};
+  s.identified_at = in.attr_int("identified_at", -1, std::numeric_limits<int>::max());
   s.episode_return = in.attr_double("return");
   std::vector<hsize_t> dims;
   s.e_map = in.read_doubles("e_map", dims, 1);
@@ -270,17 +272,18 @@ EpisodeSummary read_episode_summary(const std::string& path) {
     if (!std::isfinite(e)) throw InputError(path + ": 'e_map' holds NaN or Inf");
   s.field_mass = in.read_doubles("field_mass", dims, 1);
   if (s.field_mass.size() != s.e_map.size()) throw InputError(path + ": 'field_mass' and 'e_map' differ in length");
-  s.rows = static_cast<int>(in.attr_int("rows"));
-  s.cols = static_cast<int>(in.attr_int("cols"));
+  s.rows = in.attr_int("rows", 0, std::numeric_limits<int>::max());
+  s.cols = in.attr_int("cols", 0, std::numeric_limits<int>::max());
   s.dx = in.attr_double("dx");
   s.ts = in.attr_double("ts");
   if (in.has_attr("known_params")) s.known_params = in.attr_int("known_params") != 0;
   if (in.has_attr("v_estimator")) {  // schema version 2: the estimates and the final reconstruction
     s.v_estimator = parse_method(path + ": attribute 'v_estimator'", in.attr_string("v_estimator"));
     s.theta_estimator = parse_method(path + ": attribute 'theta_estimator'", in.attr_string("theta_estimator"));
-    const auto made = in.read_ints("ident_k", dims, 1);
-    const auto method = in.read_ints("ident_method", dims, 1);
-    const auto window = in.read_ints("ident_window", dims);
+    constexpr int kMaxInt = std::numeric_limits<int>::max();
+    const auto made = in.read_ints("ident_k", dims, 1, -1, kMaxInt);
+    const auto method = in.read_ints("ident_method", dims, 1, 0, kNumMethods - 1);
+    const auto window = in.read_ints("ident_window", dims, 0, -kMaxInt, kMaxInt);
     const auto theta = in.read_doubles("ident_theta", dims, 1);
     const auto v = in.read_doubles("ident_v", dims);
     const auto accepted = in.read_ints("ident_accepted", dims, 1);
@@ -288,12 +291,11 @@ EpisodeSummary read_episode_summary(const std::string& path) {
     if (method.size() != n || theta.size() != n || accepted.size() != n || v.size() != 2 * n || window.size() != 2 * n)
       throw InputError(path + ": the ident_* datasets differ in length");
     for (size_t i = 0; i < n; ++i) {
-      if (method[i] < 0 || method[i] >= kNumMethods) throw InputError(path + ": 'ident_method' holds an unknown index");
       WindowEstimate e;
       e.method = static_cast<Method>(method[i]);
-      e.made_at = static_cast<int>(made[i]);
-      e.k0 = static_cast<int>(window[2 * i]);
-      e.k1 = static_cast<int>(window[2 * i + 1]);
+      e.made_at = made[i];
+      e.k0 = window[2 * i];
+      e.k1 = window[2 * i + 1];
       e.theta = theta[i];
       e.v = Vec2(v[2 * i], v[2 * i + 1]);
       e.accepted = accepted[i] != 0;

@@ -1,6 +1,7 @@
 #include "hifi/scan_log.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include "common/errors.hpp"
 #include "io/h5.hpp"
@@ -99,8 +100,8 @@ void write_scan_log(const std::string& path, const ScanLog& log, const std::stri
 ScanLog read_scan_log(const std::string& path) {
   io::InFile in(path, kScanLogSchema, kScanLogSchemaVersion);
   ScanLog log;
-  log.robots = static_cast<int>(in.attr_int("robots"));
-  log.beams = static_cast<int>(in.attr_int("beams"));
+  log.robots = in.attr_int("robots", 0, std::numeric_limits<int>::max());
+  log.beams = in.attr_int("beams", 0, std::numeric_limits<int>::max());
   log.angle_min = in.attr_double("angle_min");
   log.angle_increment = in.attr_double("angle_increment");
   log.range_min = in.attr_double("range_min");
@@ -109,7 +110,7 @@ ScanLog read_scan_log(const std::string& path) {
   if (in.has_attr("arena_name")) log.arena_name = in.attr_string("arena_name");
   std::vector<hsize_t> dims;
   log.time = in.read_doubles("time", dims, 1);
-  const auto r = in.read_ints("robot", dims, 1);
+  const auto r = in.read_ints("robot", dims, 1, std::numeric_limits<int>::min(), std::numeric_limits<int>::max());
   log.robot.assign(r.begin(), r.end());
   log.ranges = in.read_floats("ranges", dims, 2);
   if (log.beams >= 1 && dims[1] != static_cast<hsize_t>(log.beams))

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <limits>
 
 #include "common/errors.hpp"
 #include "field/solver.hpp"
@@ -69,11 +70,11 @@ FieldFile read_field_file(const std::string& path) {
   FieldFile f;
   f.path = path;
   f.name = in.has_attr("name") ? in.attr_string("name") : std::string("field");
-  f.grid.rows = static_cast<int>(in.attr_int("rows"));
-  f.grid.cols = static_cast<int>(in.attr_int("cols"));
+  f.grid.rows = in.attr_int("rows", 0, std::numeric_limits<int>::max());
+  f.grid.cols = in.attr_int("cols", 0, std::numeric_limits<int>::max());
   f.grid.dx = in.attr_double("dx");
   f.ts = in.attr_double("ts");
-  f.steps = static_cast<int>(in.attr_int("steps"));
+  f.steps = in.attr_int("steps", 0, std::numeric_limits<int>::max());
   f.params.theta = in.attr_double("theta");
   const auto v = in.attr_doubles("v");
   if (v.size() != 2) throw InputError(path + ": attribute 'v' must hold 2 values");

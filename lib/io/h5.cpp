@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <limits>
 
 #include "common/errors.hpp"
 
@@ -95,6 +96,13 @@ H5::Attribute make_attr(H5::H5Object& obj, const std::string& name, const H5::Da
 }
 
 }  // namespace
+
+int whole_number(double value, const std::string& what) {
+  if (!(std::isfinite(value) && value == std::floor(value) && value >= std::numeric_limits<int>::min() &&
+        value <= std::numeric_limits<int>::max()))
+    throw InputError(what + " is " + fmt_num(value) + ", not a whole number within an int's range");
+  return static_cast<int>(value);
+}
 
 void install_interrupt_cleanup() {
   struct sigaction sa {};
@@ -259,6 +267,27 @@ long long InFile::attr_int(const std::string& name) const {
   } catch (const H5::Exception& e) {
     throw InputError(path_ + ": cannot read attribute '" + name + "' (" + h5msg(e) + ")");
   }
+}
+
+int InFile::attr_int(const std::string& name, int lo, int hi) const {
+  const long long v = attr_int(name);
+  if (v < lo || v > hi)
+    throw InputError(path_ + ": attribute '" + name + "' is " + std::to_string(v) + ", outside " + std::to_string(lo) +
+                     ".." + std::to_string(hi));
+  return static_cast<int>(v);
+}
+
+std::vector<int> InFile::read_ints(const std::string& name, std::vector<hsize_t>& dims, int rank, int lo,
+                                   int hi) const {
+  const std::vector<long long> v = read_ints(name, dims, rank);
+  std::vector<int> out(v.size());
+  for (size_t i = 0; i < v.size(); ++i) {
+    if (v[i] < lo || v[i] > hi)
+      throw InputError(path_ + ": dataset '" + name + "' holds " + std::to_string(v[i]) + " at index " +
+                       std::to_string(i) + ", outside " + std::to_string(lo) + ".." + std::to_string(hi));
+    out[i] = static_cast<int>(v[i]);
+  }
+  return out;
 }
 
 std::vector<double> InFile::attr_doubles(const std::string& name) const {

@@ -15,6 +15,10 @@ namespace adfield::io {
 /// Removes registered temporary outputs on SIGINT/SIGTERM and exits 130/143. Call once in main.
 void install_interrupt_cleanup();
 
+/// A whole number stored as a float (a cell index, a grid size) as an int: InputError naming
+/// `what` unless it is finite, integral and within int's range (a cast of 1e20 would be undefined).
+int whole_number(double value, const std::string& what);
+
 /// Checks that `path` can be created: its directory exists and is writable and it names a file.
 /// Returns the temporary name beside it that an atomic write uses. Throws OutputError.
 std::string check_output_path(const std::string& path);
@@ -59,6 +63,9 @@ class InFile {
   std::string attr_string(const std::string& name) const;
   double attr_double(const std::string& name) const;
   long long attr_int(const std::string& name) const;
+  /// An integer attribute read at its stored width (64 bits) and required to lie in [lo, hi]
+  /// before anyone narrows it: 2^32 + 4 is refused, not read as 4. InputError names it.
+  int attr_int(const std::string& name, int lo, int hi) const;
   std::vector<double> attr_doubles(const std::string& name) const;
 
   /// Reads a whole numeric dataset as doubles; dims receives its shape. Throws InputError when
@@ -66,6 +73,9 @@ class InFile {
   std::vector<double> read_doubles(const std::string& name, std::vector<hsize_t>& dims, int rank = 0) const;
   std::vector<float> read_floats(const std::string& name, std::vector<hsize_t>& dims, int rank = 0) const;
   std::vector<long long> read_ints(const std::string& name, std::vector<hsize_t>& dims, int rank = 0) const;
+  /// read_ints with every value required to lie in [lo, hi], narrowed to int (InputError naming
+  /// the dataset, the index and the value otherwise).
+  std::vector<int> read_ints(const std::string& name, std::vector<hsize_t>& dims, int rank, int lo, int hi) const;
   /// Reads a 1-D uint8 dataset written by write_bytes.
   std::string read_bytes(const std::string& name) const;
   /// Reads frame k of a [K][rows][cols] dataset into out (rows*cols doubles).

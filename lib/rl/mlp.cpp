@@ -95,7 +95,8 @@ Mlp read_weights_file(const std::string& path, WeightsMeta* meta) {
     meta->final_mean_return = in.attr_double("final_mean_return");
     const auto g = in.attr_doubles("grid");
     if (g.size() != 3) throw InputError(path + ": attribute 'grid' must hold rows, cols, dx");
-    meta->grid = Grid{static_cast<int>(g[0]), static_cast<int>(g[1]), g[2]};
+    meta->grid = Grid{io::whole_number(g[0], path + ": attribute 'grid' (rows)"),
+                      io::whole_number(g[1], path + ": attribute 'grid' (cols)"), g[2]};
   }
   return net;
 }

@@ -1,7 +1,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 #include <catch2/catch.hpp>
+#include <cmath>
+#include <cstdio>
 #include <fstream>
+#include <limits>
 
 #include "common/errors.hpp"
 #include "field/initial.hpp"
@@ -119,4 +122,32 @@ TEST_CASE("text outputs are written atomically and checked like HDF5 ones", "[io
   CHECK_THROWS_WITH(io::check_output_path("/tmp/"), Catch::Contains("names a directory"));
   CHECK(io::check_output_path("rel.h5") == ".rel.h5.tmp-" + std::to_string(getpid()));
   CHECK(io::check_output_path("/tmp/x.h5") == "/tmp/.x.h5.tmp-" + std::to_string(getpid()));
+}
+
+TEST_CASE("integers are read at their stored width and checked before they are narrowed", "[io]") {
+  const std::string path = "/tmp/adfield_test_ints_" + std::to_string(getpid()) + ".h5";
+  {
+    io::OutFile out(path, "adfield.test", 1, "test");
+    io::set_attr(out.root(), "small", 7LL);
+    io::set_attr(out.root(), "wide", (1LL << 32) + 4);  // 4 through a 32-bit int
+    const std::vector<long long> v = {1, 2, (1LL << 32) + 3};
+    io::write_ints(out.root(), "values", v.data(), {3}, "");
+    out.commit();
+  }
+  io::InFile in(path, "adfield.test", 1);
+  CHECK(in.attr_int("small", 0, 10) == 7);
+  CHECK(in.attr_int("wide") == (1LL << 32) + 4);
+  CHECK_THROWS_WITH(in.attr_int("wide", 0, std::numeric_limits<int>::max()),
+                    Catch::Contains("attribute 'wide' is 4294967300, outside 0..2147483647"));
+  CHECK_THROWS_WITH(in.attr_int("small", 8, 10), Catch::Contains("outside 8..10"));
+  std::vector<hsize_t> dims;
+  CHECK_THROWS_WITH(in.read_ints("values", dims, 1, 0, std::numeric_limits<int>::max()),
+                    Catch::Contains("dataset 'values' holds 4294967299 at index 2"));
+  std::remove(path.c_str());
+  // A whole number stored as a float: a cast of 1e20 or NaN to int would be undefined.
+  CHECK(io::whole_number(42.0, "start") == 42);
+  CHECK_THROWS_WITH(io::whole_number(1e20, "f.h5: attribute 'start'"),
+                    Catch::Contains("f.h5: attribute 'start' is 1e+20"));
+  CHECK_THROWS_AS(io::whole_number(NAN, "x"), InputError);
+  CHECK_THROWS_AS(io::whole_number(2.5, "x"), InputError);
 }

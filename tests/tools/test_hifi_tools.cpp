@@ -3,6 +3,8 @@
 // the bad-input corpus of both (hand-edited scan logs and arenas among them).
 #include <catch2/catch.hpp>
 
+#include <tuple>
+
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -244,6 +246,15 @@ TEST_CASE("diffdrive-sim and icp-localize reject bad input with one line and no 
   fewer_ranges.ranges.resize(fewer_ranges.ranges.size() - static_cast<size_t>(log.beams));
   write_raw_log(d + "/ranges.h5", fewer_ranges);
   write_raw_log(d + "/no-arena.h5", log, false);
+  // Counts beyond 32 bits: read through an int, 2^32 + 4 robots and 2^32 + 720 beams were 4 and 720.
+  for (const auto& [file, name, value] :
+       {std::tuple<const char*, const char*, long long>{"/robots-wide.h5", "robots", (1LL << 32) + 4},
+        {"/beams-wide.h5", "beams", (1LL << 32) + 720}}) {
+    write_raw_log(d + file, log);
+    H5::H5File f(d + file, H5F_ACC_RDWR);
+    H5::Group root = f.openGroup("/");
+    io::set_attr(root, name, value);
+  }
   const std::string sim = "-q -f " + r.field + " --planner lawnmower --start 30,30 ";
   const BadInput cases[] = {
       {"diffdrive-sim", sim + "--arena " + d + "/open.toml", 3, "not a closed polygon"},
@@ -270,6 +281,8 @@ TEST_CASE("diffdrive-sim and icp-localize reject bad input with one line and no 
       {"icp-localize", "-q -l " + d + "/short.h5", 3, "mismatched lengths: odometry"},
       {"icp-localize", "-q -l " + d + "/ranges.h5", 3, "mismatched lengths: ranges"},
       {"icp-localize", "-q -l " + d + "/robot.h5", 3, "robot 9"},
+      {"icp-localize", "-q -l " + d + "/robots-wide.h5", 3, "attribute 'robots' is 4294967300, outside 0..2147483647"},
+      {"icp-localize", "-q -l " + d + "/beams-wide.h5", 3, "attribute 'beams' is 4294968016, outside 0..2147483647"},
       {"icp-localize", "-q -l " + d + "/no-arena.h5", 2, "--arena"},
       {"icp-localize", "-q -l " + d + "/no-arena.h5 --arena " + d + "/open.toml", 3, "not a closed polygon"},
       {"icp-localize", "-q -l " + r.field, 3, "schema"},
