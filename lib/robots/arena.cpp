@@ -1,8 +1,11 @@
 #include "robots/arena.hpp"
 
+#include <sys/stat.h>
 #include <toml++/toml.h>
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -206,6 +209,10 @@ Arena parse_arena(const std::string& text, const std::string& source) {
 }
 
 Arena read_arena_file(const std::string& path) {
+  struct stat st {};
+  if (stat(path.c_str(), &st) != 0) throw InputError(path + ": " + std::strerror(errno));
+  // An ifstream opens a directory and reads nothing from it: say what it is instead of "no outline".
+  if (S_ISDIR(st.st_mode)) throw InputError(path + ": is a directory, not an arena file (configs/arena-*.toml)");
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot open the arena file");
   std::stringstream ss;

@@ -261,6 +261,7 @@ TEST_CASE("diffdrive-sim and icp-localize reject bad input with one line and no 
       {"diffdrive-sim", sim + "--arena " + d + "/cross.toml", 3, "cross"},
       {"diffdrive-sim", sim + "--arena " + d + "/key.toml", 3, "unknown key 'wall'"},
       {"diffdrive-sim", sim + "--arena " + d + "/none.toml", 3, "none.toml"},
+      {"diffdrive-sim", sim + "--arena " + d, 3, "is a directory, not an arena file"},
       {"diffdrive-sim",
        "-q -f " + r.field + " --planner lawnmower --start 80,50 --arena " + kConfigs + "arena-notch.toml", 4,
        "inside a wall"},
