@@ -89,12 +89,7 @@ Estimate rise_of(const std::vector<const EpisodeSummary*>& eps) {
 // The 10 % trimmed mean, its standard error that of the mean of the values it keeps.
 Estimate trimmed_of(const std::vector<double>& x) {
   if (x.empty()) return {NAN, NAN};
-  std::vector<double> s = x;
-  std::sort(s.begin(), s.end());
-  const size_t drop = s.size() / 10;
-  const std::vector<double> kept(s.begin() + static_cast<std::ptrdiff_t>(drop),
-                                 s.end() - static_cast<std::ptrdiff_t>(drop));
-  return {trimmed_mean(x, 0.1), mean_of(kept).se};
+  return {trimmed_mean(x, 0.1), mean_of(trimmed(x, 0.1)).se};
 }
 
 ComparisonRow row_of(const std::vector<const EpisodeSummary*>& eps, const std::vector<IdentScore>& ident) {
@@ -111,8 +106,9 @@ ComparisonRow row_of(const std::vector<const EpisodeSummary*>& eps, const std::v
     thin.push_back(ident[i].theta_err <= 0.10);
     if (ident[i].first_k >= 0) firsts.push_back(ident[i].first_k);
     if (std::isfinite(e.coverage2)) cover.push_back(e.coverage2);
-    if (std::isfinite(coverage_at(e, 100))) cover100.push_back(coverage_at(e, 100));
-    if (std::isfinite(coverage_at(e, 200))) cover200.push_back(coverage_at(e, 200));
+    const double c100 = coverage_at(e, 100), c200 = coverage_at(e, 200);
+    if (std::isfinite(c100)) cover100.push_back(c100);
+    if (std::isfinite(c200)) cover200.push_back(c200);
     if (std::isfinite(e.nlpd)) nl.push_back(e.nlpd);
     rets.push_back(e.episode_return);
   }

@@ -315,7 +315,6 @@ EpisodeSummary read_episode_summary(const std::string& path) {
     if (!uk.empty() && uk.back() == s.steps - 1) s.coverage2 = cov.back(), s.nlpd = nl.back();
     s.uncertainty_k = uk;
     s.coverage2_k = cov;
-    s.nlpd_k = nl;
   }
   return s;
 }

@@ -57,9 +57,9 @@ struct EpisodeSummary {
   // Since the smoother: the reconstruction method, RMSE per step, the final step's calibration.
   std::string recon = "insert";
   std::vector<double> rmse;
-  double coverage2 = NAN, nlpd = NAN;       ///< NaN: no uncertainty map at the last step
-  std::vector<long long> uncertainty_k;     ///< steps with an uncertainty map (empty for insert)
-  std::vector<double> coverage2_k, nlpd_k;  ///< the calibration at those steps
+  double coverage2 = NAN, nlpd = NAN;    ///< NaN: no uncertainty map at the last step
+  std::vector<long long> uncertainty_k;  ///< steps with an uncertainty map (empty for insert)
+  std::vector<double> coverage2_k;       ///< the +-2 sd coverage at those steps
 };
 
 /// Reads and checks an episode file (versions 1 and 2); InputError names the file and the problem.

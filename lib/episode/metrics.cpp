@@ -46,14 +46,21 @@ void check_same_field(const std::vector<EpisodeSummary>& eps, bool allow_mixed) 
                        eps.front().path + " (pass --allow-mixed to aggregate them anyway)");
 }
 
-double trimmed_mean(std::vector<double> x, double cut) {
-  if (x.empty()) return NAN;
+std::vector<double> trimmed(std::vector<double> x, double cut) {
   std::sort(x.begin(), x.end());
   const size_t drop = static_cast<size_t>(std::floor(std::clamp(cut, 0.0, 0.5) * static_cast<double>(x.size())));
-  if (2 * drop >= x.size()) return quantile(x, 0.5);
+  if (2 * drop >= x.size()) return {};
+  return std::vector<double>(x.begin() + static_cast<std::ptrdiff_t>(drop),
+                             x.end() - static_cast<std::ptrdiff_t>(drop));
+}
+
+double trimmed_mean(std::vector<double> x, double cut) {
+  if (x.empty()) return NAN;
+  const std::vector<double> kept = trimmed(x, cut);
+  if (kept.empty()) return quantile(std::move(x), 0.5);
   double s = 0;
-  for (size_t i = drop; i + drop < x.size(); ++i) s += x[i];
-  return s / static_cast<double>(x.size() - 2 * drop);
+  for (double v : kept) s += v;
+  return s / static_cast<double>(kept.size());
 }
 
 std::vector<double> mean_error_curve(const std::vector<const EpisodeSummary*>& eps) {

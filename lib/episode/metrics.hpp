@@ -20,8 +20,11 @@ void check_same_field(const std::vector<EpisodeSummary>& eps, bool allow_mixed);
 
 /// The q-quantile of x with linear interpolation between order statistics (NaN when empty).
 double quantile(std::vector<double> x, double q);
-/// The mean of x without its floor(cut * n) lowest and floor(cut * n) highest values (NaN when
-/// empty): a mean that a few failed episodes cannot dominate (cut = 0.1: the 10 % trimmed mean).
+/// x sorted, without its floor(cut * n) lowest and floor(cut * n) highest values (cut in [0, 0.5];
+/// empty when nothing is left).
+std::vector<double> trimmed(std::vector<double> x, double cut);
+/// The mean of trimmed(x, cut) (NaN when x is empty; the median when nothing is left): a mean
+/// that a few failed episodes cannot dominate (cut = 0.1: the 10 % trimmed mean).
 double trimmed_mean(std::vector<double> x, double cut);
 
 /// The mean over episodes of e_M/sum|z| at each step k, over the episodes that reached k.
