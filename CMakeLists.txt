@@ -38,7 +38,6 @@ find_package(HDF5 REQUIRED COMPONENTS CXX)
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(tomlplusplus REQUIRED)
-find_package(nanoflann 1.4 REQUIRED)  # Debian libnanoflann-dev (header-only)
 if(ADFIELD_WITH_TORCH)
   find_package(Torch REQUIRED)
   # oneDNN comes with Debian's libtorch; its headers are libdnnl-dev (scripts/setup-deps.sh).

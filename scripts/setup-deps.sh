@@ -8,7 +8,6 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake pkg-config
   libeigen3-dev libcli11-dev libtomlplusplus-dev libhdf5-dev hdf5-tools libspdlog-dev catch2
-  libnanoflann-dev  # ICP's nearest neighbours (header-only)
   libtorch-dev libopenblas0-pthread libopenblas-pthread-dev
   libdnnl-dev  # oneDNN's headers: dqn-train's GEMMs (the library itself comes with libtorch)
   python3 python3-h5py python3-matplotlib python3-numpy python3-torch

@@ -43,7 +43,7 @@ if(ADFIELD_WITH_TORCH)
   adfield_test(test_tools_dqn SOURCES tools/test_dqn_train.cpp tools/run.cpp LIBS adfield::rl)
   add_dependencies(test_tools_dqn dqn-train episode-run adfield-gen)
 endif()
-adfield_test(test_robots SOURCES robots/test_robots.cpp robots/test_icp.cpp LIBS adfield::localization)
+adfield_test(test_robots SOURCES robots/test_robots.cpp robots/test_icp.cpp robots/test_wall_grid.cpp LIBS adfield::localization)
 # The regression gate fails on a deliberate break (identification off) and passes without it.
 # Not under the sanitizers: its references are those of the optimised build.
 if(NOT ADFIELD_SANITIZE)

@@ -2,7 +2,8 @@
 // IterativeClosestPoint (with its planar TransformationEstimation2D), side by side on the same
 // scans: N random poses in the default arena, one LiDAR scan each (720 beams, 0.01 m noise), and
 // the same initial guess for both (the true pose disturbed by N(0, 3 cm) per axis and N(0, 1.5 deg)).
-// Both match against the walls sampled every 1 cm. Prints scans/s (median of R rounds, one core)
+// Ours matches each point to the nearest wall as a segment (the arena's wall grid); PCL's target is
+// the walls sampled every 1 cm (a point cloud is what it takes). Prints scans/s (median of R rounds, one core)
 // and the errors of both, and the ratios.
 //   bench-icp [SCANS=2000] [ROUNDS=3]
 #include <pcl/point_cloud.h>
@@ -24,6 +25,8 @@
 using namespace adfield;
 
 namespace {
+
+constexpr double kSampling = 0.01;  // m: PCL's target cloud, a sample every centimetre of wall
 
 struct Case {
   Pose2 truth, guess;
@@ -100,7 +103,7 @@ int main(int argc, char** argv) {
   pcl::PointCloud<pcl::PointXYZ>::Ptr target(new pcl::PointCloud<pcl::PointXYZ>);
   for (const Segment& s : arena.walls()) {
     const Eigen::Vector2d d = s.b - s.a;
-    const int m = std::max(1, static_cast<int>(std::ceil(d.norm() / ip.map_resolution)));
+    const int m = std::max(1, static_cast<int>(std::ceil(d.norm() / kSampling)));
     for (int i = 0; i <= m; ++i) {
       const Eigen::Vector2d p = s.a + d * (static_cast<double>(i) / m);
       target->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), 0.f));

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <nanoflann.hpp>
 
 #include <Eigen/Dense>
 
@@ -13,7 +12,6 @@ namespace adfield {
 
 namespace {
 using V = Eigen::Vector2d;
-constexpr size_t kNeighbours = 4;
 }  // namespace
 
 void IcpParams::validate(const char* where) const {
@@ -31,7 +29,6 @@ void IcpParams::validate(const char* where) const {
   require_finite_positive(where, "icp converged_rotation", converged_rotation);
   require_finite_positive(where, "icp-max-jump", max_jump);
   require_finite_nonnegative(where, "icp min_constraint", min_constraint);
-  require_finite_positive(where, "icp map_resolution", map_resolution);
 }
 
 IcpStatus final_icp_status(bool converged, bool singular_step, double constraint, double min_constraint) {
@@ -57,45 +54,22 @@ const char* icp_status_name(IcpStatus s) {
   return "unknown";
 }
 
-/// The walls sampled as points, each knowing its wall: nanoflann's dataset adaptor.
+/// The walls in their grid (a copy: the matcher does not hold on to the arena) and their unit normals.
 struct ScanMatcher::Index {
-  std::vector<Eigen::Vector2d> pts;
-  std::vector<int> wall;
-  std::vector<Segment> walls;
+  WallGrid grid;
   std::vector<Eigen::Vector2d> normals;
-
-  size_t kdtree_get_point_count() const { return pts.size(); }
-  double kdtree_get_pt(size_t i, size_t d) const { return pts[i][static_cast<Eigen::Index>(d)]; }
-  template <class BBox>
-  bool kdtree_get_bbox(BBox&) const {
-    return false;
-  }
-
-  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Index>, Index, 2>;
-  std::unique_ptr<Tree> tree;
 };
 
 ScanMatcher::ScanMatcher(const Arena& arena, const IcpParams& p) : p_(p), index_(std::make_unique<Index>()) {
   p_.validate("icp");
-  Index& ix = *index_;
-  ix.walls = arena.walls();
-  for (size_t w = 0; w < ix.walls.size(); ++w) {
-    const Segment& s = ix.walls[w];
+  index_->grid = arena.grid();
+  for (const Segment& s : index_->grid.walls()) {
     const Eigen::Vector2d d = s.b - s.a;
-    const double len = d.norm();
-    ix.normals.emplace_back(-d.y() / len, d.x() / len);
-    const int n = std::max(1, static_cast<int>(std::ceil(len / p_.map_resolution)));
-    for (int i = 0; i <= n; ++i) {
-      ix.pts.push_back(s.a + d * (static_cast<double>(i) / n));
-      ix.wall.push_back(static_cast<int>(w));
-    }
+    index_->normals.emplace_back(-d.y() / d.norm(), d.x() / d.norm());
   }
-  ix.tree = std::make_unique<Index::Tree>(2, ix, nanoflann::KDTreeSingleIndexAdaptorParams(10));
 }
 
 ScanMatcher::~ScanMatcher() = default;
-
-size_t ScanMatcher::map_points() const { return index_->pts.size(); }
 
 IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const Pose2& guess) const {
   IcpResult r;
@@ -119,33 +93,16 @@ IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const P
     scatter.setZero();
     sse = 0;
     n = 0;
-    // The search is bounded by the gate (plus the sampling step, since a wall within the gate has
-    // a sample within gate + resolution / 2): points far from every wall, such as returns from
-    // the other robots, end early.
-    const double bound = gate + p_.map_resolution;
     for (const Eigen::Vector2d& pl : points) {
       const Eigen::Vector2d rel(c * pl.x() - s * pl.y(), s * pl.x() + c * pl.y());  // R p
       const double q[2] = {x + rel.x(), y + rel.y()};
-      // The nearest wall samples; of their walls, the one nearest as a segment (near a corner the
-      // nearest sample may lie on the other wall).
-      uint32_t idx[kNeighbours];
-      double d2[kNeighbours];
-      nanoflann::KNNResultSet<double, uint32_t> found(kNeighbours);
-      found.init(idx, d2);
-      d2[kNeighbours - 1] = bound * bound;
-      ix.tree->findNeighbors(found, q, nanoflann::SearchParams());
-      if (found.size() == 0) continue;
-      int w = ix.wall[idx[0]];
-      double best = std::numeric_limits<double>::infinity();
-      for (size_t j = 0; j < found.size(); ++j) {
-        const int wj = ix.wall[idx[j]];
-        const double dj = segment_distance(V(q[0], q[1]), ix.walls[static_cast<size_t>(wj)]);
-        if (dj < best) best = dj, w = wj;
-      }
-      if (best > gate) continue;
+      // The nearest wall within the gate, as a segment: points far from every wall, such as
+      // returns from the other robots, find none.
+      const int w = ix.grid.nearest(V(q[0], q[1]), gate).first;
+      if (w < 0) continue;
+      const Segment& wall = ix.grid.walls()[static_cast<size_t>(w)];
       const Eigen::Vector2d& nrm = ix.normals[static_cast<size_t>(w)];
-      const double res = nrm.x() * (q[0] - ix.walls[static_cast<size_t>(w)].a.x()) +
-                         nrm.y() * (q[1] - ix.walls[static_cast<size_t>(w)].a.y());
+      const double res = nrm.x() * (q[0] - wall.a.x()) + nrm.y() * (q[1] - wall.a.y());
       // d res / d (x, y, yaw), the rotation about the laser's position.
       const Eigen::Vector3d J(nrm.x(), nrm.y(), nrm.x() * -rel.y() + nrm.y() * rel.x());
       H += J * J.transpose();

@@ -1,9 +1,8 @@
 #pragma once
-// Scan-to-map ICP, point-to-line: a scan's points (laser frame) are matched to the arena's walls
-// sampled every map_resolution metres (nearest neighbours from nanoflann's KD-tree), and the
-// laser pose in the map minimises the sum of squared distances to the matched walls' lines by
-// Gauss-Newton, from a guess (odometry). Pairs farther than a gate are outliers; the gate starts
-// at max_correspondence and shrinks to trim_sigma times the residual RMSE (not below
+// Scan-to-map ICP, point-to-line: each of a scan's points (laser frame) is matched to the nearest
+// of the arena's walls as a segment (exact, from the arena's WallGrid), and the laser pose in the map minimises the sum
+// of squared distances to the matched walls' lines by Gauss-Newton, from a guess (odometry). Pairs farther than a gate
+// are outliers; the gate starts at max_correspondence and shrinks to trim_sigma times the residual RMSE (not below
 // min_correspondence). docs/hifi.md has the equations.
 #include <memory>
 #include <string>
@@ -27,7 +26,6 @@ struct IcpParams {
   double converged_rotation = 1e-4;     ///< rad: ... and below this
   double max_jump = 0.5;                ///< m: further from the guess is "diverged"
   double min_constraint = 0.02;         ///< below this smallest eigenvalue of mean(n n^T): "degenerate"
-  double map_resolution = 0.01;         ///< m: wall sampling for the KD-tree
 
   void validate(const char* where) const;
 };
@@ -73,7 +71,6 @@ class ScanMatcher {
   /// Matches points (laser frame) from guess (map -> laser).
   IcpResult match(const std::vector<Eigen::Vector2d>& points, const Pose2& guess) const;
   const IcpParams& params() const { return p_; }
-  size_t map_points() const;
 
  private:
   struct Index;

@@ -1,4 +1,4 @@
-add_library(adfield_robots STATIC arena.cpp diffdrive.cpp lidar.cpp)
+add_library(adfield_robots STATIC arena.cpp diffdrive.cpp lidar.cpp wall_grid.cpp)
 add_library(adfield::robots ALIAS adfield_robots)
 target_link_libraries(adfield_robots PUBLIC adfield::common Eigen3::Eigen PRIVATE tomlplusplus::tomlplusplus)
 # The default arena, built in: configs/arena-default.toml's text as a string constant.

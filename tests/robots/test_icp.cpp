@@ -24,7 +24,6 @@ TEST_CASE("ICP recovers the pose from perturbed guesses", "[localization]") {
   LidarParams lp;
   Lidar lidar(lp, 5);
   ScanMatcher m(arena(), IcpParams{});
-  CHECK(m.map_points() > 2000u);
   std::mt19937_64 rng(9);
   std::uniform_real_distribution<double> u(-1, 1);
   double worst_pos = 0, worst_yaw = 0;

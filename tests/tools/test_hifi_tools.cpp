@@ -234,6 +234,12 @@ TEST_CASE("diffdrive-sim and icp-localize reject bad input with one line and no 
   std::ofstream(d + "/open.toml") << "outline = [[0, 0], [6, 0], [6, 6], [0, 6]]\n";
   std::ofstream(d + "/cross.toml") << "outline = [[0, 0], [6, 6], [6, 0], [0, 6], [0, 0]]\n";
   std::ofstream(d + "/key.toml") << "outline = [[0, 0], [6, 0], [6, 6], [0, 6], [0, 0]]\nwall = 1\n";
+  // The notch arena with a box whose vertices are all inside the outline but whose east edge
+  // crosses the notch (was accepted).
+  std::ofstream(d + "/notch-box.toml")
+      << "outline = [[-0.6, -0.5], [5.6, -0.6], [5.5, 2.0], [3.6, 2.3], [3.7, 3.1], [5.5, 3.2], [5.5, 5.5],\n"
+         "           [-0.5, 5.6], [-0.6, -0.5]]\n[[obstacle]]\n"
+         "points = [[3.0, 2.0], [5.3, 1.8], [5.3, 3.5], [3.0, 3.5], [3.0, 2.0]]\n";
   ScanLog log = read_scan_log(r.log);
   // Hand-edited logs: one odometry row short; a robot index out of range; no arena.
   ScanLog shorter = log;
@@ -260,6 +266,7 @@ TEST_CASE("diffdrive-sim and icp-localize reject bad input with one line and no 
       {"diffdrive-sim", sim + "--arena " + d + "/open.toml", 3, "not a closed polygon"},
       {"diffdrive-sim", sim + "--arena " + d + "/cross.toml", 3, "cross"},
       {"diffdrive-sim", sim + "--arena " + d + "/key.toml", 3, "unknown key 'wall'"},
+      {"diffdrive-sim", sim + "--arena " + d + "/notch-box.toml", 3, "notch-box.toml:4: obstacle 1: edge 2 meets edge"},
       {"diffdrive-sim", sim + "--arena " + d + "/none.toml", 3, "none.toml"},
       {"diffdrive-sim", sim + "--arena " + d, 3, "is a directory, not an arena file"},
       {"diffdrive-sim",
@@ -295,4 +302,17 @@ TEST_CASE("diffdrive-sim and icp-localize reject bad input with one line and no 
        "icp-localize: --icp-min-correspondence: exceeds --icp-max-correspondence (1 > 0.3)"},
   };
   for (const auto& c : cases) check_rejected(c, d + "/out.h5");
+}
+
+TEST_CASE("a 1000 km arena runs in the memory of its walls", "[tools]") {
+  // Its walls were sampled every centimetre for ICP: 4e8 points, 15.7 GB and 133 s for 20 steps.
+  // The wall grid holds its four walls in a few cells.
+  const Run& r = hifi_run();
+  const std::string d = fresh_dir("hifi_huge");
+  std::ofstream(d + "/huge.toml") << "outline = [[-5e5, -5e5], [5e5, -5e5], [5e5, 5e5], [-5e5, 5e5], [-5e5, -5e5]]\n";
+  const auto res =
+      run_tool("diffdrive-sim", "-q -f " + r.field + " --planner lawnmower --start 30,30 --steps 20 --arena " + d +
+                                    "/huge.toml --max-memory-gib 0.5 -o " + d + "/huge.h5");
+  CHECK(res.status == 0);
+  CHECK(res.stderr_text.empty());
 }
