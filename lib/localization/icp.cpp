@@ -28,6 +28,9 @@ void IcpParams::validate(const char* where) const {
   require_finite_positive(where, "icp converged_translation", converged_translation);
   require_finite_positive(where, "icp converged_rotation", converged_rotation);
   require_finite_positive(where, "icp-max-jump", max_jump);
+  require_finite_positive(where, "icp-fit-distance", fit_distance);
+  if (!(min_fit_share >= 0 && min_fit_share <= 1))
+    throw ParameterError(where, "icp-min-fit-share", "must be in [0, 1] (got " + fmt_num(min_fit_share) + ")");
   require_finite_nonnegative(where, "icp min_constraint", min_constraint);
 }
 
@@ -50,6 +53,8 @@ const char* icp_status_name(IcpStatus s) {
       return "diverged";
     case IcpStatus::degenerate:
       return "degenerate";
+    case IcpStatus::poor_fit:
+      return "poor_fit";
   }
   return "unknown";
 }
@@ -81,7 +86,7 @@ IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const P
   double gate = p_.max_correspondence;
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
   double sse = 0;
-  int n = 0;
+  int n = 0, fit = 0;
   Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
   bool converged = false, singular = false;
   // Each pass: correspondences at the current pose, then one Gauss-Newton step. After a step
@@ -93,13 +98,18 @@ IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const P
     scatter.setZero();
     sse = 0;
     n = 0;
+    fit = 0;
+    // The nearest wall within the gate is the nearest within the larger of gate and fit distance
+    // when it is within the gate: one search serves both.
+    const double reach = std::max(gate, p_.fit_distance);
     for (const Eigen::Vector2d& pl : points) {
       const Eigen::Vector2d rel(c * pl.x() - s * pl.y(), s * pl.x() + c * pl.y());  // R p
       const double q[2] = {x + rel.x(), y + rel.y()};
       // The nearest wall within the gate, as a segment: points far from every wall, such as
       // returns from the other robots, find none.
-      const int w = ix.grid.nearest(V(q[0], q[1]), gate).first;
-      if (w < 0) continue;
+      const auto [w, dist] = ix.grid.nearest(V(q[0], q[1]), reach);
+      fit += dist <= p_.fit_distance;
+      if (w < 0 || dist > gate) continue;
       const Segment& wall = ix.grid.walls()[static_cast<size_t>(w)];
       const Eigen::Vector2d& nrm = ix.normals[static_cast<size_t>(w)];
       const double res = nrm.x() * (q[0] - wall.a.x()) + nrm.y() * (q[1] - wall.a.y());
@@ -112,6 +122,7 @@ IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const P
       ++n;
     }
     r.iterations = it;
+    r.fit_share = static_cast<double>(fit) / r.points;
     if (n < p_.min_inliers) {
       r.inliers = n;
       r.status = IcpStatus::too_few_inliers;
@@ -146,6 +157,7 @@ IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const P
   r.covariance = s2 * eh.eigenvectors() * lam.cwiseInverse().asDiagonal() * eh.eigenvectors().transpose();
   r.constraint = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(scatter / n).eigenvalues()(0);
   r.status = final_icp_status(converged, singular, r.constraint, p_.min_constraint);
+  if (r.status == IcpStatus::converged && !(r.fit_share >= p_.min_fit_share)) r.status = IcpStatus::poor_fit;
   return r;
 }
 

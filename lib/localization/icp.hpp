@@ -26,6 +26,8 @@ struct IcpParams {
   double converged_rotation = 1e-4;     ///< rad: ... and below this
   double max_jump = 0.5;                ///< m: further from the guess is "diverged"
   double min_constraint = 0.02;         ///< below this smallest eigenvalue of mean(n n^T): "degenerate"
+  double fit_distance = 0.05;           ///< m: a point this close to a wall at the result fits the map
+  double min_fit_share = 0.5;           ///< a converged match with fewer fitting points than this share: "poor_fit"
 
   void validate(const char* where) const;
 };
@@ -38,9 +40,12 @@ enum class IcpStatus : int {
   diverged = 4,         ///< the pose went further than max_jump from the guess
   degenerate = 5,       ///< the walls seen do not fix the position in some direction (a corridor), or no
                         ///< finite Gauss-Newton step exists
+  poor_fit = 6,         ///< converged, but fewer than min_fit_share of the beams lie within fit_distance
+                        ///< of a wall: the map is not the one the scan saw (or the scan mostly sees
+                        ///< things that are not on it)
 };
 inline constexpr const char* kIcpStatusNames =
-    "0 converged, 1 too_few_points, 2 too_few_inliers, 3 max_iterations, 4 diverged, 5 degenerate";
+    "0 converged, 1 too_few_points, 2 too_few_inliers, 3 max_iterations, 4 diverged, 5 degenerate, 6 poor_fit";
 const char* icp_status_name(IcpStatus s);
 /// The status of a match that kept enough inliers and stayed within max_jump: degenerate when a
 /// Gauss-Newton step was not finite (the walls seen fix no pose) or when it converged with the
@@ -59,6 +64,10 @@ struct IcpResult {
   /// Smallest eigenvalue of the mean of n n^T over the inliers' wall normals: 0 when every wall
   /// seen is parallel (position along them undetermined), 0.5 at most (walls in every direction).
   double constraint = 0;
+  /// Share of the valid beams within fit_distance of a wall at the result (of the last pose
+  /// evaluated when the match failed): the match quality that needs no truth. A wrong map
+  /// lowers it; so do returns from things off the map (the other robots: about 18 %).
+  double fit_share = 0;
   bool ok() const { return status == IcpStatus::converged; }
 };
 

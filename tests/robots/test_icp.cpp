@@ -132,3 +132,30 @@ TEST_CASE("ICP rejects the other robots' returns as outliers", "[localization]")
   CHECK(std::hypot(r.pose.x - truth.x, r.pose.y - truth.y) < 0.005);
   CHECK(r.inliers <= r.points - on_robots + 5);
 }
+
+TEST_CASE("a scan matched against the wrong map fits it poorly", "[localization]") {
+  // The notch arena differs from the default only on the east side; a scan from the default arena
+  // converges against it, off by centimetres, with a low share of beams near a wall.
+  const Arena notch = read_arena_file(ADFIELD_SOURCE_DIR "/configs/arena-notch.toml");
+  LidarParams lp;
+  Lidar lidar(lp, 12);
+  const Pose2 truth{3.2, 2.6, 0.3};
+  const auto pts = points_of(lidar.scan(arena(), truth), lp);
+  const Pose2 guess{3.22, 2.58, 0.31};
+  const IcpResult right = ScanMatcher(arena(), IcpParams{}).match(pts, guess);
+  REQUIRE(right.ok());
+  CHECK(right.fit_share > 0.95);  // alone, every beam is a wall's
+  const IcpResult wrong = ScanMatcher(notch, IcpParams{}).match(pts, guess);
+  CHECK(wrong.status == IcpStatus::poor_fit);
+  CHECK(wrong.fit_share < IcpParams{}.min_fit_share);
+  CHECK_FALSE(wrong.ok());
+  IcpParams lenient;
+  lenient.min_fit_share = 0;  // the check off: the wrong map's match passes as converged
+  CHECK(ScanMatcher(notch, lenient).match(pts, guess).status == IcpStatus::converged);
+  // The other robots' returns lower the share without making it poor (the formation: 3 neighbours).
+  const std::vector<Disc> others{{V(3.7, 2.6), 0.105}, {V(3.2, 3.1), 0.105}, {V(3.7, 3.1), 0.105}};
+  const IcpResult crowded =
+      ScanMatcher(arena(), IcpParams{}).match(points_of(lidar.scan(arena(), truth, others), lp), guess);
+  REQUIRE(crowded.ok());
+  CHECK(crowded.fit_share < right.fit_share - 0.05);
+}

@@ -142,7 +142,7 @@ TEST_CASE("large arenas are accepted and their crossings found", "[robots]") {
 
 TEST_CASE("obstacles must not meet the outline or each other", "[robots]") {
   // The notch arena: the obstacle's vertices all inside the outline, its edges across the notch.
-  const std::vector<V> notch = {V(-0.6, -0.5), V(5.6, -0.6), V(5.5, 2.0), V(3.6, 2.3), V(3.7, 3.1),
+  const std::vector<V> notch = {V(-0.6, -0.5), V(5.6, -0.6), V(5.5, 2.0),  V(3.6, 2.3),  V(3.7, 3.1),
                                 V(5.5, 3.2),   V(5.5, 5.5),  V(-0.5, 5.6), V(-0.6, -0.5)};
   CHECK_NOTHROW(Arena(notch, {box(1, 1, 2, 2)}, 0.05, "ok", "t"));
   CHECK_THROWS_WITH(Arena(notch, {{V(3.0, 2.0), V(5.3, 1.8), V(5.3, 3.5), V(3.0, 3.5), V(3.0, 2.0)}}, 0.05, "n", "t"),

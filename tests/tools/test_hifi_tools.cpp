@@ -12,6 +12,7 @@
 #include "episode/episode_file.hpp"
 #include "hifi/scan_log.hpp"
 #include "io/h5.hpp"
+#include "localization/icp.hpp"
 #include "rejected.hpp"
 #include "robots/arena.hpp"
 #include "run.hpp"
@@ -203,6 +204,33 @@ TEST_CASE("icp-localize replays a scan log exactly and beats odometry", "[tools]
   for (long long s : status) CHECK(s == 0);
 }
 
+TEST_CASE("icp-localize notices a wrong map without true poses", "[tools]") {
+  // The log was recorded in the default arena; replayed against the notch arena ICP converged on
+  // almost every scan, centimetres off, and nothing said so. The fit share (beams within 5 cm of a
+  // wall) drops from about 0.8 to below 0.3: every such scan is poor_fit and falls back.
+  const Run& r = hifi_run();
+  for (const bool wrong : {false, true}) {
+    const std::string out = r.dir + (wrong ? "/wrong-loc.h5" : "/right-loc.h5");
+    const RunResult res = run_tool(
+        "icp-localize", "-l " + r.log + " -o " + out + (wrong ? " --arena " + kConfigs + "arena-notch.toml" : ""));
+    INFO(res.stderr_text);
+    REQUIRE(res.status == 0);
+    CHECK(res.stderr_text.find("match quality: fit share") != std::string::npos);
+    CHECK((res.stderr_text.find("fit the map poorly") != std::string::npos) == wrong);
+    io::InFile in(out, "adfield.localization", 1);
+    std::vector<hsize_t> dims;
+    const auto fit = in.read_doubles("fit_share", dims, 1);
+    const auto status = in.read_ints("status", dims, 1);
+    size_t poor = 0;
+    for (size_t i = 0; i < fit.size(); ++i) {
+      CHECK((wrong ? fit[i] < 0.5 : fit[i] > 0.7));
+      poor += status[i] == static_cast<long long>(IcpStatus::poor_fit);
+    }
+    CHECK((wrong ? poor > fit.size() / 2 : poor == 0));
+    CHECK(in.attr_int("poor_fit") == static_cast<long long>(poor));
+  }
+}
+
 TEST_CASE("icp-localize flags a scan without valid beams and falls back to odometry", "[tools]") {
   const Run& r = hifi_run();
   ScanLog log = read_scan_log(r.log);
@@ -296,6 +324,8 @@ TEST_CASE("diffdrive-sim and icp-localize reject bad input with one line and no 
       {"icp-localize", "-q -l " + r.field, 3, "schema"},
       {"icp-localize", "-q -l " + d + "/nothing.h5", 3, "nothing.h5"},
       {"icp-localize", "-q -l " + r.log + " --rpe-lag 0", 4, "icp-localize: --rpe-lag: must be >= 1 (got 0)"},
+      {"icp-localize", "-q -l " + r.log + " --icp-min-fit-share 2", 4,
+       "icp-localize: --icp-min-fit-share: must be in [0, 1] (got 2)"},
       {"icp-localize", "-q -l " + r.log + " --icp-max-iterations 0", 4,
        "icp-localize: --icp-max-iterations: must be >= 1 (got 0)"},
       {"icp-localize", "-q -l " + r.log + " --icp-min-correspondence 1", 4,

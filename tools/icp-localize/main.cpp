@@ -2,7 +2,9 @@
 // poses and, when the log holds true poses, print the errors of ICP and of odometry alone.
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 
 #include "cli/icp_options.hpp"
@@ -23,6 +25,43 @@ void print_errors(const char* name, const TrajectoryError& e) {
   std::printf("%-9s %8d %10.4f %10.4f %10.3f %10.3f %10.4f %10.4f %10.3f\n", name, e.poses, e.position_rmse,
               e.position_max, e.heading_rmse * 180 / M_PI, e.heading_max * 180 / M_PI, e.ate, e.rpe_translation,
               e.rpe_rotation * 180 / M_PI);
+}
+
+/// The log's match quality, from what ICP saw alone (no true poses).
+struct MatchQuality {
+  double fit_median = NAN, fit_p5 = NAN, rmse_median = NAN;
+  size_t poor_fit = 0, tried = 0;
+};
+
+double percentile(std::vector<double> v, double p) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return std::isnan(x); }), v.end());
+  if (v.empty()) return NAN;
+  const size_t k = static_cast<size_t>(p * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+MatchQuality match_quality(const std::vector<long long>& status, const std::vector<double>& fit,
+                           const std::vector<double>& rmse) {
+  MatchQuality q;
+  for (size_t i = 0; i < status.size(); ++i) {
+    q.poor_fit += status[i] == static_cast<long long>(IcpStatus::poor_fit);
+    q.tried += !std::isnan(fit[i]);
+  }
+  q.fit_median = percentile(fit, 0.5);
+  q.fit_p5 = percentile(fit, 0.05);
+  q.rmse_median = percentile(rmse, 0.5);
+  return q;
+}
+
+void report_quality(const MatchQuality& q, const IcpParams& ip) {
+  spdlog::info(
+      "match quality: fit share (beams within {:g} m of a wall) median {:.3f}, 5th percentile {:.3f}; "
+      "residual RMSE median {:.4f} m; {} poor_fit",
+      ip.fit_distance, q.fit_median, q.fit_p5, q.rmse_median, q.poor_fit);
+  if (q.tried > 0 && q.poor_fit * 10 > q.tried)
+    spdlog::warn("{} of {} scans fit the map poorly (fit share below {:g}): is the arena the one this log saw?",
+                 q.poor_fit, q.tried, ip.min_fit_share);
 }
 
 }  // namespace
@@ -64,7 +103,7 @@ int main(int argc, char** argv) {
 
     const size_t n = log.scans();
     std::vector<Pose2> pose(n), map_odom(n);
-    std::vector<double> rmse(n), cov(9 * n), constraint(n);
+    std::vector<double> rmse(n), cov(9 * n), constraint(n), fit_share(n);
     std::vector<long long> status(n), fallback(n), iterations(n), inliers(n), points(n);
     std::vector<std::vector<Pose2>> est(static_cast<size_t>(log.robots)), odo(est), truth(est);
     const auto t0 = std::chrono::steady_clock::now();
@@ -80,10 +119,13 @@ int main(int argc, char** argv) {
       iterations[i] = l.icp.iterations;
       inliers[i] = l.icp.inliers;
       points[i] = l.icp.points;
-      rmse[i] = l.icp.ok() ? l.icp.rmse : NAN;
+      // A poor fit converged: its residual and constraint say how poor.
+      const bool matched = l.icp.ok() || l.icp.status == IcpStatus::poor_fit;
+      rmse[i] = matched ? l.icp.rmse : NAN;
       for (int j = 0; j < 9; ++j)
         cov[9 * i + static_cast<size_t>(j)] = l.icp.ok() ? l.icp.covariance(j / 3, j % 3) : NAN;
-      constraint[i] = l.icp.ok() ? l.icp.constraint : NAN;
+      constraint[i] = matched ? l.icp.constraint : NAN;
+      fit_share[i] = l.icp.points >= ip.min_points ? l.icp.fit_share : NAN;
       est[r].push_back(l.pose);
       odo[r].push_back(log.initial[r] * log.odometry[i]);
       if (!log.truth.empty()) truth[r].push_back(log.truth[i]);
@@ -94,6 +136,8 @@ int main(int argc, char** argv) {
     for (long long f : fallback) failed += f;
     spdlog::info("{} scans in {:.2f} s ({:.0f} scans/s, one core); {} fell back to odometry", n, secs, n / secs,
                  failed);
+    const MatchQuality q = match_quality(status, fit_share, rmse);
+    report_quality(q, ip);
 
     io::OutFile out(out_path, kLocalizationSchema, 1, "icp-localize");
     H5::Group& root = out.root();
@@ -120,6 +164,12 @@ int main(int argc, char** argv) {
     io::write_doubles(root, "covariance", cov.data(), {N, 3, 3}, "m^2, m rad, rad^2 (of x, y, yaw; NaN on failure)");
     io::write_doubles(root, "constraint", constraint.data(), {N},
                       "1: smallest eigenvalue of mean(n n^T) over the matched walls' normals (0: a corridor)");
+    io::write_doubles(root, "fit_share", fit_share.data(), {N},
+                      "share of the valid beams within --icp-fit-distance of a wall at the result (NaN: too few "
+                      "beams to try)");
+    io::set_attr(root, "fit_share_median", q.fit_median);
+    io::set_attr(root, "rmse_median", q.rmse_median);
+    io::set_attr(root, "poor_fit", static_cast<long long>(q.poor_fit));
     io::set_attr(root, "scans_per_second", n / secs);
     out.commit();
     spdlog::info("wrote {}", out_path);
