@@ -76,88 +76,119 @@ ScanMatcher::ScanMatcher(const Arena& arena, const IcpParams& p) : p_(p), index_
 
 ScanMatcher::~ScanMatcher() = default;
 
+/// One pass at a pose: the correspondences within the gate and their normal equations.
+struct ScanMatcher::Pass {
+  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d g = Eigen::Vector3d::Zero();
+  Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();  ///< sum of n n^T
+  double sse = 0;
+  int n = 0;    ///< inliers: points within the gate of their nearest wall
+  int fit = 0;  ///< points within fit_distance of a wall
+  double rmse() const { return std::sqrt(sse / n); }
+};
+
+ScanMatcher::Pass ScanMatcher::evaluate(const std::vector<Eigen::Vector2d>& points, const Pose2& at,
+                                        double gate) const {
+  const Index& ix = *index_;
+  const double c = std::cos(at.yaw), s = std::sin(at.yaw);
+  Pass ps;
+  // The nearest wall within the gate is the nearest within the larger of gate and fit distance
+  // when it is within the gate: one search serves both.
+  const double reach = std::max(gate, p_.fit_distance);
+  for (const Eigen::Vector2d& pl : points) {
+    const Eigen::Vector2d rel(c * pl.x() - s * pl.y(), s * pl.x() + c * pl.y());  // R p
+    const V q(at.x + rel.x(), at.y + rel.y());
+    // The nearest wall as a segment: points far from every wall, such as returns from the other
+    // robots, find none.
+    const auto [w, dist] = ix.grid.nearest(q, reach);
+    ps.fit += dist <= p_.fit_distance;
+    if (w < 0 || dist > gate) continue;
+    const Segment& wall = ix.grid.walls()[static_cast<size_t>(w)];
+    const Eigen::Vector2d& nrm = ix.normals[static_cast<size_t>(w)];
+    const double res = nrm.dot(q - wall.a);
+    // d res / d (x, y, yaw), the rotation about the laser's position.
+    const Eigen::Vector3d J(nrm.x(), nrm.y(), nrm.x() * -rel.y() + nrm.y() * rel.x());
+    ps.H += J * J.transpose();
+    ps.g += J * res;
+    ps.scatter += nrm * nrm.transpose();
+    ps.sse += res * res;
+    ++ps.n;
+  }
+  return ps;
+}
+
 IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const Pose2& guess) const {
   IcpResult r;
   r.pose = guess;
   r.points = static_cast<int>(points.size());
   if (r.points < p_.min_points) return r;
-  const Index& ix = *index_;
-  double x = guess.x, y = guess.y, th = guess.yaw;
-  double gate = p_.max_correspondence;
-  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-  double sse = 0;
-  int n = 0, fit = 0;
-  Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
-  bool converged = false, singular = false;
-  // Each pass: correspondences at the current pose, then one Gauss-Newton step. After a step
-  // below the thresholds one more pass evaluates the residuals and the covariance at the result.
-  for (int it = 0; it <= p_.max_iterations; ++it) {
-    const double c = std::cos(th), s = std::sin(th);
-    H.setZero();
-    Eigen::Vector3d g = Eigen::Vector3d::Zero();
-    scatter.setZero();
-    sse = 0;
-    n = 0;
-    fit = 0;
-    // The nearest wall within the gate is the nearest within the larger of gate and fit distance
-    // when it is within the gate: one search serves both.
-    const double reach = std::max(gate, p_.fit_distance);
-    for (const Eigen::Vector2d& pl : points) {
-      const Eigen::Vector2d rel(c * pl.x() - s * pl.y(), s * pl.x() + c * pl.y());  // R p
-      const double q[2] = {x + rel.x(), y + rel.y()};
-      // The nearest wall within the gate, as a segment: points far from every wall, such as
-      // returns from the other robots, find none.
-      const auto [w, dist] = ix.grid.nearest(V(q[0], q[1]), reach);
-      fit += dist <= p_.fit_distance;
-      if (w < 0 || dist > gate) continue;
-      const Segment& wall = ix.grid.walls()[static_cast<size_t>(w)];
-      const Eigen::Vector2d& nrm = ix.normals[static_cast<size_t>(w)];
-      const double res = nrm.x() * (q[0] - wall.a.x()) + nrm.y() * (q[1] - wall.a.y());
-      // d res / d (x, y, yaw), the rotation about the laser's position.
-      const Eigen::Vector3d J(nrm.x(), nrm.y(), nrm.x() * -rel.y() + nrm.y() * rel.x());
-      H += J * J.transpose();
-      g += J * res;
-      scatter += nrm * nrm.transpose();
-      sse += res * res;
-      ++n;
-    }
+  Pose2 pose = guess, best = guess, before = guess;
+  double gate = p_.max_correspondence, best_rmse = INFINITY, before_rmse = INFINITY;
+  Eigen::Vector3d last_step = Eigen::Vector3d::Zero();
+  auto small = [&](const Eigen::Vector3d& d) {
+    return std::hypot(d(0), d(1)) < p_.converged_translation && std::abs(d(2)) < p_.converged_rotation;
+  };
+  Pass ps;
+  bool converged = false, singular = false, final_pass = false;
+  // Each pass: correspondences at the current pose, then one Gauss-Newton step. Once the result
+  // is settled (a small step, a cycle, the cap) one more pass evaluates the residuals and the
+  // covariance at it.
+  for (int it = 0;; ++it) {
+    ps = evaluate(points, pose, gate);
     r.iterations = it;
-    r.fit_share = static_cast<double>(fit) / r.points;
-    if (n < p_.min_inliers) {
-      r.inliers = n;
+    r.fit_share = static_cast<double>(ps.fit) / r.points;
+    if (ps.n < p_.min_inliers) {
+      r.inliers = ps.n;
       r.status = IcpStatus::too_few_inliers;
       return r;
     }
-    if (converged) break;
-    if (it == p_.max_iterations) break;
-    const Eigen::Vector3d step = H.ldlt().solve(-g);
+    if (final_pass) break;
+    if (ps.rmse() < best_rmse) best = pose, best_rmse = ps.rmse();
+    if (it >= p_.max_iterations) {  // the cap: the best iterate, evaluated again unless it is this one
+      if (best_rmse == ps.rmse()) break;
+      pose = best;
+      final_pass = true;
+      continue;
+    }
+    const Eigen::Vector3d step = ps.H.ldlt().solve(-ps.g);
     if (!step.allFinite()) {  // no finite Gauss-Newton step: the walls seen fix no pose
       singular = true;
       break;
     }
-    x += step(0);
-    y += step(1);
-    th = wrap_angle(th + step(2));
-    if (std::hypot(x - guess.x, y - guess.y) > p_.max_jump) {
-      r.inliers = n;
+    // A step that undoes the last one: near a corner a point's nearest wall flips between two
+    // walls from one pose to the other, and Gauss-Newton swings between them forever. The two
+    // poses are within the convergence thresholds: the one with the lower residual is the result.
+    if (it > 0 && small(step + last_step) && !small(step)) {
+      converged = final_pass = true;
+      pose = before_rmse < ps.rmse() ? before : pose;
+      continue;
+    }
+    before = pose, before_rmse = ps.rmse(), last_step = step;
+    pose = Pose2{pose.x + step(0), pose.y + step(1), wrap_angle(pose.yaw + step(2))};
+    if (std::hypot(pose.x - guess.x, pose.y - guess.y) > p_.max_jump) {
+      r.inliers = ps.n;
       r.status = IcpStatus::diverged;
       return r;
     }
-    gate = std::clamp(p_.trim_sigma * std::sqrt(sse / n), p_.min_correspondence, p_.max_correspondence);
-    converged = std::hypot(step(0), step(1)) < p_.converged_translation && std::abs(step(2)) < p_.converged_rotation;
+    gate = std::clamp(p_.trim_sigma * ps.rmse(), p_.min_correspondence, p_.max_correspondence);
+    converged = final_pass = small(step);
   }
-  r.inliers = n;
-  r.rmse = std::sqrt(sse / n);
-  r.pose = Pose2{x, y, th};
-  const double s2 = n > 3 ? sse / (n - 3) : sse;
+  r.inliers = ps.n;
+  r.rmse = ps.rmse();
+  r.pose = pose;
+  const double s2 = ps.n > 3 ? ps.sse / (ps.n - 3) : ps.sse;
   // (J^T J)^-1 through its eigenvalues, floored, so that a degenerate direction gets a huge but
   // finite variance.
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eh(H);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eh(ps.H);
   const Eigen::Vector3d lam = eh.eigenvalues().cwiseMax(1e-12 * std::max(eh.eigenvalues()(2), 1e-300));
   r.covariance = s2 * eh.eigenvectors() * lam.cwiseInverse().asDiagonal() * eh.eigenvectors().transpose();
-  r.constraint = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(scatter / n).eigenvalues()(0);
+  r.constraint = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(ps.scatter / ps.n).eigenvalues()(0);
   r.status = final_icp_status(converged, singular, r.constraint, p_.min_constraint);
   if (r.status == IcpStatus::converged && !(r.fit_share >= p_.min_fit_share)) r.status = IcpStatus::poor_fit;
+  // At the cap the best iterate is kept when it fits the map and fixes the pose: usable, though
+  // not converged.
+  r.usable = r.status == IcpStatus::converged || (r.status == IcpStatus::max_iterations &&
+                                                  r.fit_share >= p_.min_fit_share && r.constraint >= p_.min_constraint);
   return r;
 }
 

@@ -68,6 +68,9 @@ struct IcpResult {
   /// evaluated when the match failed): the match quality that needs no truth. A wrong map
   /// lowers it; so do returns from things off the map (the other robots: about 18 %).
   double fit_share = 0;
+  /// The pose is worth using: converged, or the best iterate at the iteration cap when it fits
+  /// the map (fit_share) and fixes the pose (constraint). Localizer falls back to odometry otherwise.
+  bool usable = false;
   bool ok() const { return status == IcpStatus::converged; }
 };
 
@@ -83,6 +86,8 @@ class ScanMatcher {
 
  private:
   struct Index;
+  struct Pass;
+  Pass evaluate(const std::vector<Eigen::Vector2d>& points, const Pose2& at, double gate) const;
   IcpParams p_;
   std::unique_ptr<Index> index_;
 };

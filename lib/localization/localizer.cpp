@@ -6,7 +6,7 @@ Localized Localizer::update(const std::vector<Eigen::Vector2d>& points, const Po
   Localized out;
   const Pose2 guess = map_odom_ * odom;
   out.icp = m_.match(points, guess);
-  if (out.icp.ok()) {
+  if (out.icp.usable) {
     out.pose = out.icp.pose;
     map_odom_ = out.icp.pose * odom.inverse();
   } else {

@@ -2,7 +2,8 @@
 // One robot's localisation: scan-to-map ICP from the odometry's guess, and the map -> odom
 // transform that carries it between scans and through failures.
 //   guess     = map->odom * odom->laser          (the last correction applied to the odometry)
-//   converged: map->laser from ICP; map->odom = map->laser * (odom->laser)^-1  (the source's eq. 33)
+//   usable   : map->laser from ICP (converged, or its best iterate at the cap when that fits the
+//              map); map->odom = map->laser * (odom->laser)^-1  (the source's eq. 33)
 //   failed   : map->laser = map->odom * odom->laser (odometry alone since the last good match), flagged
 #include <vector>
 

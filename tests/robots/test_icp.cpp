@@ -2,7 +2,10 @@
 // covariance that matches the spread of repeated estimates, and each failure reported as such.
 #include <catch2/catch.hpp>
 
+#include <fstream>
 #include <random>
+#include <sstream>
+#include <string>
 
 #include "localization/icp.hpp"
 #include "robots/lidar.hpp"
@@ -158,4 +161,38 @@ TEST_CASE("a scan matched against the wrong map fits it poorly", "[localization]
       ScanMatcher(arena(), IcpParams{}).match(points_of(lidar.scan(arena(), truth, others), lp), guess);
   REQUIRE(crowded.ok());
   CHECK(crowded.fit_share < right.fit_share - 0.05);
+}
+
+TEST_CASE("a scan that swung between two corner poses converges, and the cap keeps the best iterate",
+          "[localization]") {
+  // At this pose a beam near a corner has its nearest wall flip between the two walls from one
+  // iterate to the next: the steps alternated (7.6e-6, -1.07e-4, -4.8e-5) and back for 30
+  // iterations, each just above the 1e-4 threshold, and the scan fell back to a guess 37 mm off.
+  std::ifstream in(ADFIELD_SOURCE_DIR "/tests/robots/corner-cycle.txt");
+  REQUIRE(in);
+  std::string line;
+  std::vector<double> v;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream row(line);
+    double a = 0;
+    while (row >> a) v.push_back(a);
+  }
+  REQUIRE(v.size() == 6 + 2 * 655);
+  const Pose2 truth{v[0], v[1], v[2]}, guess{v[3], v[4], v[5]};
+  std::vector<V> pts;
+  for (size_t i = 6; i + 1 < v.size(); i += 2) pts.emplace_back(v[i], v[i + 1]);
+  const IcpResult r = ScanMatcher(arena(), IcpParams{}).match(pts, guess);
+  CHECK(r.status == IcpStatus::converged);
+  CHECK(r.iterations < 10);
+  CHECK(std::hypot(r.pose.x - truth.x, r.pose.y - truth.y) < 0.002);
+  // At a cap of 2 the match has not settled: reported as max_iterations, yet its best iterate is
+  // kept (it fits the map) and is far better than the guess.
+  IcpParams capped;
+  capped.max_iterations = 2;
+  const IcpResult c = ScanMatcher(arena(), capped).match(pts, guess);
+  CHECK(c.status == IcpStatus::max_iterations);
+  CHECK(c.usable);
+  CHECK(std::hypot(c.pose.x - truth.x, c.pose.y - truth.y) < 0.01);
+  CHECK(std::hypot(guess.x - truth.x, guess.y - truth.y) > 0.03);
 }

@@ -301,6 +301,8 @@ TEST_CASE("diffdrive-sim and icp-localize reject bad input with one line and no 
        "-q -f " + r.field + " --planner lawnmower --start 80,50 --arena " + kConfigs + "arena-notch.toml", 4,
        "inside a wall"},
       {"diffdrive-sim", sim + "--ticks 0", 4, "ticks"},
+      {"diffdrive-sim", sim + "--steps 0", 4, "diffdrive-sim: --steps: must be >= 1 (got 0)"},
+      {"diffdrive-sim", sim + "--seed -1", 4, "diffdrive-sim: --seed: must be >= 0 (got -1)"},
       {"diffdrive-sim", sim + "--odometry-alpha 0.1,0.2", 2, "--odometry-alpha"},
       {"diffdrive-sim", sim + "--odometry-alpha 0.1,0.2,nan,0", 4,
        "diffdrive-sim: --odometry-alpha: must be finite and >= 0 (got nan)"},

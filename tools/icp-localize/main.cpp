@@ -120,10 +120,10 @@ int main(int argc, char** argv) {
       inliers[i] = l.icp.inliers;
       points[i] = l.icp.points;
       // A poor fit converged: its residual and constraint say how poor.
-      const bool matched = l.icp.ok() || l.icp.status == IcpStatus::poor_fit;
+      const bool matched = l.icp.usable || l.icp.status == IcpStatus::poor_fit;
       rmse[i] = matched ? l.icp.rmse : NAN;
       for (int j = 0; j < 9; ++j)
-        cov[9 * i + static_cast<size_t>(j)] = l.icp.ok() ? l.icp.covariance(j / 3, j % 3) : NAN;
+        cov[9 * i + static_cast<size_t>(j)] = l.icp.usable ? l.icp.covariance(j / 3, j % 3) : NAN;
       constraint[i] = matched ? l.icp.constraint : NAN;
       fit_share[i] = l.icp.points >= ip.min_points ? l.icp.fit_share : NAN;
       est[r].push_back(l.pose);
