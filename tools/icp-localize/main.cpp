@@ -29,7 +29,7 @@ void print_errors(const char* name, const TrajectoryError& e) {
 
 /// The log's match quality, from what ICP saw alone (no true poses).
 struct MatchQuality {
-  double fit_median = NAN, fit_p5 = NAN, rmse_median = NAN;
+  double fit_median = NAN, fit_p5 = NAN, rmse_median = NAN, constraint_median = NAN;
   size_t poor_fit = 0, tried = 0;
 };
 
@@ -42,7 +42,7 @@ double percentile(std::vector<double> v, double p) {
 }
 
 MatchQuality match_quality(const std::vector<long long>& status, const std::vector<double>& fit,
-                           const std::vector<double>& rmse) {
+                           const std::vector<double>& rmse, const std::vector<double>& constraint) {
   MatchQuality q;
   for (size_t i = 0; i < status.size(); ++i) {
     q.poor_fit += status[i] == static_cast<long long>(IcpStatus::poor_fit);
@@ -51,14 +51,15 @@ MatchQuality match_quality(const std::vector<long long>& status, const std::vect
   q.fit_median = percentile(fit, 0.5);
   q.fit_p5 = percentile(fit, 0.05);
   q.rmse_median = percentile(rmse, 0.5);
+  q.constraint_median = percentile(constraint, 0.5);
   return q;
 }
 
 void report_quality(const MatchQuality& q, const IcpParams& ip) {
   spdlog::info(
       "match quality: fit share (beams within {:g} m of a wall) median {:.3f}, 5th percentile {:.3f}; "
-      "residual RMSE median {:.4f} m; {} poor_fit",
-      ip.fit_distance, q.fit_median, q.fit_p5, q.rmse_median, q.poor_fit);
+      "residual RMSE median {:.4f} m; constraint median {:.3f} (0 a corridor, 0.5 walls all round); {} poor_fit",
+      ip.fit_distance, q.fit_median, q.fit_p5, q.rmse_median, q.constraint_median, q.poor_fit);
   if (q.tried > 0 && q.poor_fit * 10 > q.tried)
     spdlog::warn("{} of {} scans fit the map poorly (fit share below {:g}): is the arena the one this log saw?",
                  q.poor_fit, q.tried, ip.min_fit_share);
@@ -136,7 +137,7 @@ int main(int argc, char** argv) {
     for (long long f : fallback) failed += f;
     spdlog::info("{} scans in {:.2f} s ({:.0f} scans/s, one core); {} fell back to odometry", n, secs, n / secs,
                  failed);
-    const MatchQuality q = match_quality(status, fit_share, rmse);
+    const MatchQuality q = match_quality(status, fit_share, rmse, constraint);
     report_quality(q, ip);
 
     io::OutFile out(out_path, kLocalizationSchema, 1, "icp-localize");
@@ -169,6 +170,7 @@ int main(int argc, char** argv) {
                       "beams to try)");
     io::set_attr(root, "fit_share_median", q.fit_median);
     io::set_attr(root, "rmse_median", q.rmse_median);
+    io::set_attr(root, "constraint_median", q.constraint_median);
     io::set_attr(root, "poor_fit", static_cast<long long>(q.poor_fit));
     io::set_attr(root, "scans_per_second", n / secs);
     out.commit();
