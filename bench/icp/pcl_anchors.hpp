@@ -38,8 +38,7 @@ class PointToLine2D : public pcl::registration::TransformationEstimation<PN, PN,
     estimateRigidTransformation(src, tgt, c, T);
   }
   void estimateRigidTransformation(const pcl::PointCloud<PN>& src, const pcl::Indices& is,
-                                   const pcl::PointCloud<PN>& tgt, const pcl::Indices& it,
-                                   Matrix4& T) const override {
+                                   const pcl::PointCloud<PN>& tgt, const pcl::Indices& it, Matrix4& T) const override {
     pcl::Correspondences c;
     for (std::size_t i = 0; i < is.size(); ++i) c.emplace_back(is[i], it[i], 0.f);
     estimateRigidTransformation(src, tgt, c, T);
