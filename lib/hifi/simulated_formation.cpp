@@ -114,6 +114,9 @@ void SimulatedFormation::scan_and_localise(Robot& r, size_t i) {
   r.estimate = loc.pose;
   r.status = static_cast<int>(loc.icp.status);
   if (loc.fallback) ++stats_.icp_failures;
+  if (loc.icp.status == IcpStatus::poor_fit) ++stats_.poor_fit;
+  if (loc.icp.points >= matcher_.params().min_points)
+    stats_.lowest_fit_share = std::min(stats_.lowest_fit_share, loc.icp.fit_share);
 }
 
 FormationFix SimulatedFormation::place(Cell start) {

@@ -36,6 +36,8 @@ struct HifiParams {
 /// What the simulator did, for progress and the closing figures.
 struct HifiStats {
   long long scans = 0, icp_failures = 0;
+  long long poor_fit = 0;         ///< of the failures: ICP converged, but few beams near a wall (a wrong map?)
+  double lowest_fit_share = 1.0;  ///< the lowest share of beams near a wall of a tried match
   double seconds_icp = 0, seconds_lidar = 0;
   double max_goal_miss = 0;  ///< m: largest distance of a robot from its goal at the end of a step
 };

@@ -75,7 +75,8 @@ std::string ArenaSource::at(size_t k, size_t v) const {
 Arena::Arena(std::vector<V> outline, std::vector<std::vector<V>> obstacles, double cell, std::string name,
              const ArenaSource& src)
     : outline_(std::move(outline)), obstacles_(std::move(obstacles)), cell_(cell), name_(std::move(name)) {
-  // The size first: everything after it is O(vertices) or O(vertices log vertices).
+  // The size first: the work after it grows with the vertices (linearly when the walls spread
+  // over their box; see WallGrid).
   size_t vertices = outline_.size();
   for (const auto& o : obstacles_) vertices += o.size();
   if (vertices > kMaxArenaVertices)

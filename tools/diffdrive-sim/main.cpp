@@ -159,8 +159,11 @@ int main(int argc, char** argv) {
       if (!log_path.empty()) write_scan_log(numbered_path(log_path, i, n), log, "diffdrive-sim", meta.options);
       const HifiStats& st = sim.stats();
       std::lock_guard<std::mutex> lock(mu);
-      spdlog::info("episode {}: {} steps ({}), {} scans, {} ICP failures, largest goal miss {:.3f} m", i, rec.steps(),
-                   rec.end_reason, st.scans, st.icp_failures, st.max_goal_miss);
+      spdlog::info(
+          "episode {}: {} steps ({}), {} scans, {} ICP failures ({} poor_fit), lowest fit share {:.2f}, largest goal "
+          "miss {:.3f} m",
+          i, rec.steps(), rec.end_reason, st.scans, st.icp_failures, st.poor_fit, st.lowest_fit_share,
+          st.max_goal_miss);
     });
     if (n == 1)
       spdlog::info("wrote {}{}", out_path, log_path.empty() ? "" : " and " + log_path);
