@@ -9,7 +9,7 @@ DATA    ?= data
 FIELDS  := field-1 field-2 field-3 test-field-1 test-field-2
 SEED    ?= 1
 
-.PHONY: all setup build tools test test-asan test-slow test-page demo fields models episodes eval figures thesis sweep hifi \
+.PHONY: suite-configs all setup build tools test test-asan test-slow test-page demo fields models episodes eval figures thesis sweep hifi \
   hifi-graph thesis-model sweep-hifi regress regress-update graph-fields graph-models graph-episodes graph-eval graph-figures \
   bench bench-field bench-episode bench-dqn bench-smoother bench-smoother-scaling bench-gate bench-icp format format-check clean
 
@@ -38,6 +38,11 @@ test-slow: build
 
 # The code style (.clang-format, Google's with 120 columns) over every tracked C++ file.
 FORMAT_FILES = git ls-files '*.cpp' '*.hpp'
+# The two fixed field suites (docs/experiments.md, "Field suites"): drawn again from their seeds.
+suite-configs:
+	$(PYTHON) scripts/field-suite.py tune --seed 101 -o configs/suite/tune
+	$(PYTHON) scripts/field-suite.py test --seed 202 -o configs/suite/test
+
 format-check:
 	@bash scripts/setup-deps.sh --format
 	@$(FORMAT_FILES) | xargs clang-format --dry-run --Werror && echo "format-check: $$($(FORMAT_FILES) | wc -l) files formatted"

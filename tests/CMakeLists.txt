@@ -44,6 +44,13 @@ if(ADFIELD_WITH_TORCH)
   add_dependencies(test_tools_dqn dqn-train episode-run adfield-gen)
 endif()
 adfield_test(test_robots SOURCES robots/test_robots.cpp robots/test_icp.cpp robots/test_wall_grid.cpp LIBS adfield::localization)
+# The field suites reproduce from their seeds and every field generates (scripts/field-suite.py;
+# not under the sanitizers: 40 fields of adfield-gen, and no code of ours but the generator's).
+if(NOT ADFIELD_SANITIZE)
+  add_test(NAME field_suites_reproduce COMMAND bash ${PROJECT_SOURCE_DIR}/tests/suite/check.sh
+                                               $<TARGET_FILE_DIR:adfield-gen>)
+  set_tests_properties(field_suites_reproduce PROPERTIES TIMEOUT 300)
+endif()
 # The regression gate fails on a deliberate break (identification off) and passes without it.
 # Not under the sanitizers: its references are those of the optimised build.
 if(NOT ADFIELD_SANITIZE)
