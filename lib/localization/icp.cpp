@@ -123,6 +123,7 @@ IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const P
   r.points = static_cast<int>(points.size());
   if (r.points < p_.min_points) return r;
   Pose2 pose = guess, best = guess, before = guess;
+  int best_it = -1;
   double gate = p_.max_correspondence, best_rmse = INFINITY, before_rmse = INFINITY;
   Eigen::Vector3d last_step = Eigen::Vector3d::Zero();
   auto small = [&](const Eigen::Vector3d& d) {
@@ -143,9 +144,9 @@ IcpResult ScanMatcher::match(const std::vector<Eigen::Vector2d>& points, const P
       return r;
     }
     if (final_pass) break;
-    if (ps.rmse() < best_rmse) best = pose, best_rmse = ps.rmse();
+    if (ps.rmse() < best_rmse) best = pose, best_rmse = ps.rmse(), best_it = it;
     if (it >= p_.max_iterations) {  // the cap: the best iterate, evaluated again unless it is this one
-      if (best_rmse == ps.rmse()) break;
+      if (best_it == it) break;
       pose = best;
       final_pass = true;
       continue;

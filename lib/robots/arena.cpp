@@ -17,8 +17,6 @@ namespace {
 
 using V = Eigen::Vector2d;
 
-double cross(const V& a, const V& b) { return a.x() * b.y() - a.y() * b.x(); }
-
 /// Proper or touching intersection of segments pq and rs.
 bool segments_meet(const V& p, const V& q, const V& r, const V& s) {
   const double d1 = cross(q - p, r - p), d2 = cross(q - p, s - p), d3 = cross(s - r, p - r), d4 = cross(s - r, q - r);

@@ -11,7 +11,6 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kCellsPerWall = 8;      // cells over the bounding box, per wall
 constexpr double kCrossingsPerWall = 8;  // cells crossed per wall, on average, at most
 constexpr double kPad = 1e-6;            // of a cell: the margin a wall is listed with
-double cross(const V& a, const V& b) { return a.x() * b.y() - a.y() * b.x(); }
 }  // namespace
 
 double segment_distance(const Eigen::Vector2d& p, const Segment& s) {
@@ -26,14 +25,14 @@ void WallGrid::for_each_cell(const Segment& s, double pad, F&& f) const {
   const double dx = s.b.x() - s.a.x(), dy = s.b.y() - s.a.y();
   const double xlo = std::min(s.a.x(), s.b.x()), xhi = std::max(s.a.x(), s.b.x());
   const int cx0 = column_of(xlo - pad), cx1 = column_of(xhi + pad);
-  auto y_at = [&](double x) {
-    if (dx == 0) return s.a.y();
-    return s.a.y() + std::clamp((x - s.a.x()) / dx, 0.0, 1.0) * dy;
-  };
+  auto y_at = [&](double x) { return s.a.y() + std::clamp((x - s.a.x()) / dx, 0.0, 1.0) * dy; };
   for (int cx = cx0; cx <= cx1; ++cx) {
-    const double u0 = std::max(xlo, x0_ + cx * h_ - pad), u1 = std::min(xhi, x0_ + (cx + 1) * h_ + pad);
-    double ylo = std::min(y_at(u0), y_at(u1)), yhi = std::max(y_at(u0), y_at(u1));
-    if (dx == 0) ylo = std::min(s.a.y(), s.b.y()), yhi = std::max(s.a.y(), s.b.y());
+    double ylo = std::min(s.a.y(), s.b.y()), yhi = std::max(s.a.y(), s.b.y());  // a vertical wall: all of it
+    if (dx != 0) {
+      const double u0 = std::max(xlo, x0_ + cx * h_ - pad), u1 = std::min(xhi, x0_ + (cx + 1) * h_ + pad);
+      const double y0 = y_at(u0), y1 = y_at(u1);
+      ylo = std::min(y0, y1), yhi = std::max(y0, y1);
+    }
     const int cy0 = row_of(ylo - pad), cy1 = row_of(yhi + pad);
     for (int cy = cy0; cy <= cy1; ++cy) f(cell(cx, cy));
   }

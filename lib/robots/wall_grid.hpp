@@ -23,6 +23,8 @@ struct Segment {
 
 /// Distance from p to the segment (to its nearer end beyond them).
 double segment_distance(const Eigen::Vector2d& p, const Segment& s);
+/// The z component of a x b.
+inline double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
 class WallGrid {
  public:

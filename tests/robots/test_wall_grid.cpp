@@ -21,8 +21,6 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-double cross(const V& a, const V& b) { return a.x() * b.y() - a.y() * b.x(); }
-
 /// The ray-cast of Arena before the grid: every wall tested.
 double brute_raycast(const std::vector<Segment>& walls, const V& o, const V& d, double max_range) {
   double best = kInf;

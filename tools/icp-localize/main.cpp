@@ -10,6 +10,7 @@
 #include "cli/icp_options.hpp"
 #include "cli/tool.hpp"
 #include "common/errors.hpp"
+#include "episode/metrics.hpp"
 #include "hifi/scan_log.hpp"
 #include "io/h5.hpp"
 #include "localization/localizer.hpp"
@@ -33,12 +34,10 @@ struct MatchQuality {
   size_t poor_fit = 0, tried = 0;
 };
 
-double percentile(std::vector<double> v, double p) {
+/// The q-quantile of the finite values (the project's one definition, episode/metrics).
+double finite_quantile(std::vector<double> v, double q) {
   v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return std::isnan(x); }), v.end());
-  if (v.empty()) return NAN;
-  const size_t k = static_cast<size_t>(p * static_cast<double>(v.size() - 1));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
+  return quantile(std::move(v), q);
 }
 
 MatchQuality match_quality(const std::vector<long long>& status, const std::vector<double>& fit,
@@ -48,10 +47,10 @@ MatchQuality match_quality(const std::vector<long long>& status, const std::vect
     q.poor_fit += status[i] == static_cast<long long>(IcpStatus::poor_fit);
     q.tried += !std::isnan(fit[i]);
   }
-  q.fit_median = percentile(fit, 0.5);
-  q.fit_p5 = percentile(fit, 0.05);
-  q.rmse_median = percentile(rmse, 0.5);
-  q.constraint_median = percentile(constraint, 0.5);
+  q.fit_median = finite_quantile(fit, 0.5);
+  q.fit_p5 = finite_quantile(fit, 0.05);
+  q.rmse_median = finite_quantile(rmse, 0.5);
+  q.constraint_median = finite_quantile(constraint, 0.5);
   return q;
 }
 
