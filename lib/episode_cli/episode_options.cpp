@@ -27,6 +27,10 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
   o.o_starts = app.add_option("--starts", o.starts, "number of random starts (reproducible with --seed)")
                    ->check(cli::at_least(1));
   o.o_start->excludes(o.o_starts);
+  o.o_only = app.add_option("--only", o.only_text,
+                            "FIRST-LAST: run and write only episodes FIRST..LAST (0-based, inclusive) of --starts N; "
+                            "each file is byte for byte the one the whole run writes (the Slurm engine's blocks)")
+                 ->needs(o.o_starts);
   app.add_option("--seed", o.seed, "seed (>= 0) for starts, noise, the random planner and destinations")
       ->capture_default_str()
       ->check(cli::at_least(0));
@@ -286,6 +290,42 @@ std::string numbered_path(const std::string& out, int i, int n) {
   char buf[16];
   std::snprintf(buf, sizeof buf, "-%03d.h5", i);
   return stem + buf;
+}
+
+std::vector<int> episode_indices(const EpisodeOptions& o, int n) {
+  int first = 0, last = n - 1;
+  if (o.o_only->count()) {
+    const std::string& t = o.only_text;
+    const auto dash = t.find('-');
+    auto whole = [&](const std::string& s) {
+      if (s.empty() || s.size() > 9 || s.find_first_not_of("0123456789") != std::string::npos)
+        throw UsageError("--only " + t + ": give FIRST-LAST, two whole numbers from 0 (say 10-19)");
+      return std::stoi(s);
+    };
+    if (dash == std::string::npos) whole("");
+    first = whole(t.substr(0, dash));
+    last = whole(t.substr(dash + 1));
+    if (first > last || last >= n)
+      throw UsageError("--only " + t + ": needs FIRST <= LAST <= " + std::to_string(n - 1) + " (--starts " +
+                       std::to_string(n) + ")");
+  }
+  std::vector<int> idx;
+  for (int i = first; i <= last; ++i) idx.push_back(i);
+  return idx;
+}
+
+std::string recorded_command(int argc, char** argv) {
+  std::string out;
+  for (int i = 0; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--only") {
+      ++i;  // and its value
+      continue;
+    }
+    if (a.rfind("--only=", 0) == 0) continue;
+    out += (out.empty() ? "" : " ") + a;
+  }
+  return out;
 }
 
 void run_episodes(int n, int threads, const std::function<void(int)>& job) {

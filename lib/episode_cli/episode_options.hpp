@@ -28,10 +28,12 @@ struct EpisodeOptions {
   bool unmasked = false, fixed_prior = false, no_param_uncertainty = false, no_model_error = false;
   int starts = 0;
   std::uint64_t seed = 1;
-  int threads = 2;     ///< episodes run in parallel
-  bool quiet = false;  ///< no progress messages
+  int threads = 2;        ///< episodes run in parallel
+  bool quiet = false;     ///< no progress messages
+  std::string only_text;  ///< --only FIRST-LAST: the part of the --starts run this process writes
   CLI::Option* o_start = nullptr;
   CLI::Option* o_starts = nullptr;
+  CLI::Option* o_only = nullptr;
   // Filled by resolve_episode_options:
   Mlp net;
   Grid weights_grid;
@@ -55,6 +57,13 @@ void check_episode_budget(const EpisodeOptions& o, const std::string& field_path
                           const std::string& extra_what = "");
 /// Episode i of n's output: OUT.h5 itself when n = 1, else OUT-007.h5 for i = 7.
 std::string numbered_path(const std::string& out, int i, int n);
+/// The indices of the episodes this process runs out of n: 0..n-1, or --only FIRST-LAST
+/// (inclusive, within 0..n-1; throws UsageError otherwise).
+std::vector<int> episode_indices(const EpisodeOptions& o, int n);
+/// The command line as the episode files record it (argv joined by spaces), without --only: a
+/// file written by a block of the run (--only A-B) is then byte for byte the one the whole run
+/// writes, which is what lets the Slurm engine split a cell into array tasks.
+std::string recorded_command(int argc, char** argv);
 /// Runs job(i) for i in 0..n-1 on `threads` threads, logging progress every 10 (when n > 1); the
 /// first exception of any type stops the rest and is rethrown as an adfield::Error
 /// (current_error: std::bad_alloc becomes status 4, anything foreign an internal error, 1).

@@ -54,6 +54,23 @@ TEST_CASE("episode-run writes one reproducible episode file per start", "[tools]
   CHECK(std::system(("cmp -s " + d + "/first.h5 " + d + "/a-001.h5").c_str()) == 0);
 }
 
+TEST_CASE("episode-run --only writes the whole run's files for its starts, byte for byte", "[tools]") {
+  // What lets the Slurm engine split a cell into array tasks (scripts/run-cell.sh --block).
+  const std::string d = fresh_dir("episode_only");
+  const std::string whole = "-q -f " + field("field-1") + " --planner random --starts 4 --seed 5 -o " + d + "/ep.h5";
+  REQUIRE(run_tool("episode-run", whole).status == 0);
+  for (const char* i : {"001", "002", "003"})
+    REQUIRE(std::rename((d + "/ep-" + i + ".h5").c_str(), (d + "/whole-" + i + ".h5").c_str()) == 0);
+  REQUIRE(run_tool("episode-run", whole + " --only 2-3").status == 0);
+  CHECK_FALSE(file_exists(d + "/ep-001.h5"));  // outside the block: not written
+  for (const char* i : {"002", "003"}) {
+    INFO(i);
+    CHECK(std::system(("cmp -s " + d + "/whole-" + i + ".h5 " + d + "/ep-" + i + ".h5").c_str()) == 0);
+  }
+  REQUIRE(run_tool("episode-run", whole + " --only=1-1").status == 0);
+  CHECK(std::system(("cmp -s " + d + "/whole-001.h5 " + d + "/ep-001.h5").c_str()) == 0);
+}
+
 TEST_CASE("episode-run --recon smoother writes the uncertainty and recon-eval scores it", "[tools]") {
   const std::string d = fresh_dir("episode_smoother");
   const std::string f1 = field("field-1");

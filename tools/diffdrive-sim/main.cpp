@@ -124,6 +124,7 @@ int main(int argc, char** argv) {
     const int n = static_cast<int>(cells.size());
     io::check_output_path(numbered_path(out_path, 0, n));
     if (!log_path.empty()) io::check_output_path(numbered_path(log_path, 0, n));
+    const std::vector<int> idx = episode_indices(o, n);
 
     EpisodeMeta meta;
     meta.tool = "diffdrive-sim";
@@ -138,11 +139,12 @@ int main(int argc, char** argv) {
     meta.ticks_per_step = hp.ticks;
     meta.tick_s = hp.tick_s();
     meta.status_names = std::string(kIcpStatusNames) + "; -1 dead reckoning";
-    for (int i = 0; i < argc; ++i) meta.options += (i ? " " : "") + std::string(argv[i]);
+    meta.options = recorded_command(argc, argv);
     const int t_max = p.steps < 0 ? field.steps : p.steps;
     std::mutex mu;
 
-    run_episodes(n, o.threads, [&](int i) {
+    run_episodes(static_cast<int>(idx.size()), o.threads, [&](int j) {
+      const int i = idx[static_cast<size_t>(j)];
       const std::uint64_t s = derive_seed(o.seed, static_cast<std::uint64_t>(i));
       std::unique_ptr<Planner> pl = make_episode_planner(o, s);
       ScanLog log;
@@ -168,7 +170,7 @@ int main(int argc, char** argv) {
     if (n == 1)
       spdlog::info("wrote {}{}", out_path, log_path.empty() ? "" : " and " + log_path);
     else
-      spdlog::info("wrote {} ... {}", numbered_path(out_path, 0, n), numbered_path(out_path, n - 1, n));
+      spdlog::info("wrote {} ... {}", numbered_path(out_path, idx.front(), n), numbered_path(out_path, idx.back(), n));
     return 0;
   });
 }

@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
     const std::vector<Cell> cells = episode_starts(o, field, field_path);
     // Fail on an unwritable destination before running anything.
     io::check_output_path(numbered_path(out_path, 0, static_cast<int>(cells.size())));
+    episode_indices(o, static_cast<int>(cells.size()));  // a bad --only before any work
 
     EpisodeMeta meta;
     meta.field_path = field_path;
@@ -45,10 +46,12 @@ int main(int argc, char** argv) {
     meta.field_params = field.params;
     meta.grid = field.grid;
     meta.ts = field.ts;
-    for (int i = 0; i < argc; ++i) meta.options += (i ? " " : "") + std::string(argv[i]);
+    meta.options = recorded_command(argc, argv);
 
     const int n = static_cast<int>(cells.size());
-    run_episodes(n, o.threads, [&](int i) {
+    const std::vector<int> idx = episode_indices(o, n);
+    run_episodes(static_cast<int>(idx.size()), o.threads, [&](int j) {
+      const int i = idx[static_cast<size_t>(j)];
       const std::uint64_t s = derive_seed(o.seed, static_cast<std::uint64_t>(i));
       std::unique_ptr<Planner> pl = make_episode_planner(o, s);
       const EpisodeRecord rec = run_episode(field, p, *pl, cells[static_cast<size_t>(i)], s);
@@ -57,7 +60,7 @@ int main(int argc, char** argv) {
     if (n == 1)
       spdlog::info("wrote {}", out_path);
     else
-      spdlog::info("wrote {} ... {}", numbered_path(out_path, 0, n), numbered_path(out_path, n - 1, n));
+      spdlog::info("wrote {} ... {}", numbered_path(out_path, idx.front(), n), numbered_path(out_path, idx.back(), n));
     return 0;
   });
 }
