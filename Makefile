@@ -9,7 +9,7 @@ DATA    ?= data
 FIELDS  := field-1 field-2 field-3 test-field-1 test-field-2
 SEED    ?= 1
 
-.PHONY: suite-configs all setup build tools test test-asan test-slow test-page demo fields models episodes eval figures thesis sweep hifi \
+.PHONY: suite-configs all setup build tools test test-asan test-slow test-page test-slurm demo fields models episodes eval figures thesis sweep hifi \
   hifi-graph thesis-model sweep-hifi regress regress-update graph-fields graph-models graph-episodes graph-eval graph-figures \
   bench bench-field bench-episode bench-dqn bench-smoother bench-smoother-scaling bench-gate bench-icp format format-check clean
 
@@ -86,12 +86,38 @@ $(STAGES): tools
 # Everything, stage by stage: the five fields, the three models, 5 fields x 5 planners x 30
 # starts with the smoother and with insert plus dqn with the true parameters, the comparison
 # table, the figures and their page, and docs/results.md regenerated from them.
+# ENGINE=slurm submits the same graph to a Slurm cluster instead (scripts/slurm-submit.py,
+# docs/experiments.md "On a Slurm cluster"); the local engine is the default.
+ENGINE ?= local
+ifeq ($(filter $(ENGINE),local slurm),)
+$(error ENGINE=$(ENGINE): local (the default) or slurm)
+endif
+ifeq ($(ENGINE),slurm)
+thesis: tools
+	+@$(call slurm_submit,graph-eval graph-figures docs/results.md)
+sweep: tools
+	+@$(call slurm_submit,graph-eval)
+else
 thesis: tools
 	+@for s in $(STAGES); do $(STAGE) $$s $(SUBMAKE) graph-$$s || exit 1; done
 	+@$(STAGE) results $(SUBMAKE) docs/results.md
 	@echo "thesis: $(EVAL), $(FIG)/index.html, docs/results.md"
 # The former sweep is the episode stage of the graph plus its comparison.
 sweep: eval
+endif
+
+# The Slurm engine's submitter, given the graph: its fields, models and cells (each with the
+# weights file it records and the model it depends on), and the variables every job's make gets.
+# SLURM_CONFIG: the resources per kind of job; SLURM_SET: KIND.KEY=VALUE overrides;
+# SLURM_FLAGS: --dry-run, --no-wait.
+SLURM_CONFIG ?= configs/slurm/defaults.toml
+SLURM_SET    ?=
+SLURM_FLAGS  ?=
+SLURM_VARS   := DATA BUILD PYTHON STARTS SEED FIELDS PLANNERS RECONS TRAIN_FIELDS
+slurm_submit = $(PYTHON) scripts/slurm-submit.py --goal "$(1)" --data $(DATA) --bin $(BIN) --starts $(STARTS) \
+  --seed $(SEED) --fields "$(FIELDS)" --models "$(MODELS)" --config $(SLURM_CONFIG) \
+  --cells "$(foreach c,$(CELLS:$(DATA)/episodes/%/metrics.h5=%),$(c):$(call model_of,$(call cell_field,$(c))):$(call cell_model,$(c)))" \
+  $(foreach v,$(SLURM_VARS),--make-var '$(v)=$($(v))') $(foreach s,$(SLURM_SET),--set $(s)) $(SLURM_FLAGS)
 
 graph-fields: $(FIELD_H5) $(FIELD_H5:.h5=.png)
 graph-models: $(MODELS) $(MODELS:.h5=-training.png)
@@ -164,6 +190,13 @@ $(FIG)/calibration.png: $(CELLS) scripts/plot-calibration.py
 	@mkdir -p $(@D) && $(PYTHON) scripts/plot-calibration.py $(DATA)/episodes -o $@
 $(FIG)/index.html: $(FIGURES) $(EVAL) scripts/figures-page.py
 	@$(PYTHON) scripts/figures-page.py $(FIG) --table $(DATA)/eval/comparison.md $(notdir $(FIGURES))
+
+# The Slurm engine on a live single-node cluster started here (tests/slurm/check.sh: a small
+# sweep through it compared with the local engine, a cancelled and a failed task resubmitted),
+# every daemon stopped after; about 4 minutes. Outside the default run; CI runs it.
+test-slurm: tools
+	@bash scripts/setup-deps.sh --slurm
+	PYTHON=$(PYTHON) BUILD=$(BUILD) WERROR=$(WERROR) bash tests/slurm/check.sh
 
 # The figures page opened in a real headless browser (chromium, installed when missing): every
 # image loads, no broken link. A test outside the default run.

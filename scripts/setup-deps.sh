@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs from Debian everything adfield's build, tests and figures need.
 # Idempotent: returns in well under a second when all packages are present.
-# usage: setup-deps.sh [--bench] [--format]
+# usage: setup-deps.sh [--bench] [--format] [--slurm]
 # Reports which BLAS implementation libtorch will load through libblas.so.3.
 set -euo pipefail
 
@@ -15,11 +15,13 @@ PACKAGES=(
 
 # --bench: also what the benchmarks compare with (PCL for bench/icp), not needed to build or test.
 # --format: clang-format, for make format and make format-check (CI).
+# --slurm: a single-node Slurm with accounting, for make test-slurm (tests/slurm/cluster.sh).
 for arg in "$@"; do
   case "$arg" in
     --bench) PACKAGES+=(libpcl-dev) ;;
     --format) PACKAGES+=(clang-format) ;;
-    *) echo "setup-deps: unknown option '$arg' (--bench, --format)" >&2; exit 2 ;;
+    --slurm) PACKAGES+=(slurmctld slurmd slurm-client munge slurmdbd mariadb-server) ;;
+    *) echo "setup-deps: unknown option '$arg' (--bench, --format, --slurm)" >&2; exit 2 ;;
   esac
 done
 
