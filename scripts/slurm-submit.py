@@ -218,7 +218,7 @@ class Submitter:
         self.jobs = []  # {"name", "id", "kind", "tasks": [descriptions] for arrays}
         self.repo = os.getcwd()
 
-    def sbatch(self, kind, name, body, deps=(), array=None, tasks=None):
+    def sbatch(self, kind, name, body, deps=(), array=None, tasks=None, outputs=None):
         path = os.path.join(self.dir, name + ".sbatch")
         write(path, script(body), 0o755)
         logs = os.path.join(self.dir, "logs", name + ("-%A_%a" if array else "-%j") + ".out")
@@ -238,8 +238,10 @@ class Submitter:
             if r.returncode != 0:
                 die(f"sbatch {name}: {r.stderr.strip() or r.stdout.strip()}", 1)
             job_id = r.stdout.strip().split(";")[0]
+        # outputs: per array task (or for the job) the files that show it finished, for a report
+        # without sacct.
         self.jobs.append({"name": name, "id": job_id, "kind": kind, "tasks": tasks or [], "log": logs,
-                          "deps": list(deps)})
+                          "deps": list(deps), "outputs": outputs or []})
         return name
 
     def env_line(self, model_expr):
@@ -278,11 +280,14 @@ class Submitter:
             deps = fields_job + ([train[dep]] if dep in train else [])
             array = f"0-{len(blocks) - 1}" + (f"%{cap}" if cap else "")
             arrays.append(self.sbatch("episodes", name, body, deps=deps, array=array,
-                                      tasks=[f"{b.cell.name} starts {b.first}-{b.last}" for b in blocks]))
+                                      tasks=[f"{b.cell.name} starts {b.first}-{b.last}" for b in blocks],
+                                      outputs=[[episode_file(a, b.cell, i) for i in range(b.first, b.last + 1)]
+                                               for b in blocks]))
         body = [f"{self.env_line(shlex.quote(c.model))} bash scripts/run-cell.sh --finish {shlex.quote(a.data)} "
                 f"{c.recon} {c.field} {c.planner}" for c in plan.cells]
         body.append(self.make_line(goal_targets))
-        self.sbatch("final", "final", body, deps=fields_job + list(train.values()) + arrays)
+        metrics = [os.path.join(a.data, "episodes", c.name, "metrics.h5") for c in plan.cells]
+        self.sbatch("final", "final", body, deps=fields_job + list(train.values()) + arrays, outputs=[metrics])
 
 
 # ---- following the jobs, and the report ------------------------------------------------------
@@ -343,13 +348,38 @@ def indices(spec):
     return out
 
 
+def finished(path):
+    """An episode file in the parts, or already moved into its cell."""
+    if os.path.exists(path):
+        return True
+    parts = os.sep + "parts" + os.sep
+    return parts in path and os.path.exists(path.replace(parts, os.sep + "episodes" + os.sep, 1))
+
+
+def report_from_disk(jobs):
+    """Without accounting: a task whose output files are not all there did not complete."""
+    bad = 0
+    for j in jobs:
+        for i, files in enumerate(j.get("outputs", [])):
+            if all(finished(f) for f in files):
+                continue
+            bad += 1
+            where = f" task {i} ({j['tasks'][i]})" if j["tasks"] else ""
+            print(f"slurm: {j['name']}{where}: its outputs are missing ({files[0]}, ...)", file=sys.stderr)
+    if bad:
+        say("resubmit with the same command: only the blocks whose episodes are missing run again")
+    else:
+        say("every task's outputs are on disk")
+    return 1 if bad else 0
+
+
 def report(args, jobs, sub_dir):
     by_id = {j["id"]: j for j in jobs}
     rows, err = sacct_rows([j["id"] for j in jobs])
     bad, states, total = [], {}, 0
     if rows is None:
-        say(f"sacct gave no summary ({err}); what is missing on disk decides the next submission")
-        rows = []
+        say(f"sacct gave no summary ({err}); the report is from the files on disk")
+        return report_from_disk(jobs)
     order = {j["id"]: n for n, j in enumerate(jobs)}
 
     def key(row):

@@ -7,7 +7,8 @@
 #      2-start blocks after them, the final job after all): its files must equal the local ones
 #      (tests/slurm/compare.py);
 #   3. a task cancelled mid-run (scancel of one running array task): the report names it by its
-#      index and cell, no half file is left, a resubmission reruns only the missing blocks;
+#      index and cell (from sacct, and from the files on disk when sacct is refused), no half file
+#      is left, a resubmission reruns only the missing blocks;
 #   4. tasks that fail (the model file gone when they start): the report names them and the end
 #      of their log, a resubmission once the model is back completes them;
 #   5. a dry run submits nothing; a bad setting is refused with one line.
@@ -100,6 +101,19 @@ for f in "$DATA"/parts/smoother/*/lawnmower/ep-*.h5; do
 done
 left=$(missing_blocks smoother/field-1/lawnmower smoother/field-3/lawnmower)
 [ "$left" -ge 1 ] || fail "the cancelled task left no block missing"
+# Without accounting (sacct refusing, as on a cluster without slurmdbd) the report comes from the
+# files on disk and still names the task.
+mkdir -p "$tmp/no-sacct"
+printf '#!/bin/sh\necho "sacct: error: Slurm accounting storage is disabled" >&2\nexit 1\n' > "$tmp/no-sacct/sacct"
+chmod +x "$tmp/no-sacct/sacct"
+set +e
+PATH="$tmp/no-sacct:$PATH" report > "$tmp/report-2-disk.log" 2>&1
+status=$?
+set -e
+cat "$tmp/report-2-disk.log" >&2
+[ $status -eq 1 ] || fail "the report from disk exits $status, not 1"
+grep -Eq "episodes-no-model task ${victim#*_} \(smoother/field-[13]/lawnmower starts [02]-[13]\): its outputs are missing" \
+  "$tmp/report-2-disk.log" || fail "the report from disk does not name the cancelled task"
 submit > "$tmp/submit-3.log" 2>&1 || { cat "$tmp/submit-3.log"; fail "resubmission after the cancel"; }
 cat "$tmp/submit-3.log" >&2
 grep -q "0 fields, 0 models, $left blocks of 2 starts in 2 of 6 cells" "$tmp/submit-3.log" ||
