@@ -9,7 +9,7 @@ DATA    ?= data
 FIELDS  := field-1 field-2 field-3 test-field-1 test-field-2
 SEED    ?= 1
 
-.PHONY: suite-configs all setup build tools test test-asan test-slow test-page test-slurm demo fields models episodes eval figures thesis sweep hifi \
+.PHONY: suite suite-configs all setup build tools test test-asan test-slow test-page test-slurm demo fields models episodes eval figures thesis sweep hifi \
   hifi-graph thesis-model sweep-hifi regress regress-update graph-fields graph-models graph-episodes graph-eval graph-figures \
   bench bench-field bench-episode bench-dqn bench-smoother bench-smoother-scaling bench-gate bench-icp format format-check clean
 
@@ -231,6 +231,58 @@ $(DATA)/eval/thesis-model.md: $(THESIS_CELLS) $(foreach f,$(FIELDS),$(call cell,
 
 comma := ,
 space := $(subst ,, )
+
+# ---------------------------------------------------------------------------------------------
+# The field suite (docs/experiments.md, "Field suites"): every planner with the smoother on the
+# test suite's 20 fields, SUITE_STARTS seeded starts each, and the summary over fields (the
+# median, the worst, the share of fields where dqn beats each baseline, the issue's targets).
+# The dqn planners run SUITE_MODEL (a name under data/models/): fast-tune (the default), trained
+# on the 20 tune fields, or fast-field-3, the one-field model the repository's test fields use.
+# The baselines do not depend on the model and are run once for every model.
+SUITE        ?= test
+SUITE_STARTS ?= 10
+SUITE_MODEL  ?= fast-tune
+SUITE_DATA   := $(DATA)/suite
+SUITE_FIELDS := $(sort $(basename $(notdir $(wildcard configs/suite/$(SUITE)/*.toml))))
+TUNE_FIELDS  := $(sort $(basename $(notdir $(wildcard configs/suite/tune/*.toml))))
+NET_PLANNERS := dqn dqn-only
+suite_cell    = $(SUITE_DATA)/$(if $(filter $(NET_PLANNERS),$(2)),$(SUITE_MODEL),baselines)/episodes/smoother/$(1)/$(2)/metrics.h5
+SUITE_CELLS  := $(foreach f,$(SUITE_FIELDS),$(foreach p,$(PLANNERS),$(call suite_cell,$(f),$(p))))
+SUITE_SUMMARY := $(SUITE_DATA)/$(SUITE_MODEL)/summary-$(SUITE).md
+
+suite: tools
+	+@$(STAGE) suite $(SUBMAKE) $(SUITE_SUMMARY)
+# The suite's fields are made by a chain of pattern rules: kept, not removed as intermediate.
+.SECONDARY: $(foreach f,$(SUITE_FIELDS) $(TUNE_FIELDS),$(SUITE_DATA)/fields/$(f).h5)
+
+$(SUITE_DATA)/fields/%.h5: configs/suite/test/%.toml $(BIN)/adfield-gen
+	@mkdir -p $(@D)
+	$(BIN)/adfield-gen -q -c $< -o $@
+$(SUITE_DATA)/fields/%.h5: configs/suite/tune/%.toml $(BIN)/adfield-gen
+	@mkdir -p $(@D)
+	$(BIN)/adfield-gen -q -c $< -o $@
+# The model trained on the tune suite: the fast preset over its 20 fields (dqn-train draws a
+# field per episode).
+$(DATA)/models/fast-tune.h5: $(foreach f,$(TUNE_FIELDS),$(SUITE_DATA)/fields/$(f).h5) $(BIN)/dqn-train
+	@mkdir -p $(@D)
+	$(BIN)/dqn-train -q $(foreach f,$(filter %.h5,$^),-f $(f)) --preset fast -o $@
+
+# A suite cell: $(SUITE_DATA)/MODEL-or-baselines/episodes/smoother/FIELD/PLANNER/metrics.h5.
+scell_root    = $(word 1,$(subst /, ,$(1)))
+scell_field   = $(word 4,$(subst /, ,$(1)))
+scell_planner = $(word 5,$(subst /, ,$(1)))
+scell_model   = $(if $(filter $(NET_PLANNERS),$(call scell_planner,$(1))),$(DATA)/models/$(call scell_root,$(1)).h5)
+$(SUITE_DATA)/%/metrics.h5: $(SUITE_DATA)/fields/$$(call scell_field,$$*).h5 $$(call scell_model,$$*) \
+    $(BIN)/episode-run $(BIN)/recon-eval scripts/run-cell.sh
+	@BIN=$(BIN) STARTS=$(SUITE_STARTS) SEED=$(SEED) MODEL=$(call scell_model,$*) FIELD_DIR=$(SUITE_DATA)/fields \
+	  bash scripts/run-cell.sh $(SUITE_DATA)/$(call scell_root,$*) smoother $(call scell_field,$*) $(call scell_planner,$*)
+$(SUITE_SUMMARY): $(SUITE_CELLS) scripts/suite-summary.py
+	@$(BIN)/recon-eval --table $(foreach c,$(SUITE_CELLS),$(dir $(c))ep-*.h5) \
+	  --table-csv $(@:.md=.csv).tmp > $(@:.md=-table.md).tmp && mv $(@:.md=-table.md).tmp $(@:.md=-table.md) \
+	  && mv $(@:.md=.csv).tmp $(@:.md=.csv)
+	@$(PYTHON) scripts/suite-summary.py $(@:.md=.csv) --configs configs/suite/$(SUITE) --model $(SUITE_MODEL) -o $@
+	@cat $@
+
 
 # The main job on built-in defaults, a slice of the graph: the five fields, field-1's model,
 # every planner from 30 starts of field-1 with the smoother and dqn with insert, their table and

@@ -12,7 +12,7 @@
 # episode-run command (--only is not recorded in the files), so they write the same bytes.
 # RECON: smoother (episode-run's default) | insert (--recon insert) | known (the smoother with
 # --known-params, the upper bound). Environment: BIN, STARTS (30), SEED (1), MODEL (the weights
-# file), FIELD_DIR (DATA/fields). The dqn cells keep frames 0, 100, 200, 300 for the figures.
+# file; empty for planners without one), FIELD_DIR (DATA/fields). The dqn cells keep frames 0, 100, 200, 300 for the figures.
 set -euo pipefail
 mode=whole only=()
 case ${1:-} in
@@ -39,7 +39,9 @@ parts=$data/parts/$cell
 
 run() {  # the episodes of this block (or all) into $parts
   mkdir -p "$parts"
-  "$BIN/episode-run" -q -f "$FIELD_DIR/$field.h5" --planner "$planner" --weights "${MODEL:?MODEL: the weights file}" \
+  local weights=()
+  [ -n "${MODEL:-}" ] && weights=(--weights "$MODEL")
+  "$BIN/episode-run" -q -f "$FIELD_DIR/$field.h5" --planner "$planner" "${weights[@]}" \
     --starts "$STARTS" --seed "$SEED" --threads 1 --save-every "$save" -o "$parts/ep.h5" "${opts[@]}" "${only[@]}"
 }
 

@@ -50,6 +50,8 @@ if(NOT ADFIELD_SANITIZE)
   add_test(NAME field_suites_reproduce COMMAND bash ${PROJECT_SOURCE_DIR}/tests/suite/check.sh
                                                $<TARGET_FILE_DIR:adfield-gen>)
   set_tests_properties(field_suites_reproduce PROPERTIES TIMEOUT 300)
+  # make suite's summary over fields, on a table made up with answers known by hand.
+  add_test(NAME suite_summary COMMAND bash ${PROJECT_SOURCE_DIR}/tests/suite/summary.sh)
 endif()
 # The regression gate fails on a deliberate break (identification off) and passes without it.
 # Not under the sanitizers: its references are those of the optimised build.
