@@ -1,0 +1,1 @@
+"""The Slurm engine of the experiment graph (scripts/slurm-submit.py)."""

@@ -1,0 +1,137 @@
+"""Following the jobs (squeue) and the report (sacct, or the files on disk without it)."""
+import os
+import subprocess
+import sys
+import time
+
+from .common import say
+
+
+def queued(ids):
+    r = subprocess.run(["squeue", "-h", "-j", ",".join(ids), "-o", "%i %T"], capture_output=True, text=True)
+    if r.returncode != 0:
+        return []
+    return [line.split() for line in r.stdout.splitlines() if line.strip()]
+
+
+def wait(jobs, poll):
+    ids = [j["id"] for j in jobs]
+    last = None
+    while True:
+        q = queued(ids)
+        if not q:
+            return
+        counts = {}
+        for _, state in q:
+            counts[state] = counts.get(state, 0) + 1
+        line = ", ".join(f"{n} {s.lower()}" for s, n in sorted(counts.items()))
+        if line != last:
+            say(f"{line} ({time.strftime('%H:%M:%S')})")
+            last = line
+        time.sleep(poll)
+
+
+def sacct_rows(ids):
+    fmt = "JobID,JobName,State,ExitCode,Elapsed"
+    for _ in range(10):  # slurmdbd may lag the controller by a moment
+        r = subprocess.run(["sacct", "-X", "-P", "-n", "-j", ",".join(ids), f"--format={fmt}"],
+                           capture_output=True, text=True)
+        if r.returncode != 0:
+            return None, r.stderr.strip() or r.stdout.strip()
+        rows = [dict(zip(fmt.split(","), line.split("|"))) for line in r.stdout.splitlines() if line]
+        if rows and not any(row["State"] in ("PENDING", "RUNNING", "COMPLETING") for row in rows):
+            return rows, ""
+        time.sleep(1)
+    return rows, ""
+
+
+def seconds(elapsed):
+    days, _, hms = elapsed.rpartition("-")
+    parts = [int(x) for x in hms.split(":")]
+    while len(parts) < 3:
+        parts.insert(0, 0)
+    return (int(days) if days else 0) * 86400 + parts[0] * 3600 + parts[1] * 60 + parts[2]
+
+
+def indices(spec):
+    """Array task indices in sacct's JobID suffix: '7', '[3-5%2]', '[1,4-6]'."""
+    spec = spec.strip("[]").split("%")[0]
+    out = []
+    for part in spec.split(","):
+        lo, _, hi = part.partition("-")
+        out += list(range(int(lo), int(hi or lo) + 1))
+    return out
+
+
+def finished(path):
+    """An episode file in the parts, or already moved into its cell."""
+    if os.path.exists(path):
+        return True
+    parts = os.sep + "parts" + os.sep
+    return parts in path and os.path.exists(path.replace(parts, os.sep + "episodes" + os.sep, 1))
+
+
+def report_from_disk(jobs):
+    """Without accounting: a task whose output files are not all there did not complete."""
+    bad = 0
+    for j in jobs:
+        for i, files in enumerate(j.get("outputs", [])):
+            if all(finished(f) for f in files):
+                continue
+            bad += 1
+            where = f" task {i} ({j['tasks'][i]})" if j["tasks"] else ""
+            print(f"slurm: {j['name']}{where}: its outputs are missing ({files[0]}, ...)", file=sys.stderr)
+    if bad:
+        say("resubmit with the same command: only the blocks whose episodes are missing run again")
+    else:
+        say("every task's outputs are on disk")
+    return 1 if bad else 0
+
+
+def report(args, jobs, sub_dir):
+    by_id = {j["id"]: j for j in jobs}
+    rows, err = sacct_rows([j["id"] for j in jobs])
+    bad, states, total = [], {}, 0
+    if rows is None:
+        say(f"sacct gave no summary ({err}); the report is from the files on disk")
+        return report_from_disk(jobs)
+    order = {j["id"]: n for n, j in enumerate(jobs)}
+
+    def key(row):
+        job_id, _, idx = row["JobID"].partition("_")
+        first = indices(idx)[0] if idx else -1
+        return order.get(job_id, len(order)), first
+
+    rows.sort(key=key)
+    print(f"{'job':<34} {'state':<22} {'exit':>5} {'elapsed':>9}")
+    for row in rows:
+        job_id, _, idx = row["JobID"].partition("_")
+        j = by_id.get(job_id)
+        if j is None:
+            continue
+        state = row["State"].split()[0]
+        states[state] = states.get(state, 0) + 1
+        total += seconds(row["Elapsed"])
+        label = j["name"] + (f"[{idx}]" if idx else "")
+        print(f"{label:<34} {row['State']:<22} {row['ExitCode']:>5} {row['Elapsed']:>9}")
+        if state != "COMPLETED":
+            for i in (indices(idx) if idx else [None]):
+                what = j["tasks"][i] if i is not None and i < len(j["tasks"]) else ""
+                log = j["log"].replace("%A", job_id).replace("%a", str(i)).replace("%j", job_id)
+                if state == "CANCELLED" and seconds(row["Elapsed"]) == 0 and j.get("deps"):
+                    what = what or "not run: a job it depends on did not complete"
+                bad.append((j["name"], i, what, state, row["ExitCode"], log))
+    summary = ", ".join(f"{n} {s}" for s, n in sorted(states.items()))
+    say(f"{sum(states.values())} jobs and array tasks: {summary}; {total} s of task time")
+    for name, i, what, state, code, log in bad:
+        where = f" task {i}" if i is not None else ""
+        tail = ""
+        if os.path.exists(log):
+            with open(log, errors="replace") as f:
+                lines = [x.strip() for x in f if x.strip()]
+            tail = f"; its log ends: {lines[-1]}" if lines else ""
+        print(f"slurm: {name}{where}{' (' + what + ')' if what else ''}: {state} {code}; log {log}{tail}",
+              file=sys.stderr)
+    if bad:
+        say("resubmit with the same command: only the blocks whose episodes are missing run again")
+    return 0 if rows and not bad else 1
