@@ -5,7 +5,7 @@ add_library(adfield::dqn_config ALIAS adfield_dqn_config)
 target_link_libraries(adfield_dqn_config PUBLIC adfield::common)
 
 if(ADFIELD_WITH_TORCH)
-  add_library(adfield_dqn STATIC trainer.cpp learner.cpp lanes.cpp adam.cpp kernels.cpp)
+  add_library(adfield_dqn STATIC trainer.cpp trainer_files.cpp learner.cpp lanes.cpp adam.cpp kernels.cpp)
   add_library(adfield::dqn ALIAS adfield_dqn)
   # The fused Adam pass needs sqrt to vectorise; nothing here reads errno.
   set_source_files_properties(adam.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
