@@ -56,6 +56,13 @@ missing_blocks() {
   done
   echo $n
 }
+# Runs the report into $1, shows it, and fails unless it exits 1 (something did not complete).
+report_expect_failure() {
+  local log=$1 what=$2 status=0
+  report > "$log" 2>&1 || status=$?
+  cat "$log" >&2
+  [ $status -eq 1 ] || fail "the report of $what exits $status, not 1"
+}
 wait_running() {  # the id (JOB_INDEX) of a running task of job name $1
   local id
   for _ in $(seq 300); do
@@ -86,12 +93,7 @@ grep -q "0 fields, 0 models, 4 blocks of 2 starts in 2 of 6 cells" "$tmp/submit-
 victim=$(wait_running adfield-episodes-no-model)
 scancel "$victim"
 echo "test-slurm: cancelled task $victim" >&2
-set +e
-report > "$tmp/report-2.log" 2>&1
-status=$?
-set -e
-cat "$tmp/report-2.log" >&2
-[ $status -eq 1 ] || fail "the report of a cancelled task exits $status, not 1"
+report_expect_failure "$tmp/report-2.log" "a cancelled task"
 grep -Eq "episodes-no-model task ${victim#*_} \(smoother/field-[13]/lawnmower starts [02]-[13]\): CANCELLED" "$tmp/report-2.log" ||
   fail "the report does not name the cancelled task ${victim#*_}"
 grep -q "final (not run: a job it depends on did not complete): CANCELLED" "$tmp/report-2.log" || fail "the final job was not cancelled with its dependency"
@@ -106,12 +108,7 @@ left=$(missing_blocks smoother/field-1/lawnmower smoother/field-3/lawnmower)
 mkdir -p "$tmp/no-sacct"
 printf '#!/bin/sh\necho "sacct: error: Slurm accounting storage is disabled" >&2\nexit 1\n' > "$tmp/no-sacct/sacct"
 chmod +x "$tmp/no-sacct/sacct"
-set +e
-PATH="$tmp/no-sacct:$PATH" report > "$tmp/report-2-disk.log" 2>&1
-status=$?
-set -e
-cat "$tmp/report-2-disk.log" >&2
-[ $status -eq 1 ] || fail "the report from disk exits $status, not 1"
+PATH="$tmp/no-sacct:$PATH" report_expect_failure "$tmp/report-2-disk.log" "a cancelled task, from disk"
 grep -Eq "episodes-no-model task ${victim#*_} \(smoother/field-[13]/lawnmower starts [02]-[13]\): its outputs are missing" \
   "$tmp/report-2-disk.log" || fail "the report from disk does not name the cancelled task"
 submit > "$tmp/submit-3.log" 2>&1 || { cat "$tmp/submit-3.log"; fail "resubmission after the cancel"; }
@@ -130,12 +127,7 @@ submit SLURM_FLAGS=--no-wait > "$tmp/submit-4.log" 2>&1 || { cat "$tmp/submit-4.
 model=$DATA/models/fast-field-3.h5
 mv "$model" "$tmp/model-away.h5"
 scancel "$blocker"
-set +e
-report > "$tmp/report-4.log" 2>&1
-status=$?
-set -e
-cat "$tmp/report-4.log" >&2
-[ $status -eq 1 ] || fail "the report of failed tasks exits $status, not 1"
+report_expect_failure "$tmp/report-4.log" "failed tasks"
 for i in 0 1 2 3; do
   grep -Eq "episodes-fast-field-3 task $i \(smoother/field-[13]/dqn starts [02]-[13]\): FAILED .*fast-field-3.h5" \
     "$tmp/report-4.log" || fail "the report does not name failed task $i with its log's last line"
