@@ -238,7 +238,7 @@ space := $(subst ,, )
 # median, the worst, the share of fields where dqn beats each baseline, the issue's targets).
 # The dqn planners run SUITE_MODEL (a name under data/models/): fast-tune (the default), trained
 # on the 20 tune fields, or fast-field-3, the one-field model the repository's test fields use.
-# The baselines do not depend on the model and are run once for every model.
+# The baselines do not depend on the model: run once, shared by every model.
 SUITE        ?= test
 SUITE_STARTS ?= 10
 SUITE_MODEL  ?= fast-tune
