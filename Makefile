@@ -193,7 +193,7 @@ $(FIG)/index.html: $(FIGURES) $(EVAL) scripts/figures-page.py
 
 # The Slurm engine on a live single-node cluster started here (tests/slurm/check.sh: a small
 # sweep through it compared with the local engine, a cancelled and a failed task resubmitted),
-# every daemon stopped after; about 4 minutes. Outside the default run; CI runs it.
+# every daemon stopped after; 4-6 minutes. Outside the default run; CI runs it.
 test-slurm: tools
 	@bash scripts/setup-deps.sh --slurm
 	PYTHON=$(PYTHON) BUILD=$(BUILD) WERROR=$(WERROR) bash tests/slurm/check.sh

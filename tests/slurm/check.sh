@@ -13,7 +13,7 @@
 #      of their log, a resubmission once the model is back completes them;
 #   5. a dry run submits nothing; a bad setting is refused with one line.
 # After 2, 3 and 4 the outputs are compared with the local run again. Every daemon the cluster
-# script started is stopped by its pid, and checked gone. About 3-4 minutes on two cores.
+# script started is stopped by its pid, and checked gone. 3.5-6 minutes on two cores.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PYTHON=${PYTHON:-/usr/bin/python3}
