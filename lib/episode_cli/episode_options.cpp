@@ -298,11 +298,11 @@ std::vector<int> episode_indices(const EpisodeOptions& o, int n) {
     const std::string& t = o.only_text;
     const auto dash = t.find('-');
     auto whole = [&](const std::string& s) {
-      if (s.empty() || s.size() > 9 || s.find_first_not_of("0123456789") != std::string::npos)
+      if (dash == std::string::npos || s.empty() || s.size() > 9 ||
+          s.find_first_not_of("0123456789") != std::string::npos)
         throw UsageError("--only " + t + ": give FIRST-LAST, two whole numbers from 0 (say 10-19)");
       return std::stoi(s);
     };
-    if (dash == std::string::npos) whole("");
     first = whole(t.substr(0, dash));
     last = whole(t.substr(dash + 1));
     if (first > last || last >= n)

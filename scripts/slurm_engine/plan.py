@@ -2,11 +2,12 @@
 import concurrent.futures
 import json
 import os
+import shutil
 import subprocess
 import tomllib
 from dataclasses import dataclass, field
 
-from .common import Block, die, episode_file, parts_dir
+from .common import Block, die, episode_file, parts_dir, write
 
 KINDS = ("fields", "train", "episodes", "final")
 RESOURCE_FLAGS = {"partition": "--partition", "account": "--account", "time": "--time", "mem": "--mem",
@@ -79,6 +80,15 @@ def run_stamp(args, cell):
     return {"starts": args.starts, "seed": args.seed, "model": cell.model}
 
 
+def same_run(args, cell):
+    """Whether the cell's parts were stamped by a run with these starts, seed and model."""
+    try:
+        with open(os.path.join(parts_dir(args, cell), "run.json")) as f:
+            return json.load(f) == run_stamp(args, cell)
+    except (OSError, ValueError):
+        return False
+
+
 def block_done(args, cell, b, newest_input):
     for i in range(b.first, b.last + 1):
         try:
@@ -109,17 +119,12 @@ def make_plan(args, cfg, cells):
         if fresh[metrics[c.name]]:
             continue
         plan.cells.append(c)
-        rebuilt = bool(plan.fields) or c.dep in plan.models
-        stamp_path = os.path.join(parts_dir(args, c), "run.json")
-        try:
-            with open(stamp_path) as f:
-                same_run = json.load(f) == run_stamp(args, c)
-        except (OSError, ValueError):
-            same_run = False
+        rebuilt = os.path.join(args.data, "fields", c.field + ".h5") in plan.fields or c.dep in plan.models
+        stamped = same_run(args, c)
         newest = max((os.path.getmtime(p) for p in cell_inputs(args, c) if os.path.exists(p)), default=0)
         for first in range(0, args.starts, size):
             b = Block(c, first, min(first + size, args.starts) - 1)
-            if rebuilt or not same_run or not block_done(args, c, b, newest):
+            if rebuilt or not stamped or not block_done(args, c, b, newest):
                 plan.blocks.append(b)
     return plan
 
@@ -127,17 +132,9 @@ def make_plan(args, cfg, cells):
 def prepare_parts(args, plan, dry):
     """Clears the parts of a cell from another run (starts, seed, model) and stamps this run's."""
     for c in plan.cells:
-        d = parts_dir(args, c)
-        stamp_path = os.path.join(d, "run.json")
-        try:
-            with open(stamp_path) as f:
-                same = json.load(f) == run_stamp(args, c)
-        except (OSError, ValueError):
-            same = False
-        if dry or same:
+        if dry or same_run(args, c):
             continue
-        subprocess.run(["rm", "-rf", d], check=True)
+        d = parts_dir(args, c)
+        shutil.rmtree(d, ignore_errors=True)
         os.makedirs(d)
-        with open(stamp_path + ".tmp", "w") as f:
-            json.dump(run_stamp(args, c), f)
-        os.replace(stamp_path + ".tmp", stamp_path)
+        write(os.path.join(d, "run.json"), json.dumps(run_stamp(args, c)))

@@ -36,8 +36,9 @@ int main(int argc, char** argv) {
     const io::FieldFile field = io::read_field_file(field_path);
     const std::vector<Cell> cells = episode_starts(o, field, field_path);
     // Fail on an unwritable destination before running anything.
-    io::check_output_path(numbered_path(out_path, 0, static_cast<int>(cells.size())));
-    episode_indices(o, static_cast<int>(cells.size()));  // a bad --only before any work
+    const int n = static_cast<int>(cells.size());
+    io::check_output_path(numbered_path(out_path, 0, n));
+    const std::vector<int> idx = episode_indices(o, n);  // a bad --only before any work
 
     EpisodeMeta meta;
     meta.field_path = field_path;
@@ -48,8 +49,6 @@ int main(int argc, char** argv) {
     meta.ts = field.ts;
     meta.options = recorded_command(argc, argv);
 
-    const int n = static_cast<int>(cells.size());
-    const std::vector<int> idx = episode_indices(o, n);
     run_episodes(static_cast<int>(idx.size()), o.threads, [&](int j) {
       const int i = idx[static_cast<size_t>(j)];
       const std::uint64_t s = derive_seed(o.seed, static_cast<std::uint64_t>(i));
