@@ -115,7 +115,10 @@ def report(args, jobs, sub_dir):
         label = j["name"] + (f"[{idx}]" if idx else "")
         print(f"{label:<34} {row['State']:<22} {row['ExitCode']:>5} {row['Elapsed']:>9}")
         if state != "COMPLETED":
-            for i in (indices(idx) if idx else [None]):
+            # An array whose tasks all ended before they were split gets one row without an index
+            # (seen: four tasks failing at once as "24 FAILED"): it stands for every task.
+            every = list(range(len(j["tasks"]))) if j["tasks"] else [None]
+            for i in (indices(idx) if idx else every):
                 what = j["tasks"][i] if i is not None and i < len(j["tasks"]) else ""
                 log = j["log"].replace("%A", job_id).replace("%a", str(i)).replace("%j", job_id)
                 if state == "CANCELLED" and seconds(row["Elapsed"]) == 0 and j.get("deps"):
