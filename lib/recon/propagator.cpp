@@ -1,6 +1,7 @@
 #include "recon/propagator.hpp"
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 
 #include "common/errors.hpp"
@@ -31,15 +32,25 @@ Eigen::MatrixXd expm_tridiagonal(int n, double lower, double diag, double upper)
   const double scale = std::ldexp(1.0, -s);
   const double lo = lower * scale, di = diag * scale, up = upper * scale;
   constexpr int kDegree = 20;
-  Eigen::MatrixXd E = Eigen::MatrixXd::Identity(n, n), XE(n, n);
-  for (int p = kDegree; p >= 1; --p) {
+  // After t Horner steps E is banded, |i - j| <= t (the identity widened by one diagonal a step),
+  // so each step touches only the next band: the same products, in the same order, as on the
+  // whole matrix, whose other entries stay zero.
+  Eigen::MatrixXd E = Eigen::MatrixXd::Identity(n, n), XE = Eigen::MatrixXd::Zero(n, n);
+  for (int p = kDegree, w = 1; p >= 1; --p, ++w) {
     const double f = 1.0 / p;
-    XE = (di * f) * E;
-    if (n > 1) {
-      XE.bottomRows(n - 1) += (lo * f) * E.topRows(n - 1);
-      XE.topRows(n - 1) += (up * f) * E.bottomRows(n - 1);
+    const double cd = di * f, cl = lo * f, cu = up * f;
+    for (int j = 0; j < n; ++j) {
+      const int i0 = std::max(0, j - w), i1 = std::min(n - 1, j + w);
+      const double* e = E.col(j).data();
+      double* x = XE.col(j).data();
+      for (int i = i0; i <= i1; ++i) {
+        double v = cd * e[i];
+        if (i > 0) v += cl * e[i - 1];
+        if (i + 1 < n) v += cu * e[i + 1];
+        x[i] = v;
+      }
+      x[j] += 1.0;
     }
-    XE.diagonal().array() += 1.0;
     E.swap(XE);
   }
   for (int i = 0; i < s; ++i) {

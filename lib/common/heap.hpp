@@ -1,0 +1,15 @@
+#pragma once
+// How the process's heap treats freed memory. The smoother's fits allocate and free matrices of
+// tens of kilobytes to a few megabytes thousands of times an episode (a subset likelihood: its
+// factor vectors, Gram products and the m x m covariance). With glibc's defaults a freed block at
+// the top of the heap (or of a thread's arena) is given back to the system once it passes the
+// trim threshold, and the next allocation faults its pages in again, zeroed: measured in
+// bench/episode, about a third of the page faults and 15 % of an episode's time go to that.
+// The tools keep freed memory instead (cli::run); the libraries never change it themselves.
+namespace adfield {
+
+/// Keeps freed memory in the process (trimmed past 1 GiB only; blocks below 32 MiB from the heap).
+/// A no-op off glibc. Idempotent; nothing computed depends on it.
+void retain_freed_memory();
+
+}  // namespace adfield
