@@ -12,6 +12,7 @@
 
 #include "../common/episodes.hpp"
 #include "common/clock.hpp"
+#include "common/heap.hpp"
 #include "io/field_file.hpp"
 #include "planning/full_planner.hpp"
 #include "rl/dqn_planner.hpp"
@@ -55,6 +56,7 @@ int main(int argc, char** argv) {
   }
   const int n = argc > 3 ? std::atoi(argv[3]) : 30;
   const auto t_read = Clock::now();
+  retain_freed_memory();  // as the tools do (common/heap.hpp)
   const io::FieldFile field = io::read_field_file(argv[1]);
   std::printf("reading the field file once: %.3f s\n", since(t_read));
   time_planner("lawnmower", field, n, 1.0, [](std::uint64_t) { return std::make_unique<LawnmowerPlanner>(); });

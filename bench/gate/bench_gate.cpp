@@ -18,6 +18,7 @@
 #include <string>
 
 #include "common/clock.hpp"
+#include "common/heap.hpp"
 #include "episode/episode.hpp"
 #include "field/solver.hpp"
 #include "io/field_file.hpp"
@@ -81,6 +82,7 @@ int main(int argc, char** argv) {
   }
   const int rounds = argc > 2 ? std::max(1, std::atoi(argv[2])) : 3;
   const io::FieldFile field = io::read_field_file(argv[1]);
+  retain_freed_memory();  // as the tools do (common/heap.hpp)
   constexpr int kInsert = 30, kSmoother = 2;
 
   EpisodeParams insert;  // the library's defaults are episode-run's --recon insert

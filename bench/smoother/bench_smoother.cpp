@@ -11,6 +11,9 @@
 //     marginal estimator, and for dqn the uncertainty rule; insert: spacetime, toward), and the
 //     smoother with the spacetime estimator (its own cost without the marginal estimator's),
 //     lawnmower and, with a weights file, the full algorithm: total, split, and the ratios.
+//     Sections 0-2 run with glibc's heap defaults. Section 3 keeps freed memory, as the tools do
+//     (common/heap.hpp), and its baseline is the smoother rows again in a fresh process with the
+//     defaults (--heap-defaults), run first. Episodes run in one worker thread, as the tool's.
 //  4. (--scaling only) One episode against steps and grid size.
 // Targets (issue 18): 30 field-1 episodes with the defaults, dqn <= 6 s, lawnmower <= 8 s.
 #include <unistd.h>
@@ -25,6 +28,7 @@
 
 #include "../common/episodes.hpp"
 #include "common/clock.hpp"
+#include "common/heap.hpp"
 #include "field/initial.hpp"
 #include "field/solver.hpp"
 #include "io/field_file.hpp"
@@ -117,26 +121,11 @@ SolveTimes time_solve(const Grid& g, int steps, bool with_eigen) {
   return out;
 }
 
-// The units the marginal estimator and the parameter uncertainty repeat: one propagator for a new
-// theta, v (the two 1-D exponentials: the dense Pade-13 expm, the baseline, beside the tridiagonal
-// Taylor one the propagator uses), and one log likelihood of the fit subset (300 measurements of a
-// 300-step sweep on 100 x 100).
-void time_units() {
+// One log likelihood of the fit subset (300 measurements of a 300-step sweep on 100 x 100), ms.
+double subset_eval_ms() {
   const Grid g{100, 100, 0.8};
   const double ts = 0.1;
-  std::vector<double> dense_t, tri_t, eval_t;
-  double diff = 0;
-  for (int rep = 0; rep < 21; ++rep) {
-    const FieldParams p{1.0 + 0.01 * rep, Vec2(0.6, -0.8)};
-    auto t0 = Clock::now();
-    const Eigen::MatrixXd ar = expm(ts * Propagator::row_operator(g, p)),
-                          ac = expm(ts * Propagator::col_operator(g, p));
-    dense_t.push_back(since(t0));
-    t0 = Clock::now();
-    const Propagator prop(g, p, ts);
-    tri_t.push_back(since(t0));
-    diff = std::max({diff, (ar - prop.row_step()).cwiseAbs().maxCoeff(), (ac - prop.col_step()).cwiseAbs().maxCoeff()});
-  }
+  std::vector<double> eval_t;
   const FieldParams truth{1.0, Vec2(0.6, -0.8)};
   const Frame z0 = gaussian_blobs(g, {{17, 41, 20.9, 10, 14}, {72, 69, 20.9, 10, 14}});
   SmootherParams sp;
@@ -150,12 +139,35 @@ void time_units() {
     const Smoother::ParamFit f = sm.fit_field_params(FieldParams{1.0 + 0.01 * rep, truth.v}, 10.0, 10.0, 4);
     eval_t.push_back(since(t0) / std::max(f.evaluations, 1));
   }
+  return 1e3 * median(eval_t);
+}
+
+// The units the marginal estimator and the parameter uncertainty repeat: one propagator for a new
+// theta, v (the two 1-D exponentials: the dense Pade-13 expm, the baseline, beside the tridiagonal
+// Taylor one the propagator uses), and one log likelihood of the fit subset (300 measurements of a
+// 300-step sweep on 100 x 100).
+void time_units() {
+  const Grid g{100, 100, 0.8};
+  const double ts = 0.1;
+  std::vector<double> dense_t, tri_t;
+  double diff = 0;
+  for (int rep = 0; rep < 21; ++rep) {
+    const FieldParams p{1.0 + 0.01 * rep, Vec2(0.6, -0.8)};
+    auto t0 = Clock::now();
+    const Eigen::MatrixXd ar = expm(ts * Propagator::row_operator(g, p)),
+                          ac = expm(ts * Propagator::col_operator(g, p));
+    dense_t.push_back(since(t0));
+    t0 = Clock::now();
+    const Propagator prop(g, p, ts);
+    tri_t.push_back(since(t0));
+    diff = std::max({diff, (ar - prop.row_step()).cwiseAbs().maxCoeff(), (ac - prop.col_step()).cwiseAbs().maxCoeff()});
+  }
   std::printf("0. units (medians)\n");
   std::printf(
       "  propagator for a new theta, v: dense Pade expm %.2f ms, tridiagonal Taylor %.2f ms (ratio %.1f; "
       "largest difference %.1e)\n",
       1e3 * median(dense_t), 1e3 * median(tri_t), median(dense_t) / median(tri_t), diff);
-  std::printf("  one log likelihood of the fit subset (300 measurements): %.2f ms\n", 1e3 * median(eval_t));
+  std::printf("  one log likelihood of the fit subset (300 measurements): %.2f ms\n", subset_eval_ms());
 }
 
 void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out) {
@@ -189,6 +201,31 @@ void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* 
   if (marginal) std::printf(" (marginal estimator %.2f)", marg);
   std::printf("; writing %.2f s; mean final e_M/sum|z| %.3f\n", write, me);
   total_out = total;
+}
+// Runs this bench with --heap-defaults in a fresh process (so that nothing before has moved
+// glibc's adaptive thresholds), echoes its rows and returns each planner's total.
+std::vector<double> heap_baseline(const char* self, const char* field, int n, const std::string& weights,
+                                  size_t planners) {
+  std::printf(
+      "3. the baseline: %d smoother (marginal) episodes per planner in a fresh process with glibc's heap "
+      "defaults\n",
+      n);
+  std::fflush(stdout);
+  const std::string cmd = std::string("'") + self + "' --heap-defaults '" + field + "' " + std::to_string(n) +
+                          (weights.empty() ? "" : " '" + weights + "'");
+  std::vector<double> out;
+  FILE* child = popen(cmd.c_str(), "r");
+  if (!child) return out;
+  char line[4096];
+  while (std::fgets(line, sizeof line, child)) {
+    double t = 0;
+    if (std::sscanf(line, "heap-defaults %lf", &t) == 1)
+      out.push_back(t);
+    else
+      std::fputs(line, stdout);
+  }
+  if (pclose(child) != 0 || out.size() != planners) std::fprintf(stderr, "bench-smoother: the heap baseline failed\n");
+  return out;
 }
 }  // namespace
 
@@ -234,7 +271,26 @@ void scaling() {
   }
 }
 
+// --heap-defaults FIELD N [WEIGHTS]: only the smoother-marginal rows of section 3, with glibc's
+// heap defaults; one line "heap-defaults SECONDS" per planner after its row.
+int heap_defaults(int argc, char** argv) {
+  const io::FieldFile field = io::read_field_file(argv[2]);
+  const int n = std::atoi(argv[3]);
+  std::optional<Mlp> net;
+  if (argc > 4) net = read_weights_file(argv[4]);
+  std::vector<const Mlp*> planners{nullptr};
+  if (net) planners.push_back(&*net);
+  for (const Mlp* planner : planners) {
+    std::printf("  (%s, heap defaults)", planner ? "dqn" : "lawnmower");
+    double t = 0;
+    episodes(field, n, ReconMethod::smoother, planner, true, t);
+    std::printf("heap-defaults %.6f\n", t);
+  }
+  return 0;
+}
+
 int main(int argc, char** argv) {
+  if (argc > 3 && std::string(argv[1]) == "--heap-defaults") return heap_defaults(argc, argv);
   if (argc > 1 && std::string(argv[1]) == "--scaling") {
     scaling();
     return 0;
@@ -262,13 +318,23 @@ int main(int argc, char** argv) {
   if (argc > 3) net = read_weights_file(argv[3]);
   std::vector<const Mlp*> planners{nullptr};
   if (net) planners.push_back(&*net);
-  for (const Mlp* planner : planners) {
+  // The baseline for the heap (common/heap.hpp): the same episodes (byte for byte) in a fresh
+  // process with glibc's heap defaults, run before this one keeps freed memory as the tools do.
+  const std::vector<double> t_heap = heap_baseline(argv[0], argv[1], n, argc > 3 ? argv[3] : "", planners.size());
+  retain_freed_memory();
+  std::printf("0. with freed memory kept: one log likelihood of the fit subset %.2f ms\n", subset_eval_ms());
+  for (size_t pi = 0; pi < planners.size(); ++pi) {
+    const Mlp* planner = planners[pi];
     std::printf("3. %d %s episodes on %s, identified parameters, one thread\n", n,
                 planner ? "dqn (full algorithm)" : "lawnmower", field.name.c_str());
     double t_s = 0, t_i = 0, t_st = 0;
     episodes(field, n, ReconMethod::smoother, planner, true, t_s);
     episodes(field, n, ReconMethod::smoother, planner, false, t_st);
     episodes(field, n, ReconMethod::insert, planner, false, t_i);
+    if (pi < t_heap.size())
+      std::printf(
+          "  freed memory kept (as the tools do) against glibc's heap defaults: %.2f s against %.2f s (ratio %.2f)\n",
+          t_s, t_heap[pi], t_heap[pi] / t_s);
     const double scaled = t_s * 30.0 / n;
     const double target = planner ? 6.0 : 8.0;
     std::printf(

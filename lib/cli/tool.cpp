@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "common/errors.hpp"
+#include "common/heap.hpp"
 
 namespace adfield::cli {
 
@@ -75,6 +76,7 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) 
     return static_cast<int>(ExitCode::usage);
   }
   try {
+    retain_freed_memory();
     return body();
   } catch (const ParameterError& e) {
     std::cerr << tool << ": " << parameter_message(app, e) << "\n";

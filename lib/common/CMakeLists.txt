@@ -1,4 +1,4 @@
-add_library(adfield_common STATIC errors.cpp)
+add_library(adfield_common STATIC errors.cpp heap.cpp)
 add_library(adfield::common ALIAS adfield_common)
 target_include_directories(adfield_common PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 target_compile_definitions(adfield_common PUBLIC ADFIELD_VERSION="${PROJECT_VERSION}")
