@@ -7,6 +7,40 @@
 
 namespace adfield {
 
+namespace {
+// bins[j] = A^(2^j) for j <= top, squaring the last as matrix_power does.
+void extend_bins(std::vector<Eigen::MatrixXd>& bins, const Eigen::MatrixXd& step, int top) {
+  if (bins.empty()) bins.push_back(step);
+  while (static_cast<int>(bins.size()) <= top) {
+    const Eigen::Index n = step.rows();
+    Eigen::MatrixXd sq(n, n);
+    dense::gemm(false, false, 1.0, bins.back(), bins.back(), 0.0, sq);
+    bins.push_back(std::move(sq));
+  }
+}
+}  // namespace
+
+Eigen::MatrixXd power_from_bins(std::vector<Eigen::MatrixXd>& bins, const Eigen::MatrixXd& step, int k) {
+  const Eigen::Index n = step.rows();
+  if (k <= 0) return Eigen::MatrixXd::Identity(n, n);
+  int top = 0;
+  while ((k >> (top + 1)) > 0) ++top;
+  extend_bins(bins, step, top);
+  Eigen::MatrixXd result, tmp(n, n);
+  bool identity = true;
+  for (int j = 0; j <= top; ++j) {
+    if (!((k >> j) & 1)) continue;
+    if (identity) {
+      result = bins[static_cast<size_t>(j)];
+      identity = false;
+    } else {
+      dense::gemm(false, false, 1.0, result, bins[static_cast<size_t>(j)], 0.0, tmp);
+      result.swap(tmp);
+    }
+  }
+  return result;
+}
+
 void fill_factors(std::vector<Eigen::MatrixXd>& bins, const Eigen::MatrixXd& step, const std::vector<FactorKey>& keys,
                   int n, Eigen::Ref<Eigen::MatrixXd> out) {
   const int f = static_cast<int>(keys.size());
@@ -28,11 +62,7 @@ void fill_factors(std::vector<Eigen::MatrixXd>& bins, const Eigen::MatrixXd& ste
   std::vector<int> idx;
   Eigen::MatrixXd in, res;
   for (int j = 0; (kmax >> j) > 0; ++j) {
-    while (static_cast<int>(bins.size()) <= j) {
-      Eigen::MatrixXd sq(n, n);
-      dense::gemm(false, false, 1.0, bins.back(), bins.back(), 0.0, sq);
-      bins.push_back(std::move(sq));
-    }
+    extend_bins(bins, step, j);
     idx.clear();
     for (int i = 0; i < f; ++i)
       if ((keys[static_cast<size_t>(i)].k >> j) & 1) idx.push_back(i);

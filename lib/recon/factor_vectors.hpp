@@ -20,4 +20,8 @@ struct FactorKey {
 void fill_factors(std::vector<Eigen::MatrixXd>& bins, const Eigen::MatrixXd& step, const std::vector<FactorKey>& keys,
                   int n, Eigen::Ref<Eigen::MatrixXd> out);
 
+/// A^k from the binary powers (bins[0] = step, extended as far as k needs): the same products in
+/// the same order as matrix_power(step, k), without squaring again what fill_factors squared.
+Eigen::MatrixXd power_from_bins(std::vector<Eigen::MatrixXd>& bins, const Eigen::MatrixXd& step, int k);
+
 }  // namespace adfield

@@ -93,8 +93,9 @@ double SubsetProblem::eval(const FieldParams& fp, int k, Frame* mean) const {
       Y.row(s_.lr[static_cast<size_t>(j)]) += alpha(j, 0) * KW.col(s_.lc[static_cast<size_t>(j)]).transpose();
     Mat z0(nr, nc), tmp(nr, nc), zk(nr, nc);
     dense::gemm(false, false, a2_, KU, Y, 0.0, z0);
-    dense::gemm(false, false, 1.0, prop.row_power(k), z0, 0.0, tmp);
-    dense::gemm(false, true, 1.0, tmp, prop.col_power(k), 0.0, zk);
+    // A^k from the binary powers the factor vectors made (as prop.row_power(k) would, byte for byte).
+    dense::gemm(false, false, 1.0, power_from_bins(br, prop.row_step(), k), z0, 0.0, tmp);
+    dense::gemm(false, true, 1.0, tmp, power_from_bins(bc, prop.col_step(), k), 0.0, zk);
     *mean = Frame::Zero(grid_.rows, grid_.cols);
     mean->block(1, 1, nr, nc) = zk.array();
   }

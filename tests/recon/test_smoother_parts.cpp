@@ -72,6 +72,15 @@ TEST_CASE("factor vectors by binary powers equal (A^k)^T e by repeated products"
   }
   CHECK(U.col(4).norm() == 0.0);  // the ring reads 0
   CHECK(bins.size() == 5);        // powers up to 2^4 for k = 31
+  // A^k from those powers is matrix_power's, bit for bit, within them (k = 21, 31) and beyond
+  // them (k = 300 squares on); k = 0 is the identity.
+  for (int k : {0, 1, 21, 31, 300})
+    CHECK(power_from_bins(bins, prop.row_step(), k) == matrix_power(prop.row_step(), k));
+  CHECK(bins.size() == 9);
+  // ... and against repeated products.
+  Mat a = Mat::Identity(n, n);
+  for (int s = 0; s < 37; ++s) a = a * prop.row_step();
+  CHECK((power_from_bins(bins, prop.row_step(), 37) - a).cwiseAbs().maxCoeff() <= 1e-13);
 }
 
 TEST_CASE("the fit subset takes every q-th step and indexes its factors", "[recon][smoother]") {
