@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <utility>
 #include <vector>
 
 #include "recon/kernel.hpp"
@@ -32,7 +33,12 @@ PriorSearch fit_prior(const FitSubset& s, const Mat& U, const Mat& W, double sig
   };
   std::vector<Cached> cache;
   const int dims = p.fit_model_error ? 3 : 2;
+  // Points already evaluated (the search comes back to its previous point, bit for bit, about one
+  // probe in seven): their value is looked up, not computed again.
+  std::vector<std::pair<std::array<double, 3>, double>> seen;
   auto eval = [&](const std::array<double, 3>& x) {
+    for (const auto& [sx, sv] : seen)
+      if (sx == x) return sv;
     const double len = std::exp(x[0]), amp = std::exp(x[1]), tau = dims == 3 ? std::exp(x[2]) : current.model_sd;
     Cached* c = nullptr;
     for (auto& e : cache)
@@ -45,7 +51,9 @@ PriorSearch fit_prior(const FitSubset& s, const Mat& U, const Mat& W, double sig
     if (c->r.size() == 0) products(U, s.rf, nr, len, c->r);
     if (c->c.size() == 0) products(W, s.cf, nc, len, c->c);
     const double a2 = amp * amp, nv = sigma * sigma + tau * tau + p.nugget * a2;
-    return subset_likelihood(s, c->r, c->c, a2, nv, nullptr);
+    const double value = subset_likelihood(s, c->r, c->c, a2, nv, nullptr);
+    seen.emplace_back(x, value);
+    return value;
   };
   const std::array<double, 3> lo{std::log(p.length_min), std::log(p.amplitude_min), std::log(p.model_sd_min)};
   const std::array<double, 3> hi{std::log(p.length_max), std::log(p.amplitude_max), std::log(p.model_sd_max)};
