@@ -52,6 +52,8 @@ if(NOT ADFIELD_SANITIZE)
   set_tests_properties(field_suites_reproduce PROPERTIES TIMEOUT 300)
   # make suite's summary over fields, on a table made up with answers known by hand.
   add_test(NAME suite_summary COMMAND bash ${PROJECT_SOURCE_DIR}/tests/suite/summary.sh)
+  # scripts/compare-sweeps.py, the quality rule a speed change must keep, on made-up tables.
+  add_test(NAME compare_sweeps COMMAND bash ${PROJECT_SOURCE_DIR}/tests/regress/compare_sweeps.sh)
 endif()
 # The regression gate fails on a deliberate break (identification off) and passes without it.
 # Not under the sanitizers: its references are those of the optimised build.
