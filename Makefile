@@ -290,12 +290,17 @@ $(SUITE_SUMMARY): $(SUITE_CELLS) scripts/suite-summary.py
 DEMO_CELLS := $(foreach p,$(PLANNERS),$(call cell,smoother,field-1,$(p))) $(call cell,insert,field-1,dqn)
 DEMO_FIGS  := $(FIG)/episode-field-1-000.png $(FIG)/recon-field-1.png $(FIG)/band-field-1.png \
               $(FIG)/planners-field-1.png $(FIG)/training-field-1.png
+# A plain `make demo` runs the independent targets of a stage (fields, cells, figures; each
+# episode-run on one thread) $(JOBS) at a time; under `make -jN` the jobserver decides instead.
+# (Training beside the cells that need no model was tried: dqn-train's threads and the cells
+# contended, 2 min 25 s against 2 min 2 s.)
+PAR = $(if $(filter -j% j%,$(MAKEFLAGS)),,-j$(JOBS))
 demo: tools
-	+@$(STAGE) fields $(SUBMAKE) graph-fields
+	+@$(STAGE) fields $(SUBMAKE) $(PAR) graph-fields
 	+@$(STAGE) model $(SUBMAKE) $(DATA)/models/fast-field-1.h5 $(DATA)/models/fast-field-1-training.png
-	+@$(STAGE) episodes $(SUBMAKE) $(DEMO_CELLS)
+	+@$(STAGE) episodes $(SUBMAKE) $(PAR) $(DEMO_CELLS)
 	+@$(STAGE) eval $(SUBMAKE) $(DATA)/eval/demo.md
-	+@$(STAGE) figures $(SUBMAKE) $(DEMO_FIGS)
+	+@$(STAGE) figures $(SUBMAKE) $(PAR) $(DEMO_FIGS)
 	+@$(STAGE) hifi $(SUBMAKE) hifi-graph
 	@echo "demo: $(DATA)/eval/demo.md, figures in $(FIG)/, high fidelity in $(DATA)/hifi/"
 $(DATA)/eval/demo.md: $(DEMO_CELLS)
