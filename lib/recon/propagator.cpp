@@ -110,15 +110,35 @@ Eigen::MatrixXd Propagator::col_operator(const Grid& g, const FieldParams& p) {
   return tridiagonal(g.cols - 2, p.theta / (g.dx * g.dx), p.v.y() / (2.0 * g.dx));
 }
 
-Propagator::Propagator(const Grid& grid, const FieldParams& params, double ts) : grid_(grid), params_(params), ts_(ts) {
+namespace {
+// exp(ts L) of one axis's tridiagonal operator (the matrices tridiagonal() builds): n interior
+// cells, velocity component v along the axis.
+Eigen::MatrixXd axis_step(int n, double theta, double v, double dx, double ts) {
+  const double d = ts * theta / (dx * dx), a = ts * v / (2.0 * dx);
+  return expm_tridiagonal(n, d + a, -2.0 * d, d - a);
+}
+
+void check(const Grid& grid, const FieldParams& params, double ts) {
   grid.validate("Propagator");
   params.validate("Propagator");
   require_finite_positive("Propagator", "ts", ts);
-  // exp(ts L) of the tridiagonal operators (the same matrices tridiagonal() builds).
-  const double d = ts * params.theta / (grid.dx * grid.dx);
-  const double ar = ts * params.v.x() / (2.0 * grid.dx), ac = ts * params.v.y() / (2.0 * grid.dx);
-  ar_ = expm_tridiagonal(grid.rows - 2, d + ar, -2.0 * d, d - ar);
-  ac_ = expm_tridiagonal(grid.cols - 2, d + ac, -2.0 * d, d - ac);
+}
+}  // namespace
+
+Propagator::Propagator(const Grid& grid, const FieldParams& params, double ts) : grid_(grid), params_(params), ts_(ts) {
+  check(grid, params, ts);
+  ar_ = axis_step(grid.rows - 2, params.theta, params.v.x(), grid.dx, ts);
+  ac_ = axis_step(grid.cols - 2, params.theta, params.v.y(), grid.dx, ts);
+}
+
+Eigen::MatrixXd Propagator::row_step(const Grid& g, const FieldParams& p, double ts) {
+  check(g, p, ts);
+  return axis_step(g.rows - 2, p.theta, p.v.x(), g.dx, ts);
+}
+
+Eigen::MatrixXd Propagator::col_step(const Grid& g, const FieldParams& p, double ts) {
+  check(g, p, ts);
+  return axis_step(g.cols - 2, p.theta, p.v.y(), g.dx, ts);
 }
 
 Eigen::MatrixXd matrix_power(const Eigen::MatrixXd& a, int n) {

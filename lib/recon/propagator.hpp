@@ -21,6 +21,11 @@ class Propagator {
   static Eigen::MatrixXd row_operator(const Grid& g, const FieldParams& p);
   static Eigen::MatrixXd col_operator(const Grid& g, const FieldParams& p);
 
+  /// exp(ts Lr) and exp(ts Lc) on their own: Lr depends on theta and v_x only, Lc on theta and
+  /// v_y only; the same matrices, bit for bit, as a Propagator's. Throw as the constructor does.
+  static Eigen::MatrixXd row_step(const Grid& g, const FieldParams& p, double ts);
+  static Eigen::MatrixXd col_step(const Grid& g, const FieldParams& p, double ts);
+
   const Eigen::MatrixXd& row_step() const { return ar_; }  ///< exp(ts Lr)
   const Eigen::MatrixXd& col_step() const { return ac_; }  ///< exp(ts Lc)
   /// Ar^n and Ac^n by repeated squaring (n >= 0).

@@ -360,8 +360,8 @@ Eigen::Matrix3d Smoother::parameter_covariance(const FieldParams& p) {
   const auto t0 = Clock::now();
   compute_vectors();
   const FitSubset sub = fit_subset();
-  const SubsetProblem prob = subset_problem(sub);
-  const Eigen::Matrix3d cov = laplace_covariance([&](const FieldParams& fp) { return prob.eval(fp); }, p);
+  SubsetProblem prob = subset_problem(sub);
+  const Eigen::Matrix3d cov = laplace_covariance([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, p);
   seconds_variance += since(t0);
   return cov;
 }

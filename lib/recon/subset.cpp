@@ -102,4 +102,27 @@ double SubsetProblem::eval(const FieldParams& fp, int k, Frame* mean) const {
   return lml;
 }
 
+const Eigen::MatrixXd& SubsetProblem::axis_gram(bool rows, const FieldParams& fp) {
+  std::vector<AxisGram>& grams = rows ? row_grams_ : col_grams_;
+  const double v = rows ? fp.v.x() : fp.v.y();
+  for (const AxisGram& a : grams)
+    if (a.theta == fp.theta && a.v == v) return a.gram;
+  // As eval: the axis's step, its factor vectors and their Gram matrix.
+  const int n = rows ? grid_.rows - 2 : grid_.cols - 2;
+  const std::vector<FactorKey>& keys = rows ? s_.rkeys : s_.ckeys;
+  const Eigen::MatrixXd step = rows ? Propagator::row_step(grid_, fp, ts_) : Propagator::col_step(grid_, fp, ts_);
+  Eigen::MatrixXd V(n, static_cast<Eigen::Index>(keys.size())), KV, P;
+  std::vector<Eigen::MatrixXd> bins;
+  fill_factors(bins, step, keys, n, V);
+  gram(rows ? kr_ : kc_, V, KV, P);
+  grams.push_back(AxisGram{fp.theta, v, std::move(P)});
+  return grams.back().gram;
+}
+
+double SubsetProblem::eval_reusing(const FieldParams& fp) {
+  const Eigen::MatrixXd& Pr = axis_gram(true, fp);
+  const Eigen::MatrixXd& Pc = axis_gram(false, fp);
+  return subset_likelihood(s_, Pr, Pc, a2_, nv_, nullptr);
+}
+
 }  // namespace adfield

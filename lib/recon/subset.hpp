@@ -48,14 +48,26 @@ class SubsetProblem {
   /// log p(y_s | theta, v = fp): factor vectors from fp's propagator, S and its Cholesky factor;
   /// with mean, also the posterior mean at step k from the subset.
   double eval(const FieldParams& fp, int k = -1, Frame* mean = nullptr) const;
+  /// eval(fp) that keeps each axis's Gram matrix: the row part depends on (theta, v_x) only, the
+  /// column part on (theta, v_y) only, so points that share one (the Laplace covariance's
+  /// coordinate steps: 6 row parts and 6 column parts for 10 points) compute it once. The same
+  /// value, bit for bit.
+  double eval_reusing(const FieldParams& fp);
   int measurements() const { return s_.size(); }
 
  private:
+  struct AxisGram {
+    double theta, v;
+    Eigen::MatrixXd gram;
+  };
+  const Eigen::MatrixXd& axis_gram(bool rows, const FieldParams& fp);
+
   const Grid& grid_;
   double ts_;
   const FitSubset& s_;
   const Eigen::MatrixXd &kr_, &kc_;
   double a2_, nv_;
+  std::vector<AxisGram> row_grams_, col_grams_;
 };
 
 }  // namespace adfield

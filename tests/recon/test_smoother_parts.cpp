@@ -129,6 +129,31 @@ TEST_CASE("the subset likelihood equals a dense Gaussian log density", "[recon][
   CHECK(subset_likelihood(s, Pr, Pc, -a2, 0.0, nullptr) == -std::numeric_limits<double>::infinity());
 }
 
+TEST_CASE("the subset likelihood reusing an axis's Gram matrix is eval's, bit for bit", "[recon][smoother]") {
+  const Grid g{12, 14, 0.8};  // rows and columns of different lengths
+  const Problem p = random_problem(30, 3, 10, 11);
+  const FitSubset s = make_fit_subset(p.meas, p.rows, p.cols, 60);
+  const Mat kr = se_kernel(g.rows - 2, 3.0), kc = se_kernel(g.cols - 2, 3.0);
+  const SubsetProblem fresh(g, 0.1, s, kr, kc, 4.0, 0.05);
+  SubsetProblem reusing(g, 0.1, s, kr, kc, 4.0, 0.05);
+  // The Laplace covariance's pattern: a point, its coordinate steps, and pairs of them.
+  const FieldParams x0{0.9, Vec2(0.4, -0.3)};
+  std::vector<FieldParams> points{x0};
+  for (const Vec2& dv : {Vec2(0.01, 0), Vec2(-0.01, 0), Vec2(0, 0.01), Vec2(0, -0.01), Vec2(0.01, 0.01)})
+    points.push_back(FieldParams{x0.theta, x0.v + dv});
+  for (double dt : {0.02, -0.02}) points.push_back(FieldParams{x0.theta + dt, x0.v});
+  points.push_back(FieldParams{x0.theta + 0.02, x0.v + Vec2(0.01, 0)});
+  points.push_back(x0);  // again: everything from the cache
+  for (const FieldParams& fp : points) {
+    const double a = fresh.eval(fp), b = reusing.eval_reusing(fp);
+    CHECK(std::isfinite(a));
+    CHECK(a == b);
+  }
+  // The row part and the column part really differ in what they depend on: a change of v_y
+  // alone moves the likelihood (so the column part is not taken from the cache by mistake).
+  CHECK(reusing.eval_reusing(FieldParams{x0.theta, x0.v + Vec2(0, 0.3)}) != fresh.eval(x0));
+}
+
 TEST_CASE("the prior fit climbs the likelihood and keeps to its bounds", "[recon][smoother]") {
   // Measurements of a smooth field (length ~4 cells, amplitude ~2) at one step: the fit must end
   // above where it started and inside the bounds, also when a bound pins it.
