@@ -3,8 +3,8 @@
 // tens of kilobytes to a few megabytes thousands of times an episode (a subset likelihood: its
 // factor vectors, Gram products and the m x m covariance). With glibc's defaults a freed block at
 // the top of the heap (or of a thread's arena) is given back to the system once it passes the
-// trim threshold, and the next allocation faults its pages in again, zeroed: measured in
-// bench/episode, about a third of the page faults and 15 % of an episode's time go to that.
+// trim threshold, and the next allocation faults its pages in again, zeroed: measured with
+// episode-run (docs/recon.md "The heap"), two thirds of its page faults and 7-16 % of its time.
 // The tools keep freed memory instead (cli::run); the libraries never change it themselves.
 namespace adfield {
 
