@@ -3,8 +3,9 @@
 // tens of kilobytes to a few megabytes thousands of times an episode (a subset likelihood: its
 // factor vectors, Gram products and the m x m covariance). With glibc's defaults a freed block at
 // the top of the heap (or of a thread's arena) is given back to the system once it passes the
-// trim threshold, and the next allocation faults its pages in again, zeroed: measured with
-// episode-run (docs/recon.md "The heap"), two thirds of its page faults and 7-16 % of its time.
+// trim threshold, and the next allocation faults its pages in again, zeroed: two thirds of
+// episode-run's page faults, a stand-alone likelihood 3x slower; over whole runs of episodes the
+// gain is within the machine's noise (docs/recon.md "The heap").
 // The tools keep freed memory instead (cli::run); the libraries never change it themselves.
 namespace adfield {
 
