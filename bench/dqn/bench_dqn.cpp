@@ -10,12 +10,13 @@
 #include <string>
 #include <vector>
 
+#include "common/heap.hpp"
 #include "dqn/trainer.hpp"
 #include "field/series.hpp"
 
 int main(int argc, char** argv) {
   const int n = argc > 1 ? std::atoi(argv[1]) : 200;
-  adfield::keep_freed_memory();
+  adfield::retain_freed_memory();  // as the tools do (common/heap.hpp)
   adfield::DqnConfig cfg = adfield::DqnConfig::preset_named("thesis");
   if (argc > 2) cfg.threads = std::atoi(argv[2]);
   if (argc > 3) cfg.gemm = argv[3];

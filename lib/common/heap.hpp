@@ -5,7 +5,9 @@
 // the top of the heap (or of a thread's arena) is given back to the system once it passes the
 // trim threshold, and the next allocation faults its pages in again, zeroed: two thirds of
 // episode-run's page faults, a stand-alone likelihood 3x slower; over whole runs of episodes the
-// gain is within the machine's noise (docs/recon.md "The heap").
+// gain is within the machine's noise (docs/recon.md "The heap"). The same held for the earlier
+// torch::nn learner of dqn-train (~40 % of its time in the kernel), whose updates now allocate
+// nothing; this still covers the rest of its process (evaluations, ATen's temporaries).
 // The tools keep freed memory instead (cli::run); the libraries never change it themselves.
 namespace adfield {
 

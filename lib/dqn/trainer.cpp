@@ -4,8 +4,6 @@
 // checkpointed, so a resumed run continues the same schedule.
 #include "dqn/trainer.hpp"
 
-#include <malloc.h>
-
 #include <chrono>
 #include <cmath>
 #include <random>
@@ -130,10 +128,5 @@ void Trainer::bench_updates(int n) {
 }
 
 std::string blas_core() { return openblas_get_corename ? std::string(openblas_get_corename()) : std::string(); }
-
-void keep_freed_memory() {
-  mallopt(M_MMAP_THRESHOLD, 256 * 1024 * 1024);
-  mallopt(M_TRIM_THRESHOLD, 512 * 1024 * 1024);
-}
 
 }  // namespace adfield

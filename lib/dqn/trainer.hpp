@@ -65,13 +65,6 @@ class Trainer {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Keeps freed blocks in the heap instead of returning them to the kernel: glibc serves blocks
-/// over 128 KiB with mmap, so code that allocates and frees such blocks in a loop pays page faults
-/// and zeroing each time (measured with the earlier torch::nn learner: ~40 % of the time in the
-/// kernel). The learner now allocates nothing per update; this still covers the rest of the
-/// process (evaluation environments, ATen's temporaries with --gemm aten). Process-wide.
-void keep_freed_memory();
-
 /// The kernel set OpenBLAS runs ("" when libblas.so.3 is not OpenBLAS).
 std::string blas_core();
 

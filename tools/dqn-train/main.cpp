@@ -173,7 +173,6 @@ int main(int argc, char** argv) {
       fields.push_back(&f);
       names += (names.empty() ? "" : "\n") + f.name + " " + f.path;
     }
-    keep_freed_memory();
     for (const auto& f : files)
       if (episode_steps > f.steps)
         throw ParameterError("--episode-steps " + std::to_string(episode_steps) + " exceeds the " +
