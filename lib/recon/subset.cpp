@@ -72,30 +72,35 @@ SubsetProblem::SubsetProblem(const Grid& grid, double ts, const FitSubset& s, co
                              const Eigen::MatrixXd& kc, double a2, double noise_var)
     : grid_(grid), ts_(ts), s_(s), kr_(kr), kc_(kc), a2_(a2), nv_(noise_var) {}
 
+SubsetProblem::Axis SubsetProblem::axis(bool rows, const FieldParams& fp) const {
+  Axis a;
+  const int n = rows ? grid_.rows - 2 : grid_.cols - 2;
+  const std::vector<FactorKey>& keys = rows ? s_.rkeys : s_.ckeys;
+  a.step = rows ? Propagator::row_step(grid_, fp, ts_) : Propagator::col_step(grid_, fp, ts_);
+  Eigen::MatrixXd V(n, static_cast<Eigen::Index>(keys.size()));
+  fill_factors(a.bins, a.step, keys, n, V);
+  gram(rows ? kr_ : kc_, V, a.KV, a.gram);
+  return a;
+}
+
 double SubsetProblem::eval(const FieldParams& fp, int k, Frame* mean) const {
   using Mat = Eigen::MatrixXd;
-  const Propagator prop(grid_, fp, ts_);
+  Axis r = axis(true, fp), c = axis(false, fp);
   const int nr = grid_.rows - 2, nc = grid_.cols - 2;
-  const int nf_r = static_cast<int>(s_.rf.size()), nf_c = static_cast<int>(s_.cf.size());
   const int m = s_.size();
-  Mat Us(nr, nf_r), Ws(nc, nf_c);
-  std::vector<Mat> br, bc;
-  fill_factors(br, prop.row_step(), s_.rkeys, nr, Us);
-  fill_factors(bc, prop.col_step(), s_.ckeys, nc, Ws);
-  Mat KU, KW, Pr, Pc, alpha;
-  gram(kr_, Us, KU, Pr);
-  gram(kc_, Ws, KW, Pc);
-  const double lml = subset_likelihood(s_, Pr, Pc, a2_, nv_, mean ? &alpha : nullptr);
+  Mat alpha;
+  const double lml = subset_likelihood(s_, r.gram, c.gram, a2_, nv_, mean ? &alpha : nullptr);
   if (!std::isfinite(lml)) return lml;
   if (mean) {
-    Mat Y = Mat::Zero(nf_r, nc);
+    Mat Y = Mat::Zero(static_cast<Eigen::Index>(s_.rf.size()), nc);
     for (int j = 0; j < m; ++j)
-      Y.row(s_.lr[static_cast<size_t>(j)]) += alpha(j, 0) * KW.col(s_.lc[static_cast<size_t>(j)]).transpose();
+      Y.row(s_.lr[static_cast<size_t>(j)]) += alpha(j, 0) * c.KV.col(s_.lc[static_cast<size_t>(j)]).transpose();
     Mat z0(nr, nc), tmp(nr, nc), zk(nr, nc);
-    dense::gemm(false, false, a2_, KU, Y, 0.0, z0);
-    // A^k from the binary powers the factor vectors made (as prop.row_power(k) would, byte for byte).
-    dense::gemm(false, false, 1.0, power_from_bins(br, prop.row_step(), k), z0, 0.0, tmp);
-    dense::gemm(false, true, 1.0, tmp, power_from_bins(bc, prop.col_step(), k), 0.0, zk);
+    dense::gemm(false, false, a2_, r.KV, Y, 0.0, z0);
+    // A^k from the binary powers the factor vectors made (as Propagator::row_power(k) would, byte
+    // for byte).
+    dense::gemm(false, false, 1.0, power_from_bins(r.bins, r.step, k), z0, 0.0, tmp);
+    dense::gemm(false, true, 1.0, tmp, power_from_bins(c.bins, c.step, k), 0.0, zk);
     *mean = Frame::Zero(grid_.rows, grid_.cols);
     mean->block(1, 1, nr, nc) = zk.array();
   }
@@ -107,15 +112,7 @@ const Eigen::MatrixXd& SubsetProblem::axis_gram(bool rows, const FieldParams& fp
   const double v = rows ? fp.v.x() : fp.v.y();
   for (const AxisGram& a : grams)
     if (a.theta == fp.theta && a.v == v) return a.gram;
-  // As eval: the axis's step, its factor vectors and their Gram matrix.
-  const int n = rows ? grid_.rows - 2 : grid_.cols - 2;
-  const std::vector<FactorKey>& keys = rows ? s_.rkeys : s_.ckeys;
-  const Eigen::MatrixXd step = rows ? Propagator::row_step(grid_, fp, ts_) : Propagator::col_step(grid_, fp, ts_);
-  Eigen::MatrixXd V(n, static_cast<Eigen::Index>(keys.size())), KV, P;
-  std::vector<Eigen::MatrixXd> bins;
-  fill_factors(bins, step, keys, n, V);
-  gram(rows ? kr_ : kc_, V, KV, P);
-  grams.push_back(AxisGram{fp.theta, v, std::move(P)});
+  grams.push_back(AxisGram{fp.theta, v, axis(rows, fp).gram});
   return grams.back().gram;
 }
 

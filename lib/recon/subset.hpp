@@ -56,6 +56,13 @@ class SubsetProblem {
   int measurements() const { return s_.size(); }
 
  private:
+  // One axis's part of a likelihood at fp: its one-step propagator, binary powers, K V and Gram
+  // matrix V^T K V of the subset's factor vectors V.
+  struct Axis {
+    Eigen::MatrixXd step, KV, gram;
+    std::vector<Eigen::MatrixXd> bins;
+  };
+  Axis axis(bool rows, const FieldParams& fp) const;
   struct AxisGram {
     double theta, v;
     Eigen::MatrixXd gram;
