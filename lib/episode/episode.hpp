@@ -87,6 +87,7 @@ struct EpisodeRecord {
     int k;
     double length, amplitude, model_sd, lml_per_measurement;
     int measurements;
+    double memory;  ///< lambda, steps (0: never forgets)
   };
   std::vector<PriorFit> prior_fits;  ///< smoother: the marginal-likelihood fits of the prior
   double seconds_smoother_factor = 0, seconds_smoother_mean = 0, seconds_smoother_variance = 0,

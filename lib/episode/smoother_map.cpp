@@ -58,7 +58,8 @@ const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, b
   const int m = sm_.measurements();
   if (!force && p_.smoother.fit && m >= 100 && (rerun || last || m >= 2 * fitted_m_)) {
     const double lml = sm_.fit_prior();
-    rec.prior_fits.push_back({k, sm_.prior().length, sm_.prior().amplitude, sm_.prior().model_sd, lml, m});
+    const SmootherPrior& pr = sm_.prior();
+    rec.prior_fits.push_back({k, pr.length, pr.amplitude, pr.model_sd, lml, m, pr.memory});
     fitted_m_ = m;
     solve = true;
   }

@@ -166,6 +166,13 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
   app.add_flag("--no-model-error", o.no_model_error,
                "smoother: do not fit the model-error sd tau (added to the sensor noise) with the prior")
       ->group("reconstruction");
+  app.add_option("--prior-memory", o.p.smoother.memory,
+                 "smoother: the prior's memory lambda, steps: measurements k, k' correlate as exp(-|k - k'| / "
+                 "lambda) on top of the PDE (0: never forgets; start of the fit)")
+      ->capture_default_str()
+      ->group("reconstruction");
+  app.add_flag("--no-memory", o.no_memory, "smoother: do not fit the memory lambda (keep --prior-memory)")
+      ->group("reconstruction");
   app.add_option("--variance-stride", o.p.smoother.variance_stride,
                  "smoother: variance exact every N-th cell, bilinear between (0: length / 4)")
       ->capture_default_str()
@@ -185,6 +192,7 @@ void resolve_episode_options(EpisodeOptions& o) {
   o.p.recon = parse_recon_method("--recon", o.recon_name);
   o.p.smoother.fit = !o.fixed_prior;
   o.p.smoother.fit_model_error = !o.no_model_error;
+  o.p.smoother.fit_memory = !o.no_memory;
   o.p.param_uncertainty = !o.no_param_uncertainty;
   const bool smoother = o.p.recon == ReconMethod::smoother;
   const std::string default_method = method_name(smoother ? Method::marginal : Method::spacetime);

@@ -1,5 +1,6 @@
 #include "recon/kernel.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "recon/dense.hpp"
@@ -12,6 +13,13 @@ Eigen::MatrixXd se_kernel(int n, double length) {
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) K(i, j) = std::exp(-s * double(i - j) * double(i - j));
   return K;
+}
+
+std::vector<double> memory_decay(double lambda, int max_lag) {
+  std::vector<double> d(static_cast<size_t>(std::max(max_lag, 0) + 1), 1.0);
+  if (lambda > 0)
+    for (size_t lag = 1; lag < d.size(); ++lag) d[lag] = std::exp(-static_cast<double>(lag) / lambda);
+  return d;
 }
 
 void gram(const Eigen::MatrixXd& K, const Eigen::MatrixXd& V, Eigen::MatrixXd& KV, Eigen::MatrixXd& P) {

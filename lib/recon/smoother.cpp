@@ -64,7 +64,7 @@ Smoother::Smoother(const Grid& grid, double ts, double sigma, const SmootherPara
   dense::single_thread();
   nr_ = grid.rows - 2;
   nc_ = grid.cols - 2;
-  prior_ = SmootherPrior{p_.length, p_.amplitude, p_.model_sd};
+  prior_ = SmootherPrior{p_.length, p_.amplitude, p_.model_sd, p_.memory};
   kr_ = se_kernel(nr_, prior_.length);
   kc_ = se_kernel(nc_, prior_.length);
   set_field_params(FieldParams{0.0, Vec2::Zero()});  // ar_ is empty: computes the exponentials
@@ -113,7 +113,9 @@ void Smoother::set_prior(const SmootherPrior& prior) {
     m_fact_ = 0;
   }
   require_finite_nonnegative("smoother", "model_sd", prior.model_sd);
-  if (prior.amplitude != prior_.amplitude || prior.model_sd != prior_.model_sd) m_fact_ = 0;
+  require_finite_nonnegative("smoother", "memory", prior.memory);
+  if (prior.amplitude != prior_.amplitude || prior.model_sd != prior_.model_sd || prior.memory != prior_.memory)
+    m_fact_ = 0;
   prior_ = prior;
 }
 
@@ -194,7 +196,16 @@ void Smoother::refresh_products() {
 
 double Smoother::cov(int j, int l) const {
   const Measurement &a = meas_[static_cast<size_t>(j)], &b = meas_[static_cast<size_t>(l)];
-  return prior_.amplitude * prior_.amplitude * Pr_.buf(a.rf, b.rf) * Pc_.buf(a.cf, b.cf);
+  return prior_.amplitude * prior_.amplitude * Pr_.buf(a.rf, b.rf) * Pc_.buf(a.cf, b.cf) *
+         decay_[static_cast<size_t>(std::abs(a.k - b.k))];
+}
+
+void Smoother::ensure_decay(int max_lag) {
+  if (decay_memory_ == prior_.memory && static_cast<int>(decay_.size()) > max_lag) return;
+  // Grown by doubling as the episode goes on; remade at the same length when the memory changes.
+  const int have = static_cast<int>(decay_.size());
+  decay_ = memory_decay(prior_.memory, std::max(max_lag, decay_memory_ == prior_.memory ? 2 * have : have - 1));
+  decay_memory_ = prior_.memory;
 }
 
 void Smoother::factor_all() {
@@ -248,6 +259,7 @@ void Smoother::solve() {
   compute_vectors();
   refresh_products();
   const int m = measurements();
+  if (m > 0) ensure_decay(meas_.back().k - meas_.front().k);
   if (m_fact_ == 0 && m > 0)
     factor_all();
   else if (m > m_fact_)
@@ -265,10 +277,12 @@ Frame Smoother::mean(int k) {
     Mat alpha = b_;
     dense::trsm_left_lower(L_.buf.topLeftCorner(m, m), alpha, true);
     // Z0 = a^2 UK Y with Y[rf_j, :] += alpha_j WK[:, cf_j]^T.
+    ensure_decay(std::max(k, meas_.back().k));
     Mat Y = Mat::Zero(vec_r_, nc_);
     for (int j = 0; j < m; ++j) {
       const Measurement& q = meas_[static_cast<size_t>(j)];
-      Y.row(q.rf) += alpha(j, 0) * WK_.buf.col(q.cf).transpose();
+      const double w = alpha(j, 0) * decay_[static_cast<size_t>(std::abs(k - q.k))];
+      Y.row(q.rf) += w * WK_.buf.col(q.cf).transpose();
     }
     Mat z0(nr_, nc_), tmp(nr_, nc_), zk(nr_, nc_);
     dense::gemm(false, false, prior_.amplitude * prior_.amplitude, UK_.buf.leftCols(vec_r_), Y, 0.0, z0);
@@ -302,13 +316,14 @@ void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::ve
   Mat Br(ni, vec_r_), Bc(nj, vec_c_);
   dense::gemm(false, false, 1.0, AI, UK_.buf.leftCols(vec_r_), 0.0, Br);
   dense::gemm(false, false, 1.0, BJ, WK_.buf.leftCols(vec_c_), 0.0, Bc);
+  ensure_decay(std::max(k, meas_.back().k));
   Mat G(m, ni * nj);
   for (int a = 0; a < ni; ++a)
     for (int b = 0; b < nj; ++b) {
       double* g = G.col(a * nj + b).data();
       for (int j = 0; j < m; ++j) {
         const Measurement& q = meas_[static_cast<size_t>(j)];
-        g[j] = a2 * Br(a, q.rf) * Bc(b, q.cf);
+        g[j] = a2 * Br(a, q.rf) * Bc(b, q.cf) * decay_[static_cast<size_t>(std::abs(k - q.k))];
       }
     }
   dense::trsm_left_lower(L_.buf.topLeftCorner(m, m), G, false);
@@ -352,15 +367,16 @@ double Smoother::log_marginal_likelihood() {
 
 FitSubset Smoother::fit_subset() const { return make_fit_subset(meas_, row_f_, col_f_, p_.fit_max_measurements); }
 
-SubsetProblem Smoother::subset_problem(const FitSubset& s) const {
-  return SubsetProblem(grid_, ts_, s, kr_, kc_, prior_.amplitude * prior_.amplitude, noise_var());
+SubsetProblem Smoother::subset_problem(const FitSubset& s, bool memory) const {
+  return SubsetProblem(grid_, ts_, s, kr_, kc_, prior_.amplitude * prior_.amplitude, noise_var(),
+                       memory ? prior_.memory : 0.0);
 }
 
 Eigen::Matrix3d Smoother::parameter_covariance(const FieldParams& p) {
   const auto t0 = Clock::now();
   compute_vectors();
   const FitSubset sub = fit_subset();
-  SubsetProblem prob = subset_problem(sub);
+  SubsetProblem prob = subset_problem(sub, false);
   const Eigen::Matrix3d cov = laplace_covariance([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, p);
   seconds_variance += since(t0);
   return cov;
@@ -370,7 +386,7 @@ Frame Smoother::parameter_variance(int k, const FieldParams& p, const Eigen::Mat
   const auto t0 = Clock::now();
   compute_vectors();
   const FitSubset sub = fit_subset();
-  const SubsetProblem prob = subset_problem(sub);
+  const SubsetProblem prob = subset_problem(sub, true);
   const Frame var = delta_method_variance([&](const FieldParams& fp, Frame* mean) { return prob.eval(fp, k, mean); }, p,
                                           cov, grid_.rows, grid_.cols);
   seconds_variance += since(t0);
@@ -386,7 +402,7 @@ Smoother::ParamFit Smoother::fit_field_params(const FieldParams& start, double t
   }
   const auto t0 = Clock::now();
   const FitSubset sub = fit_subset();
-  const SubsetProblem prob = subset_problem(sub);
+  const SubsetProblem prob = subset_problem(sub, false);
   const ParamFit out = adfield::fit_field_params([&](const FieldParams& fp) { return prob.eval(fp); }, sub.size(),
                                                  start, theta_max, v_max, max_evaluations, simplex_scale);
   seconds_marginal += since(t0);
@@ -406,8 +422,12 @@ double Smoother::fit_prior() {
   const SmootherPrior& next = fit.prior;
   const double tol = p_.fit_tolerance;
   auto moved = [tol](double a, double b) { return std::abs(a / b - 1.0) > tol; };
+  // A memory that changes between never (0) and a finite one has moved.
+  const bool memory_moved =
+      (next.memory > 0) != (prior_.memory > 0) || (next.memory > 0 && moved(next.memory, prior_.memory));
   if (moved(next.length, prior_.length) || moved(next.amplitude, prior_.amplitude) ||
-      (p_.fit_model_error && (prior_.model_sd <= 0 || moved(next.model_sd, prior_.model_sd))))
+      (p_.fit_model_error && (prior_.model_sd <= 0 || moved(next.model_sd, prior_.model_sd))) ||
+      (p_.fit_memory && memory_moved))
     set_prior(next);
   seconds_fit += since(t0);
   return fit.lml;

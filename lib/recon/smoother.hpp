@@ -11,8 +11,11 @@
 // With all m measurements y, the covariance S = H K H^T + sigma^2 I has the entries
 //   S_jl = a^2 (u_j^T Kr u_l)(w_j^T Kc w_l) + sigma^2 delta_jl,
 // a product of two 1-D quadratic forms, so the m x m system is assembled and Cholesky-factored
-// densely. The posterior mean at step k is z(., k) = Ar^k (a^2 sum_j alpha_j Kr u_j w_j^T Kc) Ac^kT
-// with alpha = S^{-1} y; its variance is the prior's minus g^T S^{-1} g per cell.
+// densely. With a memory lambda the prior covariance of measurements at steps k, k' is also
+// multiplied by exp(-|k - k'| / lambda) (a space-time prior: the field departs from the PDE with
+// theta, v, and old measurements say less about now), and the mean and variance at step k weigh
+// measurement j by exp(-|k - k_j| / lambda). The posterior mean at step k is z(., k) = Ar^k (a^2 sum_j alpha_j Kr u_j
+// w_j^T Kc) Ac^kT with alpha = S^{-1} y; its variance is the prior's minus g^T S^{-1} g per cell.
 //
 // Measurements are added step by step; the factor grows by rows (exact, no refactorisation)
 // until theta, v or the prior change, which rebuilds it from all measurements.
@@ -112,9 +115,10 @@ class Smoother {
   void extend();
   double noise_var() const;
   double cov(int j, int l) const;
+  void ensure_decay(int max_lag);
   void lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var);
   FitSubset fit_subset() const;
-  SubsetProblem subset_problem(const FitSubset& s) const;
+  SubsetProblem subset_problem(const FitSubset& s, bool memory) const;
 
   Grid grid_;
   double ts_, sigma_;
@@ -134,8 +138,10 @@ class Smoother {
   Grow UK_, WK_;  // Kr U, Kc W
   Grow Pr_, Pc_;  // U^T Kr U, W^T Kc W
   Mat kr_, kc_;
-  Grow L_;             // lower Cholesky factor of S (m_fact x m_fact)
-  Eigen::VectorXd b_;  // L^{-1} y
+  std::vector<double> decay_;  // memory_decay(prior_.memory, lag) by lag
+  double decay_memory_ = -1;   // the memory decay_ was made for
+  Grow L_;                     // lower Cholesky factor of S (m_fact x m_fact)
+  Eigen::VectorXd b_;          // L^{-1} y
   double logdet_ = 0;
   int vec_r_ = 0, vec_c_ = 0;    // factors whose vectors are computed
   int prod_r_ = 0, prod_c_ = 0;  // factors whose products are in UK_/Pr_ (WK_/Pc_)

@@ -16,6 +16,13 @@ struct SmootherParams {
   bool fit_model_error = true;  ///< fit tau with l and a (captures the error of theta_hat, v_hat and the prior)
   double model_sd_min = 1e-3, model_sd_max = 1e3;  ///< search bounds of tau
   double nugget = 1e-6;  ///< added to sigma^2 as a fraction of a^2 (keeps S positive definite at sigma = 0)
+  /// lambda, steps: two measurements' prior covariance is multiplied by exp(-|k - k'| / lambda),
+  /// the field's departure from the PDE with theta_hat, v_hat forgotten over lambda steps (docs/recon.md).
+  /// 0: never (the PDE alone). The map's until the first prior fit, and that fit's start.
+  double memory = 30.0;
+  bool fit_memory = true;   ///< fit lambda with l, a, tau
+  double memory_min = 2.0;  ///< search bound, steps
+  double memory_max = 1e4;  ///< search bound, steps; a fit at this bound means never (0)
 
   void validate(const char* where) const;
 };
@@ -25,6 +32,7 @@ struct SmootherPrior {
   double length = 14.0;
   double amplitude = 10.0;
   double model_sd = 0.0;  ///< tau, added to the sensor noise
+  double memory = 0.0;    ///< lambda, steps (0: never forgets)
 };
 
 }  // namespace adfield

@@ -31,6 +31,7 @@ FitSubset make_fit_subset(const std::vector<SmootherMeasurement>& meas, const st
     s.rf.push_back(x.rf);
     s.cf.push_back(x.cf);
     s.y.push_back(x.y);
+    s.k.push_back(x.k);
   }
   std::sort(s.rf.begin(), s.rf.end());
   s.rf.erase(std::unique(s.rf.begin(), s.rf.end()), s.rf.end());
@@ -47,14 +48,16 @@ FitSubset make_fit_subset(const std::vector<SmootherMeasurement>& meas, const st
 }
 
 double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Eigen::MatrixXd& Pc, double a2, double nv,
-                         Eigen::MatrixXd* alpha) {
+                         double memory, Eigen::MatrixXd* alpha) {
   const int m = s.size();
+  const std::vector<double> decay = memory_decay(memory, m > 0 ? s.k.back() - s.k.front() : 0);
   Eigen::MatrixXd S(m, m);
   for (int l = 0; l < m; ++l)
-    for (int j = l; j < m; ++j)
-      S(j, l) = a2 * Pr(s.lr[static_cast<size_t>(j)], s.lr[static_cast<size_t>(l)]) *
-                    Pc(s.lc[static_cast<size_t>(j)], s.lc[static_cast<size_t>(l)]) +
+    for (int j = l; j < m; ++j) {
+      const size_t ju = static_cast<size_t>(j), lu = static_cast<size_t>(l);
+      S(j, l) = a2 * Pr(s.lr[ju], s.lr[lu]) * Pc(s.lc[ju], s.lc[lu]) * decay[static_cast<size_t>(s.k[ju] - s.k[lu])] +
                 (j == l ? nv : 0.0);
+    }
   if (!dense::potrf_lower(S)) return -std::numeric_limits<double>::infinity();
   Eigen::MatrixXd b(m, 1);
   for (int j = 0; j < m; ++j) b(j, 0) = s.y[static_cast<size_t>(j)];
@@ -69,8 +72,8 @@ double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Ei
 }
 
 SubsetProblem::SubsetProblem(const Grid& grid, double ts, const FitSubset& s, const Eigen::MatrixXd& kr,
-                             const Eigen::MatrixXd& kc, double a2, double noise_var)
-    : grid_(grid), ts_(ts), s_(s), kr_(kr), kc_(kc), a2_(a2), nv_(noise_var) {}
+                             const Eigen::MatrixXd& kc, double a2, double noise_var, double memory)
+    : grid_(grid), ts_(ts), s_(s), kr_(kr), kc_(kc), a2_(a2), nv_(noise_var), memory_(memory) {}
 
 SubsetProblem::Axis SubsetProblem::axis(bool rows, const FieldParams& fp) const {
   Axis a;
@@ -89,12 +92,18 @@ double SubsetProblem::eval(const FieldParams& fp, int k, Frame* mean) const {
   const int nr = grid_.rows - 2, nc = grid_.cols - 2;
   const int m = s_.size();
   Mat alpha;
-  const double lml = subset_likelihood(s_, r.gram, c.gram, a2_, nv_, mean ? &alpha : nullptr);
+  const double lml = subset_likelihood(s_, r.gram, c.gram, a2_, nv_, memory_, mean ? &alpha : nullptr);
   if (!std::isfinite(lml)) return lml;
   if (mean) {
+    // The memory weighs each measurement by its covariance with step k: exp(-|k - k_j| / lambda).
+    const int last = m > 0 ? s_.k.back() : 0;
+    const std::vector<double> decay = memory_decay(memory_, std::max(k, last));
     Mat Y = Mat::Zero(static_cast<Eigen::Index>(s_.rf.size()), nc);
-    for (int j = 0; j < m; ++j)
-      Y.row(s_.lr[static_cast<size_t>(j)]) += alpha(j, 0) * c.KV.col(s_.lc[static_cast<size_t>(j)]).transpose();
+    for (int j = 0; j < m; ++j) {
+      const size_t ju = static_cast<size_t>(j);
+      const double w = alpha(j, 0) * decay[static_cast<size_t>(std::abs(k - s_.k[ju]))];
+      Y.row(s_.lr[ju]) += w * c.KV.col(s_.lc[ju]).transpose();
+    }
     Mat z0(nr, nc), tmp(nr, nc), zk(nr, nc);
     dense::gemm(false, false, a2_, r.KV, Y, 0.0, z0);
     // A^k from the binary powers the factor vectors made (as Propagator::row_power(k) would, byte
@@ -119,7 +128,7 @@ const Eigen::MatrixXd& SubsetProblem::axis_gram(bool rows, const FieldParams& fp
 double SubsetProblem::eval_reusing(const FieldParams& fp) {
   const Eigen::MatrixXd& Pr = axis_gram(true, fp);
   const Eigen::MatrixXd& Pc = axis_gram(false, fp);
-  return subset_likelihood(s_, Pr, Pc, a2_, nv_, nullptr);
+  return subset_likelihood(s_, Pr, Pc, a2_, nv_, memory_, nullptr);
 }
 
 }  // namespace adfield

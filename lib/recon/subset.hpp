@@ -23,6 +23,7 @@ struct FitSubset {
   std::vector<int> rf, cf;              ///< their row and column factors, sorted and unique
   std::vector<int> lr, lc;              ///< each measurement's index into rf, cf
   std::vector<double> y;                ///< the measurements' values
+  std::vector<int> k;                   ///< the measurements' steps
   std::vector<FactorKey> rkeys, ckeys;  ///< the (step, position) of rf's and cf's factors
   int size() const { return static_cast<int>(subset.size()); }
 };
@@ -32,19 +33,20 @@ struct FitSubset {
 FitSubset make_fit_subset(const std::vector<SmootherMeasurement>& meas, const std::vector<FactorKey>& row_keys,
                           const std::vector<FactorKey>& col_keys, int max_measurements);
 
-/// log p(y_s) with S = a2 Pr[lr, lr] .* Pc[lc, lc] + nv I over the subset (Pr, Pc: the Gram
-/// matrices of rf's and cf's factor vectors); with alpha, also S^{-1} y_s. -inf when S is not
-/// positive definite.
+/// log p(y_s) with S = a2 Pr[lr, lr] .* Pc[lc, lc] .* D + nv I over the subset (Pr, Pc: the Gram
+/// matrices of rf's and cf's factor vectors; D[j, l] = exp(-|k_j - k_l| / memory), 1 at memory
+/// 0); with alpha, also S^{-1} y_s. -inf when S is not positive definite.
 double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Eigen::MatrixXd& Pc, double a2, double nv,
-                         Eigen::MatrixXd* alpha);
+                         double memory, Eigen::MatrixXd* alpha);
 
 /// The subset's problem under a fixed prior, for any theta and v.
 class SubsetProblem {
  public:
   /// kr, kc: the prior's kernels (interior rows, columns); a2 its variance; noise_var the
-  /// measurement variance. Holds references: the subset and kernels must outlive it.
+  /// measurement variance; memory its lambda (0: none). Holds references: the subset and kernels
+  /// must outlive it.
   SubsetProblem(const Grid& grid, double ts, const FitSubset& s, const Eigen::MatrixXd& kr, const Eigen::MatrixXd& kc,
-                double a2, double noise_var);
+                double a2, double noise_var, double memory);
   /// log p(y_s | theta, v = fp): factor vectors from fp's propagator, S and its Cholesky factor;
   /// with mean, also the posterior mean at step k from the subset.
   double eval(const FieldParams& fp, int k = -1, Frame* mean = nullptr) const;
@@ -73,7 +75,7 @@ class SubsetProblem {
   double ts_;
   const FitSubset& s_;
   const Eigen::MatrixXd &kr_, &kc_;
-  double a2_, nv_;
+  double a2_, nv_, memory_;
   std::vector<AxisGram> row_grams_, col_grams_;
 };
 

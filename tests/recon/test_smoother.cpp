@@ -121,6 +121,11 @@ TEST_CASE("the propagator's adjoint passes the dot-product test to round-off", "
 }
 
 TEST_CASE("the smoother equals a dense direct solve of the same problem", "[recon][smoother]") {
+  // memory 0: the PDE alone; memory 4 steps: the space-time prior, S = (H K H^T) .* D + nv I with
+  // D[j, l] = exp(-|k_j - k_l| / 4), and the mean and variance at k weigh measurement j by
+  // exp(-|k - k_j| / 4).
+  const double memory = GENERATE(0.0, 4.0);
+  INFO("memory " << memory);
   const Grid g{12, 15, 0.8};
   const FieldParams p{0.8, Vec2(0.5, -0.7)};
   const double ts = 0.2, sigma = 0.3, len = 3.0, amp = 4.0;
@@ -141,14 +146,19 @@ TEST_CASE("the smoother equals a dense direct solve of the same problem", "[reco
   const int nr = g.rows - 2, nc = g.cols - 2, N = nr * nc;
   std::vector<Eigen::VectorXd> rows;
   std::vector<double> ys;
+  std::vector<int> ks;
   for (const Obs& o : obs)
     for (size_t i = 0; i < o.pos.size(); ++i) {
       rows.push_back(interior_vec(prop.adjoint(functional(g, o.pos[i]), o.k)));
       ys.push_back(o.y[i]);
+      ks.push_back(o.k);
     }
   const int m = static_cast<int>(rows.size());
-  Mat H(m, N);
+  auto decay = [&](int lag) { return memory > 0 ? std::exp(-std::abs(lag) / memory) : 1.0; };
+  Mat H(m, N), D(m, m);
   for (int j = 0; j < m; ++j) H.row(j) = rows[static_cast<size_t>(j)].transpose();
+  for (int j = 0; j < m; ++j)
+    for (int l = 0; l < m; ++l) D(j, l) = decay(ks[static_cast<size_t>(j)] - ks[static_cast<size_t>(l)]);
   Mat K(N, N);
   const Mat Kr = se(nr, len), Kc = se(nc, len);
   for (int i = 0; i < nr; ++i)
@@ -159,13 +169,13 @@ TEST_CASE("the smoother equals a dense direct solve of the same problem", "[reco
   sp.fit = false;
   sp.length = len;
   sp.amplitude = amp;
+  sp.memory = memory;
   const double nv = sigma * sigma + sp.nugget * amp * amp;
-  const Mat S = H * K * H.transpose() + nv * Mat::Identity(m, m);
+  const Mat S = (H * K * H.transpose()).cwiseProduct(D) + nv * Mat::Identity(m, m);
   const Eigen::Map<const Eigen::VectorXd> y(ys.data(), m);
   const Eigen::LLT<Mat> llt(S);
-  const Eigen::VectorXd z0 = K * H.transpose() * llt.solve(y);
-  const Mat post0 = K - K * H.transpose() * llt.solve(H * K);
-  const double lml = -0.5 * y.dot(llt.solve(y)) - 0.5 * 2.0 * Mat(llt.matrixL()).diagonal().array().log().sum() -
+  const Eigen::VectorXd alpha = llt.solve(y);
+  const double lml = -0.5 * y.dot(alpha) - 0.5 * 2.0 * Mat(llt.matrixL()).diagonal().array().log().sum() -
                      0.5 * m * std::log(2 * M_PI);
 
   // The smoother, fed in three batches with solves in between (the incremental factor).
@@ -176,23 +186,25 @@ TEST_CASE("the smoother equals a dense direct solve of the same problem", "[reco
     if (b == 1 || b == 3) sm.solve();
   }
   CHECK(sm.rebuilds() == 1);  // one factorisation; the rest were row extensions
-  const double scale = z0.cwiseAbs().maxCoeff();
+  const double scale = (K * H.transpose() * alpha).cwiseAbs().maxCoeff();
   for (int k : {0, 7, 15, 22}) {
-    const Frame want = prop.forward(from_interior(z0, g), k);
-    const Frame got = sm.mean(k);
     INFO("k = " << k);
-    CHECK((got - want).abs().maxCoeff() < 1e-10 * scale);
-    // Posterior variance at step k: diag(F_k post0 F_k^T), with F_k built column by column.
+    // F_k: the propagator over k steps, column by column; G = cov(z(k), y) = F_k K H^T diag(d_k).
     Mat F(N, N);
     for (int j = 0; j < N; ++j) {
       Eigen::VectorXd e = Eigen::VectorXd::Zero(N);
       e(j) = 1.0;
       F.col(j) = interior_vec(prop.forward(from_interior(e, g), k));
     }
-    const Eigen::VectorXd var = (F * post0 * F.transpose()).diagonal();
+    Eigen::VectorXd dk(m);
+    for (int j = 0; j < m; ++j) dk(j) = decay(k - ks[static_cast<size_t>(j)]);
+    const Mat G = F * K * H.transpose() * dk.asDiagonal();
+    const Frame want = from_interior(G * alpha, g);
+    const Frame got = sm.mean(k);
+    CHECK((got - want).abs().maxCoeff() < 1e-10 * scale);
+    const Eigen::VectorXd var = (F * K * F.transpose() - G * llt.solve(G.transpose())).diagonal();
     const Frame got_var = sm.variance_exact(k);
     CHECK((interior_vec(got_var) - var).cwiseAbs().maxCoeff() < 1e-9 * amp * amp);
-    // The lattice approximation at stride 1 is the exact one.
   }
   CHECK(std::abs(sm.log_marginal_likelihood() - lml) < 1e-9 * std::abs(lml));
   // A change of theta rebuilds the factor with new propagators; going back restores the answer.
@@ -202,6 +214,11 @@ TEST_CASE("the smoother equals a dense direct solve of the same problem", "[reco
   sm.set_field_params(p);
   CHECK((sm.mean(15) - before).abs().maxCoeff() < 1e-10 * scale);
   CHECK(sm.rebuilds() == 3);
+  // A memory changes the answer (the check above is not blind to it).
+  SmootherPrior other = sm.prior();
+  other.memory = memory > 0 ? 0.0 : 4.0;
+  sm.set_prior(other);
+  CHECK((sm.mean(15) - before).abs().maxCoeff() > 1e-3 * scale);
 }
 
 TEST_CASE("the smoother's uncertainty is calibrated on fields drawn from its prior", "[recon][smoother]") {
@@ -219,6 +236,7 @@ TEST_CASE("the smoother's uncertainty is calibrated on fields drawn from its pri
   sp.length = len;
   sp.amplitude = amp;
   sp.variance_stride = 1;
+  sp.memory = 0;  // the fields are drawn from the PDE's prior, which never forgets
   std::mt19937_64 rng(11);
   std::normal_distribution<double> n01;
   int inside = 0, total = 0;
@@ -360,4 +378,51 @@ TEST_CASE("the marginal likelihood identifies theta and v from a sweep", "[recon
   CHECK(pv.minCoeff() >= 0.0);
   CHECK(pv.maxCoeff() > 0.0);
   CHECK(pv.row(0).abs().maxCoeff() == 0.0);
+}
+
+TEST_CASE("the prior's memory forgets what a wrong drift cannot explain and keeps what the right one can",
+          "[recon][smoother]") {
+  // A blob drifting at v = (0.6, -0.8) under theta = 1, measured by a 2 x 2 formation sweeping the
+  // rows for 120 steps. Explained with v = 0 (before identification) the fitted memory is finite
+  // (here about 600 steps) and the map at the last step is closer to the truth than without one
+  // (0.42 against 0.77); explained with the true drift the fit forgets nothing (0.005).
+  const Grid g{40, 40, 0.8};
+  const FieldParams truth{1.0, Vec2(0.6, -0.8)};
+  Frame z = gaussian_blobs(g, {{17, 24, 20.0, 5, 5}});
+  apply_dirichlet(z);
+  const Propagator prop(g, truth, 0.1);
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> n01;
+  const int T = 120;
+  auto run = [&](const FieldParams& used, bool memory, double* fitted) {
+    SmootherParams sp;
+    sp.fit_memory = memory;
+    sp.memory = memory ? sp.memory : 0.0;
+    Smoother sm(g, 0.1, 0.1, sp);
+    sm.set_field_params(used);
+    std::mt19937_64 r(7);
+    for (int k = 0; k <= T; ++k) {
+      const Frame zk = prop.forward(z, k);
+      const int row = 4 + (k / 4) % 30, c = 4 + (k % 4) * 8;
+      std::vector<Vec2> pos{Vec2(row, c), Vec2(row, c + 4), Vec2(row + 3, c), Vec2(row + 3, c + 4)};
+      std::vector<double> y;
+      for (const Vec2& q : pos) y.push_back(zk(static_cast<int>(q.x()), static_cast<int>(q.y())) + 0.1 * n01(r));
+      sm.add(k, pos, y);
+      if (k == 30 || k == 60 || k == T) sm.fit_prior();
+    }
+    *fitted = sm.prior().memory;
+    const Frame zt = prop.forward(z, T);
+    return (sm.mean(T) - zt).abs().sum() / zt.abs().sum();
+  };
+  double lam_wrong = 0, lam_none = 0, lam_right = 0;
+  const double with_memory = run(FieldParams{0.0, Vec2::Zero()}, true, &lam_wrong);
+  const double without = run(FieldParams{0.0, Vec2::Zero()}, false, &lam_none);
+  const double right = run(truth, true, &lam_right);
+  INFO("v = 0: e/sum|z| " << with_memory << " with memory " << lam_wrong << " steps, " << without
+                          << " without; true v: " << right << ", memory " << lam_right);
+  CHECK(lam_none == 0.0);
+  CHECK(lam_wrong > 0.0);  // finite (0 is never)
+  CHECK(with_memory < 0.7 * without);
+  CHECK((lam_right == 0.0 || lam_right > 5.0 * lam_wrong));
+  CHECK(right < 0.5 * with_memory);
 }

@@ -98,6 +98,8 @@ TEST_CASE("the fit subset takes every q-th step and indexes its factors", "[reco
 }
 
 TEST_CASE("the subset likelihood equals a dense Gaussian log density", "[recon][smoother]") {
+  const double memory = GENERATE(0.0, 3.0);  // 0: never forgets; 3 steps: S .* exp(-|k - k'| / 3)
+  INFO("memory " << memory);
   const int n = 10;
   const Problem p = random_problem(6, 3, n, 5);
   const FitSubset s = make_fit_subset(p.meas, p.rows, p.cols, 100);
@@ -108,7 +110,7 @@ TEST_CASE("the subset likelihood equals a dense Gaussian log density", "[recon][
   gram(se_kernel(n, 3.0), Vc, KV, Pc);
   const double a2 = 2.5, nv = 0.3;
   Mat alpha;
-  const double lml = subset_likelihood(s, Pr, Pc, a2, nv, &alpha);
+  const double lml = subset_likelihood(s, Pr, Pc, a2, nv, memory, &alpha);
   // Second method: the full covariance, Eigen's LLT, the density written out.
   const int m = s.size();
   Mat S(m, m);
@@ -116,17 +118,21 @@ TEST_CASE("the subset likelihood equals a dense Gaussian log density", "[recon][
   for (int j = 0; j < m; ++j) {
     y(j) = s.y[static_cast<size_t>(j)];
     for (int l = 0; l < m; ++l)
-      S(j, l) = a2 * Pr(s.lr[static_cast<size_t>(j)], s.lr[static_cast<size_t>(l)]) *
-                    Pc(s.lc[static_cast<size_t>(j)], s.lc[static_cast<size_t>(l)]) +
-                (j == l ? nv : 0.0);
+      S(j, l) =
+          a2 * Pr(s.lr[static_cast<size_t>(j)], s.lr[static_cast<size_t>(l)]) *
+              Pc(s.lc[static_cast<size_t>(j)], s.lc[static_cast<size_t>(l)]) *
+              (memory > 0 ? std::exp(-std::abs(s.k[static_cast<size_t>(j)] - s.k[static_cast<size_t>(l)]) / memory)
+                          : 1.0) +
+          (j == l ? nv : 0.0);
   }
+  REQUIRE(s.k.front() < s.k.back());  // the memory has lags to act on
   const Eigen::LLT<Mat> llt(S);
   const Eigen::VectorXd a = llt.solve(y);
   const double logdet = 2.0 * llt.matrixL().toDenseMatrix().diagonal().array().log().sum();
   CHECK(lml == Approx(-0.5 * y.dot(a) - 0.5 * logdet - 0.5 * m * std::log(2 * M_PI)).epsilon(1e-10));
   CHECK((alpha.col(0) - a).norm() < 1e-9 * a.norm());
   // Not positive definite: -inf, not a crash.
-  CHECK(subset_likelihood(s, Pr, Pc, -a2, 0.0, nullptr) == -std::numeric_limits<double>::infinity());
+  CHECK(subset_likelihood(s, Pr, Pc, -a2, 0.0, 0.0, nullptr) == -std::numeric_limits<double>::infinity());
 }
 
 TEST_CASE("the subset likelihood reusing an axis's Gram matrix is eval's, bit for bit", "[recon][smoother]") {
@@ -134,8 +140,8 @@ TEST_CASE("the subset likelihood reusing an axis's Gram matrix is eval's, bit fo
   const Problem p = random_problem(30, 3, 10, 11);
   const FitSubset s = make_fit_subset(p.meas, p.rows, p.cols, 60);
   const Mat kr = se_kernel(g.rows - 2, 3.0), kc = se_kernel(g.cols - 2, 3.0);
-  const SubsetProblem fresh(g, 0.1, s, kr, kc, 4.0, 0.05);
-  SubsetProblem reusing(g, 0.1, s, kr, kc, 4.0, 0.05);
+  const SubsetProblem fresh(g, 0.1, s, kr, kc, 4.0, 0.05, 0.0);
+  SubsetProblem reusing(g, 0.1, s, kr, kc, 4.0, 0.05, 0.0);
   // The Laplace covariance's pattern: a point, its coordinate steps, and pairs of them.
   const FieldParams x0{0.9, Vec2(0.4, -0.3)};
   std::vector<FieldParams> points{x0};
@@ -180,7 +186,7 @@ TEST_CASE("the prior fit climbs the likelihood and keeps to its bounds", "[recon
     gram(se_kernel(n, pr.length), sr, KV, Pr);
     gram(se_kernel(n, pr.length), sc, KV, Pc);
     const double a2 = pr.amplitude * pr.amplitude;
-    return subset_likelihood(s, Pr, Pc, a2, 0.01 + pr.model_sd * pr.model_sd + sp.nugget * a2, nullptr) / s.size();
+    return subset_likelihood(s, Pr, Pc, a2, 0.01 + pr.model_sd * pr.model_sd + sp.nugget * a2, 0.0, nullptr) / s.size();
   };
   const PriorSearch fit = fit_prior(s, Ur, Wc, 0.1, sp, start, true);
   CHECK(fit.evaluations > 5);

@@ -107,12 +107,13 @@ TEST_CASE("episode-run --recon smoother writes the uncertainty and recon-eval sc
 
 TEST_CASE("the marginal estimator refuses an optimum on its search bound", "[tools]") {
   // field-1's theta is 1: with the search box cut to theta <= 0.7 the likelihood climbs to the box's
-  // wall (theta-hat 0.70 at k = 225 from this start), which is no estimate and must not pass the gate.
+  // wall (theta-hat 0.696-0.70 at k = 75, 125 and 225 from this start), which is no estimate and
+  // must not pass the gate.
   const std::string d = fresh_dir("episode_bound");
   const std::string f = d + "/field-1.h5";
   REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-1.toml --steps 250 -o " + f).status == 0);
   REQUIRE(run_tool("episode-run",
-                   "-q -f " + f + " --planner lawnmower --start 30,30 --gate-theta-max 0.7 -o " + d + "/ep.h5")
+                   "-q -f " + f + " --planner lawnmower --start 60,25 --gate-theta-max 0.7 -o " + d + "/ep.h5")
               .status == 0);
   const EpisodeSummary s = read_episode_summary(d + "/ep.h5");
   int near_bound = 0;
