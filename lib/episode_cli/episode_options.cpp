@@ -171,6 +171,10 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "lambda) on top of the PDE (0: never forgets; start of the fit)")
       ->capture_default_str()
       ->group("reconstruction");
+  app.add_option("--prior-amplitude-data-max", o.p.smoother.amplitude_data_max,
+                 "smoother: the fitted amplitude is at most this times the largest |measurement| (0: no such bound)")
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_flag("--no-memory", o.no_memory, "smoother: do not fit the memory lambda (keep --prior-memory)")
       ->group("reconstruction");
   app.add_option("--variance-stride", o.p.smoother.variance_stride,

@@ -415,7 +415,13 @@ double Smoother::fit_prior() {
   const auto t0 = Clock::now();
   compute_vectors();
   const FitSubset sub = fit_subset();
-  const PriorSearch fit = adfield::fit_prior(sub, U_.buf, W_.buf, sigma_, p_, prior_, fits_ == 0);
+  SmootherParams bounds = p_;
+  if (p_.amplitude_data_max > 0) {
+    double ymax = 0;
+    for (const Measurement& q : meas_) ymax = std::max(ymax, std::abs(q.y));
+    bounds.amplitude_max = std::clamp(p_.amplitude_data_max * ymax, p_.amplitude_min, p_.amplitude_max);
+  }
+  const PriorSearch fit = adfield::fit_prior(sub, U_.buf, W_.buf, sigma_, bounds, prior_, fits_ == 0);
   fit_evals_ += fit.evaluations;
   ++fits_;
   // A prior that moved by less than fit_tolerance is kept (no refactorisation).

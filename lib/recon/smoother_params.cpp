@@ -23,6 +23,7 @@ void SmootherParams::validate(const char* where) const {
   require_finite_positive(where, "smoother model_sd_min", model_sd_min);
   require_finite(where, "smoother model_sd_max", model_sd_max);
   require_finite_nonnegative(where, "prior-memory", memory);
+  require_finite_nonnegative(where, "prior-amplitude-data-max", amplitude_data_max);
   require_finite_positive(where, "smoother memory_min", memory_min);
   require_finite(where, "smoother memory_max", memory_max);
   if (memory_max < memory_min) throw ParameterError(std::string(where) + ": smoother bounds need min <= max");

@@ -11,6 +11,9 @@ struct SmootherParams {
   double fit_tolerance = 0.05;     ///< a fitted prior within this fraction of the current one is not applied
   double length_min = 2.0, length_max = 60.0;        ///< search bounds, cells
   double amplitude_min = 1e-3, amplitude_max = 1e4;  ///< search bounds
+  /// > 0: the fitted a is also at most this times the largest |measurement| so far. A larger one
+  /// is the nugget (a fraction of a^2) posing as noise, not a field (docs/recon.md).
+  double amplitude_data_max = 4.0;
   int variance_stride = 0;      ///< variance exact every s-th interior cell, bilinear between; 0: max(1, round(l / 4))
   double model_sd = 0.0;        ///< tau: model error added to the noise, sigma^2 + tau^2 (start of the fit)
   bool fit_model_error = true;  ///< fit tau with l and a (captures the error of theta_hat, v_hat and the prior)

@@ -426,3 +426,36 @@ TEST_CASE("the prior's memory forgets what a wrong drift cannot explain and keep
   CHECK((lam_right == 0.0 || lam_right > 5.0 * lam_wrong));
   CHECK(right < 0.5 * with_memory);
 }
+
+TEST_CASE("the fitted amplitude stays within a multiple of the largest measurement", "[recon][smoother]") {
+  // Pure noise read again and again at the same cells, with no model error to explain it: the
+  // likelihood escapes to a huge amplitude whose nugget (a fraction of a^2) poses as the noise.
+  // The bound keeps a within amplitude_data_max times the largest |y|.
+  const Grid g{20, 20, 1.0};
+  std::mt19937_64 rng(2);
+  std::normal_distribution<double> n01;
+  auto fitted = [&](double data_max) {
+    SmootherParams sp;
+    sp.fit_model_error = false;
+    sp.fit_memory = false;
+    sp.memory = 0;
+    sp.nugget = 1e-4;
+    sp.amplitude_data_max = data_max;
+    Smoother sm(g, 0.1, 0.001, sp);
+    std::mt19937_64 r(2);
+    double ymax = 0;
+    for (int k = 0; k < 40; ++k) {
+      std::vector<double> y;
+      for (int i = 0; i < 4; ++i) y.push_back(n01(r));
+      for (double v : y) ymax = std::max(ymax, std::abs(v));
+      sm.add(k, {Vec2(5, 5), Vec2(5, 12), Vec2(12, 5), Vec2(12, 12)}, y);
+    }
+    sm.fit_prior();
+    return std::make_pair(sm.prior().amplitude, ymax);
+  };
+  const auto [free_a, ymax] = fitted(0.0);
+  const auto [bound_a, ymax2] = fitted(4.0);
+  INFO("amplitude " << free_a << " unbounded, " << bound_a << " bounded; largest |y| " << ymax);
+  CHECK(free_a > 4.0 * ymax);
+  CHECK(bound_a <= 4.0 * ymax2 * (1 + 1e-12));
+}
