@@ -23,7 +23,7 @@ adfield_test(test_estimation SOURCES estimation/test_kalman.cpp estimation/test_
 adfield_test(test_planning SOURCES planning/test_planning.cpp LIBS adfield::planning)
 adfield_test(test_recon SOURCES recon/test_reconstruction.cpp recon/test_smoother.cpp recon/test_smoother_parts.cpp
              LIBS adfield::recon)
-adfield_test(test_episode SOURCES episode/test_identification.cpp episode/test_episode.cpp
+adfield_test(test_episode SOURCES episode/test_identification.cpp episode/test_episode.cpp episode/test_marginal_gate.cpp
              episode/test_comparison.cpp LIBS adfield::episode)
 adfield_test(test_rl SOURCES rl/test_env.cpp LIBS adfield::rl)
 if(ADFIELD_WITH_TORCH)

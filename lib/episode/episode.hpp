@@ -46,6 +46,10 @@ struct EpisodeParams {
   SmootherParams smoother;
   int smoother_every = 10;  ///< smoother: solve every N steps; in between its map is propagated
   int marginal_every = 50;  ///< smoother: the marginal-likelihood estimate of theta, v at most every N steps (0: never)
+  /// smoother: the marginal estimate must also gain 2 nats on the parameters in use, and one that
+  /// contradicts the accepted estimate is held until confirmed (marginal_gate.hpp; off: measured
+  /// to cost identification, docs/recon.md)
+  bool marginal_gate = false;
   int uncertainty_every = 100;    ///< smoother: the uncertainty map at every N-th step (and the last)
   bool param_uncertainty = true;  ///< smoother: add theta, v's uncertainty to the map's (not with known_params)
   double reward_a = 0.01;         ///< the training reward, recorded for comparison:

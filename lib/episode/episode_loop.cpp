@@ -185,7 +185,7 @@ class EpisodeLoop {
         if (rec_.identified_at < 0)
           for (const auto& e : rec_.estimates)
             if (e.method == Method::spacetime && e.accepted) start = FieldParams{e.theta, e.v};
-        smap_->estimate(k, start, rec_.estimates);
+        smap_->estimate(k, start, FieldParams{theta_used_, v_used_}, rec_.estimates);
       }
     }
     bool rerun = false;

@@ -73,14 +73,15 @@ const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, b
   return zhat_;
 }
 
-void SmootherMap::estimate(int k, const FieldParams& start, std::vector<WindowEstimate>& out) {
+void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& in_use,
+                           std::vector<WindowEstimate>& out) {
   if (p_.marginal_every == 0 || sm_.measurements() < 100 ||
       (last_marginal_ >= 0 && k - last_marginal_ < p_.marginal_every))
     return;
   last_marginal_ = k;
   // From the last accepted marginal estimate, a smaller first simplex.
   const Smoother::ParamFit fit =
-      sm_.fit_field_params(start, p_.estimators.theta_max, p_.estimators.v_max, 120, marginal_accepted_ ? 0.33 : 1.0);
+      sm_.fit_field_params(start, p_.estimators.theta_max, p_.estimators.v_max, 120, accepted_ ? 0.33 : 1.0);
   WindowEstimate e;
   e.method = Method::marginal;
   e.made_at = e.k1 = k;
@@ -91,9 +92,18 @@ void SmootherMap::estimate(int k, const FieldParams& start, std::vector<WindowEs
   e.samples = fit.measurements;
   if (!fit.converged)
     e.reason = "no convergence in " + std::to_string(fit.evaluations) + " evaluations";
-  else if (within_bounds(e, p_.estimators) && !on_search_bound(e, p_.estimators))
-    e.accepted = true;
-  marginal_accepted_ = marginal_accepted_ || e.accepted;
+  else if (within_bounds(e, p_.estimators) && !on_search_bound(e, p_.estimators)) {
+    if (!p_.marginal_gate) {
+      e.accepted = true;
+    } else {
+      const double gain = (fit.lml - sm_.subset_log_likelihood(in_use) / fit.measurements) * fit.measurements;
+      gate_.judge(e, gain, [&](const FieldParams& fp) {
+        const Eigen::Matrix3d cov = sm_.parameter_covariance(fp);
+        return Eigen::Vector3d(cov.diagonal().cwiseSqrt());
+      });
+    }
+  }
+  accepted_ = accepted_ || e.accepted;
   out.push_back(e);
 }
 

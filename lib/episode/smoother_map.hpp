@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 
 #include "episode/episode.hpp"
+#include "episode/marginal_gate.hpp"
 #include "field/solver.hpp"
 #include "recon/smoother.hpp"
 
@@ -24,8 +25,9 @@ class SmootherMap {
   /// force: solve now (a planner asks for the posterior); without a rerun or last step no prior fit.
   const Frame& update(int k, bool rerun, const FieldParams& params, bool last, EpisodeRecord& rec, bool force = false);
   /// The marginal-likelihood estimate of theta, v from every measurement so far (at most every
-  /// marginal_every steps, from 100 measurements on), as a row of the estimates table.
-  void estimate(int k, const FieldParams& start, std::vector<WindowEstimate>& out);
+  /// marginal_every steps, from 100 measurements on), as a row of the estimates table, searched
+  /// from start and judged against in_use, the parameters the map uses (marginal_gate.hpp).
+  void estimate(int k, const FieldParams& start, const FieldParams& in_use, std::vector<WindowEstimate>& out);
   bool uncertainty_step(int k, bool last) const { return last || k % p_.uncertainty_every == 0; }
   /// The posterior standard deviation at step k (the map must have been solved at k): the map's
   /// variance for the parameters used, plus (param_uncertainty) that of theta, v themselves.
@@ -41,7 +43,8 @@ class SmootherMap {
   Solver solver_;
   Frame zhat_;
   int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
-  bool marginal_accepted_ = false;
+  bool accepted_ = false;  // a marginal estimate was accepted
+  MarginalGate gate_;
 };
 
 }  // namespace adfield

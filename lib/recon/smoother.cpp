@@ -382,6 +382,14 @@ Eigen::Matrix3d Smoother::parameter_covariance(const FieldParams& p) {
   return cov;
 }
 
+double Smoother::subset_log_likelihood(const FieldParams& p) {
+  const auto t0 = Clock::now();
+  const FitSubset sub = fit_subset();
+  const double lml = subset_problem(sub, false).eval(p);
+  seconds_marginal += since(t0);
+  return lml;
+}
+
 Frame Smoother::parameter_variance(int k, const FieldParams& p, const Eigen::Matrix3d& cov) {
   const auto t0 = Clock::now();
   compute_vectors();

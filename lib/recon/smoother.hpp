@@ -69,6 +69,9 @@ class Smoother {
   /// The first simplex spans 0.3 in log theta and 0.15 in v, times simplex_scale.
   ParamFit fit_field_params(const FieldParams& start, double theta_max, double v_max, int max_evaluations = 120,
                             double simplex_scale = 1.0);
+  /// log p(y_s | theta, v = p) of the fit subset under the PDE alone (memory 0), as the marginal
+  /// estimator's likelihood: the value fit_field_params maximises, times the subset's size.
+  double subset_log_likelihood(const FieldParams& p);
   /// The uncertainty of theta, v (Laplace): the inverse of minus the Hessian of the fit subset's
   /// log likelihood in (theta, vx, vy) at p, by finite differences, each direction's standard
   /// deviation capped at max(theta, 1).

@@ -391,7 +391,6 @@ TEST_CASE("the prior's memory forgets what a wrong drift cannot explain and keep
   Frame z = gaussian_blobs(g, {{17, 24, 20.0, 5, 5}});
   apply_dirichlet(z);
   const Propagator prop(g, truth, 0.1);
-  std::mt19937_64 rng(7);
   std::normal_distribution<double> n01;
   const int T = 120;
   auto run = [&](const FieldParams& used, bool memory, double* fitted) {

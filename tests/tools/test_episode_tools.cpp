@@ -131,6 +131,61 @@ TEST_CASE("the marginal estimator refuses an optimum on its search bound", "[too
   CHECK(text.find("on the search bound 0.7") != std::string::npos);
 }
 
+TEST_CASE("the marginal estimator refuses an estimate no better than in use and holds a contradiction", "[tools]") {
+  // field-2 (theta 1, v = [0.7, 0.3]), the lawnmower with --marginal-gate, from two starts that drive
+  // the gate (marginal_gate.hpp): from 17,17 the estimate at k = 275 gains less than 2 nats on the
+  // parameters in use; from 8,30 the estimate at k = 175 contradicts the (wrong) one accepted at
+  // k = 125 by 5 standard errors and is held. Neither may change the parameters the map uses.
+  const std::string d = fresh_dir("episode_gate");
+  const std::string f = d + "/field-2.h5";
+  REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-2.toml -o " + f).status == 0);
+  auto v_used = [](const std::string& path) {
+    H5::H5File h5(path, H5F_ACC_RDONLY);
+    const H5::DataSet ds = h5.openDataSet("v_used");
+    hsize_t dims[2];
+    ds.getSpace().getSimpleExtentDims(dims);
+    std::vector<double> v(dims[0] * dims[1]);
+    ds.read(v.data(), H5::PredType::NATIVE_DOUBLE);
+    return v;
+  };
+  auto marginal_rows = [](const EpisodeSummary& s) {
+    std::vector<WindowEstimate> out;
+    for (const WindowEstimate& e : s.estimates)
+      if (e.method == Method::marginal) out.push_back(e);
+    return out;
+  };
+  for (const std::string start : {"17,17", "8,30"}) {
+    INFO("start " << start);
+    const std::string ep = d + "/ep-" + start + ".h5";
+    REQUIRE(
+        run_tool("episode-run", "-q -f " + f + " --planner lawnmower --marginal-gate --start " + start + " -o " + ep)
+            .status == 0);
+    const EpisodeSummary s = read_episode_summary(ep);
+    H5::H5File h5(ep, H5F_ACC_RDONLY);
+    const H5::Attribute reasons = h5.openDataSet("ident_accepted").openAttribute("reasons");
+    std::string text;
+    reasons.read(reasons.getStrType(), text);
+    const std::vector<double> v = v_used(ep);
+    int gated = 0;
+    for (const WindowEstimate& e : marginal_rows(s)) {
+      if (e.accepted) continue;
+      const bool margin = start == "17,17" && e.made_at == 275;
+      const bool held = start == "8,30" && e.made_at == 175;
+      if (!margin && !held) continue;
+      ++gated;
+      // The map's v after the step is what it was before it.
+      const size_t k = static_cast<size_t>(e.made_at);
+      CHECK(v[2 * k] == v[2 * (k - 1)]);
+      CHECK(v[2 * k + 1] == v[2 * (k - 1) + 1]);
+    }
+    CHECK(gated == 1);
+    if (start == "17,17")
+      CHECK(text.find("nats above the parameters in use, need 2") != std::string::npos);
+    else
+      CHECK(text.find("held until the next estimate confirms it") != std::string::npos);
+  }
+}
+
 TEST_CASE("recon-eval prints a table, writes aggregates and checks thresholds", "[tools]") {
   const std::string d = fresh_dir("eval_ok");
   const std::string f1 = field("field-1");
