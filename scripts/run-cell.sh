@@ -38,7 +38,11 @@ dir=$data/episodes/$cell
 parts=$data/parts/$cell
 
 run() {  # the episodes of this block (or all) into $parts
-  mkdir -p "$parts"
+  # Another cell finishing at the same moment removes the empty parents of its parts (finish), which
+  # can make this mkdir -p fail half way (make -j2 thesis did once): try again before giving up.
+  local try
+  for try in 1 2 3; do mkdir -p "$parts" 2>/dev/null && break; done
+  [ -d "$parts" ] || { echo "run-cell: $cell: cannot create $parts" >&2; exit 3; }
   local weights=()
   [ -n "${MODEL:-}" ] && weights=(--weights "$MODEL")
   "$BIN/episode-run" -q -f "$FIELD_DIR/$field.h5" --planner "$planner" "${weights[@]}" \
