@@ -96,7 +96,7 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
     if (!p_.marginal_gate) {
       e.accepted = true;
     } else {
-      const double gain = (fit.lml - sm_.subset_log_likelihood(in_use) / fit.measurements) * fit.measurements;
+      const double gain = fit.lml * fit.measurements - sm_.subset_log_likelihood(in_use);
       gate_.judge(e, gain, [&](const FieldParams& fp) {
         const Eigen::Matrix3d cov = sm_.parameter_covariance(fp);
         return Eigen::Vector3d(cov.diagonal().cwiseSqrt());
