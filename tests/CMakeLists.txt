@@ -54,6 +54,8 @@ if(NOT ADFIELD_SANITIZE)
   add_test(NAME suite_summary COMMAND bash ${PROJECT_SOURCE_DIR}/tests/suite/summary.sh)
   # scripts/compare-sweeps.py, the quality rule a speed change must keep, on made-up tables.
   add_test(NAME compare_sweeps COMMAND bash ${PROJECT_SOURCE_DIR}/tests/regress/compare_sweeps.sh)
+  # The Slurm engine's report when sacct lags behind the controller (a made-up sacct, no cluster).
+  add_test(NAME slurm_report_lag COMMAND bash ${PROJECT_SOURCE_DIR}/tests/slurm/report_lag.sh)
 endif()
 # The regression gate fails on a deliberate break (identification off) and passes without it.
 # Not under the sanitizers: its references are those of the optimised build.

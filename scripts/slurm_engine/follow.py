@@ -31,15 +31,39 @@ def wait(jobs, poll):
         time.sleep(poll)
 
 
-def sacct_rows(ids):
+def uncovered(jobs, rows):
+    """(job, task index) pairs of array tasks that no sacct row stands for yet."""
+    seen = {}
+    for row in rows:
+        job_id, _, idx = row["JobID"].partition("_")
+        seen.setdefault(job_id, set()).update(indices(idx) if idx else [None])
+    out = []
+    for j in jobs:
+        got = seen.get(j["id"], set())
+        if None in got:  # one row for the whole job (or an array whose tasks ended together)
+            continue
+        want = list(range(len(j["tasks"]))) if j["tasks"] else [None]
+        out += [(j, i) for i in want if i not in got]
+    return out
+
+
+def sacct_rows(jobs, tries=30):
+    """sacct's rows for the jobs once none is pending and every array task has one.
+
+    slurmdbd lags the controller: seen in CI, a task that had failed was missing from sacct's rows
+    while its siblings were already there, so the absence of PENDING rows alone does not mean
+    the accounting is complete."""
     fmt = "JobID,JobName,State,ExitCode,Elapsed"
-    for _ in range(10):  # slurmdbd may lag the controller by a moment
+    ids = [j["id"] for j in jobs]
+    rows = []
+    for _ in range(tries):
         r = subprocess.run(["sacct", "-X", "-P", "-n", "-j", ",".join(ids), f"--format={fmt}"],
                            capture_output=True, text=True)
         if r.returncode != 0:
             return None, r.stderr.strip() or r.stdout.strip()
         rows = [dict(zip(fmt.split(","), line.split("|"))) for line in r.stdout.splitlines() if line]
-        if rows and not any(row["State"] in ("PENDING", "RUNNING", "COMPLETING") for row in rows):
+        done = not any(row["State"] in ("PENDING", "RUNNING", "COMPLETING") for row in rows)
+        if rows and done and not uncovered(jobs, rows):
             return rows, ""
         time.sleep(1)
     return rows, ""
@@ -88,9 +112,9 @@ def report_from_disk(jobs):
     return 1 if bad else 0
 
 
-def report(args, jobs, sub_dir):
+def report(args, jobs, sub_dir, tries=30):
     by_id = {j["id"]: j for j in jobs}
-    rows, err = sacct_rows([j["id"] for j in jobs])
+    rows, err = sacct_rows(jobs, tries)
     bad, states, total = [], {}, 0
     if rows is None:
         say(f"sacct gave no summary ({err}); the report is from the files on disk")
@@ -124,6 +148,15 @@ def report(args, jobs, sub_dir):
                 if state == "CANCELLED" and seconds(row["Elapsed"]) == 0 and j.get("deps"):
                     what = what or "not run: a job it depends on did not complete"
                 bad.append((j["name"], i, what, state, row["ExitCode"], log))
+    for j, i in uncovered(jobs, rows):
+        # Still not in the accounting after sacct_rows' wait: the files on disk decide.
+        n = i if i is not None else 0
+        files = j["outputs"][n] if n < len(j.get("outputs", [])) else []
+        if files and all(finished(f) for f in files):
+            continue
+        what = j["tasks"][i] if i is not None and i < len(j["tasks"]) else ""
+        log = j["log"].replace("%A", j["id"]).replace("%a", str(i)).replace("%j", j["id"])
+        bad.append((j["name"], i, what, "NOT IN SACCT", "-", log))
     summary = ", ".join(f"{n} {s}" for s, n in sorted(states.items()))
     say(f"{sum(states.values())} jobs and array tasks: {summary}; {total} s of task time")
     for name, i, what, state, code, log in bad:
