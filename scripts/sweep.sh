@@ -3,7 +3,8 @@
 # evaluated with recon-eval. Fields 1-3 use the fast model trained on that field, the test fields
 # the model trained on field-3 (as in the source); episode-run's defaults (the smoother), or --recon insert
 # for the source's reconstruction. Extra episode-run options (e.g. --known-params)
-# go after the output directory. TOOL=diffdrive-sim runs the same sweep in high fidelity.
+# go after the output directory. TOOL=diffdrive-sim runs the same sweep in high fidelity;
+# SAVE_EVERY (300) keeps every N-th reconstructed frame (100 keeps those of the uncertainty steps).
 #   scripts/sweep.sh OUT_DIR [episode-run options...]
 set -euo pipefail
 out=${1:?usage: scripts/sweep.sh OUT_DIR [episode-run options...]}
@@ -24,7 +25,7 @@ for f in $FIELDS; do
     d=$out/$f/$p
     rm -rf "$d" && mkdir -p "$d"
     "$BIN/$TOOL" -q -f "$DATA/fields/$f.h5" --planner "$p" --weights "$w" --starts "$STARTS" --seed "$SEED" \
-      --save-every 300 -o "$d/ep.h5" "$@"
+      --save-every "${SAVE_EVERY:-300}" -o "$d/ep.h5" "$@"
   done
   "$BIN/recon-eval" -q $(for p in $PLANNERS; do echo "$out/$f/$p/ep-*.h5"; done) | tee "$out/$f/summary.txt"
 done

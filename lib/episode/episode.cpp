@@ -29,6 +29,7 @@ void EpisodeParams::validate(const char* where) const {
                          ": the marginal estimator (--estimator or --theta-estimator marginal) needs --recon smoother "
                          "and --marginal-every >= 1");
   require_at_least(where, "uncertainty-every", uncertainty_every, 1);
+  require_finite_positive(where, "parameter-sd-scale", param_sd_scale);
 }
 
 const char* recon_method_name(ReconMethod m) { return m == ReconMethod::smoother ? "smoother" : "insert"; }

@@ -52,8 +52,12 @@ struct EpisodeParams {
   bool marginal_gate = false;
   int uncertainty_every = 100;    ///< smoother: the uncertainty map at every N-th step (and the last)
   bool param_uncertainty = true;  ///< smoother: add theta, v's uncertainty to the map's (not with known_params)
-  double reward_a = 0.01;         ///< the training reward, recorded for comparison:
-  double r_max = 1000.0;          ///< a * sum_Gamma z per step, -R_max on leaving, +R_max at T_max
+  /// smoother: theta, v's Laplace standard deviations times this before they enter the map
+  /// (docs/recon.md: the Laplace covariance alone is overconfident, median |error| / sd 1.21
+  /// on the tune suite; 2 chosen there by the map's NLPD and +-2 sd coverage, against 1 and 3).
+  double param_sd_scale = 2.0;
+  double reward_a = 0.01;  ///< the training reward, recorded for comparison:
+  double r_max = 1000.0;   ///< a * sum_Gamma z per step, -R_max on leaving, +R_max at T_max
 
   void validate(const char* where) const;
 };

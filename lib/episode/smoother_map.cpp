@@ -111,7 +111,7 @@ Frame SmootherMap::uncertainty(int k, Eigen::Vector3d* param_sd) {
   Frame var = sm_.variance(k);
   Eigen::Vector3d psd = Eigen::Vector3d::Constant(NAN);
   if (p_.param_uncertainty && !p_.known_params && sm_.measurements() >= 100) {
-    const Eigen::Matrix3d cov = sm_.parameter_covariance(sm_.field_params());
+    const Eigen::Matrix3d cov = p_.param_sd_scale * p_.param_sd_scale * sm_.parameter_covariance(sm_.field_params());
     var += sm_.parameter_variance(k, sm_.field_params(), cov);
     psd = cov.diagonal().cwiseSqrt();
   }

@@ -167,6 +167,11 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
   app.add_flag("--no-parameter-uncertainty", o.no_param_uncertainty,
                "smoother: the uncertainty map leaves out that of theta_hat, v_hat (Laplace, delta method)")
       ->group("reconstruction");
+  app.add_option("--parameter-sd-scale", o.p.param_sd_scale,
+                 "smoother: theta_hat, v_hat's Laplace standard deviations times this in the map's uncertainty "
+                 "(and in param_sd)")
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_flag("--no-model-error", o.no_model_error,
                "smoother: do not fit the model-error sd tau (added to the sensor noise) with the prior")
       ->group("reconstruction");
