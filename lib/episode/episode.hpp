@@ -50,6 +50,10 @@ struct EpisodeParams {
   /// contradicts the accepted estimate is held until confirmed (marginal_gate.hpp; off: measured
   /// to cost identification, docs/recon.md)
   bool marginal_gate = false;
+  /// smoother: the marginal estimate starts from the best (by its likelihood) of the start given,
+  /// the other estimators' estimates and, until one is accepted, a coarse grid; the first one
+  /// accepted must gain 2 nats on the parameters in use (smoother_map.cpp)
+  bool marginal_starts = true;
   int uncertainty_every = 100;    ///< smoother: the uncertainty map at every N-th step (and the last)
   bool param_uncertainty = true;  ///< smoother: add theta, v's uncertainty to the map's (not with known_params)
   /// smoother: theta, v's Laplace standard deviations times this before they enter the map

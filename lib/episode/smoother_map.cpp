@@ -25,6 +25,38 @@ bool on_search_bound(WindowEstimate& e, const EstimatorParams& p) {
   }
   return false;
 }
+
+/// The first marginal estimate accepted must explain the data better than the parameters in use
+/// (no drift, before identification) by this many nats: on a field not yet seen any parameters
+/// explain the data, and a first estimate accepted there held the later ones in its basin.
+constexpr double kFirstMargin = 2.0;
+/// ... and its v must be this precise (the map's standard error, length/time): on field-2 and
+/// heldout-1 first estimates with 0.1-0.2 were more than 0.1 off in half the cases.
+constexpr double kFirstMaxVStd = 0.1;
+
+/// Where the marginal estimator may start: the start given and every estimate the other
+/// estimators made at this step (theta from the start, or 1, when they give none); before an
+/// estimate of its own was accepted (grid) also a coarse grid, theta 0.5 and 1.5 with v = 0 and
+/// |v| = 0.6 at eight headings. Before identification the start given is theta 0 (nothing known)
+/// or a window's spacetime estimate, and Nelder-Mead from theta ~ 0 ran out of evaluations far
+/// from any optimum (docs/recon.md).
+std::vector<FieldParams> start_candidates(int k, const FieldParams& start, const std::vector<WindowEstimate>& est,
+                                          bool grid) {
+  std::vector<FieldParams> c{start};
+  const double theta0 = start.theta > 1e-3 ? start.theta : 1.0;
+  for (const WindowEstimate& e : est)
+    if (e.made_at == k && e.method != Method::marginal && e.has_v() && std::isfinite(e.v.norm()))
+      c.push_back(FieldParams{e.has_theta() && e.theta > 0 ? e.theta : theta0, e.v});
+  if (!grid) return c;
+  for (double theta : {0.5, 1.5}) {
+    c.push_back(FieldParams{theta, Vec2::Zero()});
+    for (int j = 0; j < 8; ++j) {
+      const double a = j * 0.7853981633974483;  // pi / 4
+      c.push_back(FieldParams{theta, 0.6 * Vec2(std::cos(a), std::sin(a))});
+    }
+  }
+  return c;
+}
 }  // namespace
 
 SmootherMap::SmootherMap(const FieldSeries& field, const EpisodeParams& p, const FieldParams& start, int steps)
@@ -79,9 +111,15 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
       (last_marginal_ >= 0 && k - last_marginal_ < p_.marginal_every))
     return;
   last_marginal_ = k;
-  // From the last accepted marginal estimate, a smaller first simplex.
+  // From the best of several starts (start_candidates); from an accepted marginal estimate with a
+  // smaller first simplex.
+  FieldParams from = start;
+  if (p_.marginal_starts) {
+    const std::vector<FieldParams> c = start_candidates(k, start, out, !accepted_);
+    from = c[static_cast<size_t>(sm_.best_start(c, p_.estimators.theta_max, p_.estimators.v_max))];
+  }
   const Smoother::ParamFit fit =
-      sm_.fit_field_params(start, p_.estimators.theta_max, p_.estimators.v_max, 120, accepted_ ? 0.33 : 1.0);
+      sm_.fit_field_params(from, p_.estimators.theta_max, p_.estimators.v_max, 120, accepted_ ? 0.33 : 1.0);
   WindowEstimate e;
   e.method = Method::marginal;
   e.made_at = e.k1 = k;
@@ -93,7 +131,14 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
   if (!fit.converged)
     e.reason = "no convergence in " + std::to_string(fit.evaluations) + " evaluations";
   else if (within_bounds(e, p_.estimators) && !on_search_bound(e, p_.estimators)) {
-    if (!p_.marginal_gate) {
+    double first_gain = kFirstMargin;
+    if (p_.marginal_starts && !accepted_) first_gain = fit.lml * fit.measurements - sm_.subset_log_likelihood(in_use);
+    if (first_gain < kFirstMargin) {
+      e.reason = "the first estimate gains " + fmt_num(first_gain) + " nats on the parameters in use (needs " +
+                 fmt_num(kFirstMargin) + ")";
+    } else if (p_.marginal_starts && !accepted_ && !first_precise(e)) {
+      // e.reason says why
+    } else if (!p_.marginal_gate) {
       e.accepted = true;
     } else {
       const double gain = fit.lml * fit.measurements - sm_.subset_log_likelihood(in_use);
@@ -105,6 +150,23 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
   }
   accepted_ = accepted_ || e.accepted;
   out.push_back(e);
+}
+
+bool SmootherMap::first_precise(WindowEstimate& e) {
+  // The first accepted estimate must also be precise: v's standard error (the map's, the Laplace
+  // one times param_sd_scale) at most kFirstMaxVStd. A rough early estimate accepted made the
+  // lawnmower's map worse than the empty one mid-episode (docs/recon.md).
+  const Eigen::Matrix3d cov = sm_.parameter_covariance(FieldParams{e.theta, e.v});
+  e.v_std = p_.param_sd_scale * std::sqrt(std::max(cov(1, 1), cov(2, 2)));
+  // ... or confirmed: within 2 of its standard errors of the previous marginal fit (refused or not).
+  const bool precise = e.v_std <= kFirstMaxVStd;
+  const bool confirmed = have_previous_ && (e.v - previous_v_).norm() <= 2.0 * e.v_std;
+  previous_v_ = e.v;
+  have_previous_ = true;
+  if (precise || confirmed) return true;
+  e.reason = "the first estimate's standard error of v " + fmt_num(e.v_std) + " above " + fmt_num(kFirstMaxVStd) +
+             ", unconfirmed";
+  return false;
 }
 
 Frame SmootherMap::uncertainty(int k, Eigen::Vector3d* param_sd) {

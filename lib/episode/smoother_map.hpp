@@ -44,6 +44,9 @@ class SmootherMap {
   Frame zhat_;
   int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
   bool accepted_ = false;  // a marginal estimate was accepted
+  bool first_precise(WindowEstimate& e);
+  Vec2 previous_v_ = Vec2::Zero();  // the last first-acceptance candidate's v
+  bool have_previous_ = false;
   MarginalGate gate_;
 };
 

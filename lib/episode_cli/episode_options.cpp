@@ -148,6 +148,11 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                "smoother: a marginal estimate must also gain 2 nats on the parameters in use, and one that "
                "contradicts the accepted estimate beyond 3 standard errors is held until the next confirms it")
       ->group("estimation");
+  app.add_flag("--no-marginal-starts", o.no_marginal_starts,
+               "smoother: the marginal estimate starts from the parameters in use (or the window's spacetime "
+               "estimate) only, not from the best of those, the other estimators' and a coarse grid, and the "
+               "first one accepted need not gain 2 nats on the parameters in use")
+      ->group("estimation");
   app.add_option("--uncertainty-every", o.p.uncertainty_every, "smoother: uncertainty map every N steps and at the end")
       ->capture_default_str()
       ->group("reconstruction");
@@ -206,6 +211,7 @@ void resolve_episode_options(EpisodeOptions& o) {
   o.p.smoother.fit = !o.fixed_prior;
   o.p.smoother.fit_model_error = !o.no_model_error;
   o.p.smoother.fit_memory = !o.no_memory;
+  o.p.marginal_starts = !o.no_marginal_starts;
   o.p.param_uncertainty = !o.no_param_uncertainty;
   const bool smoother = o.p.recon == ReconMethod::smoother;
   const std::string default_method = method_name(smoother ? Method::marginal : Method::spacetime);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "common/clock.hpp"
@@ -380,6 +381,24 @@ Eigen::Matrix3d Smoother::parameter_covariance(const FieldParams& p) {
   const Eigen::Matrix3d cov = laplace_covariance([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, p);
   seconds_variance += since(t0);
   return cov;
+}
+
+int Smoother::best_start(const std::vector<FieldParams>& candidates, double theta_max, double v_max) {
+  if (candidates.size() < 2 || measurements() == 0) return 0;
+  const auto t0 = Clock::now();
+  compute_vectors();
+  const FitSubset sub = fit_subset();
+  const SubsetProblem prob = subset_problem(sub, false);
+  int best = 0;
+  double best_value = -std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    const FieldParams& c = candidates[i];
+    if (!(c.theta > 0 && c.theta <= theta_max) || !(c.v.norm() <= v_max)) continue;
+    const double value = prob.eval(c);
+    if (value > best_value) best_value = value, best = static_cast<int>(i);
+  }
+  seconds_marginal += since(t0);
+  return best;
 }
 
 double Smoother::subset_log_likelihood(const FieldParams& p) {

@@ -69,6 +69,9 @@ class Smoother {
   /// The first simplex spans 0.3 in log theta and 0.15 in v, times simplex_scale.
   ParamFit fit_field_params(const FieldParams& start, double theta_max, double v_max, int max_evaluations = 120,
                             double simplex_scale = 1.0);
+  /// The candidate with the largest subset_log_likelihood among those within theta_max, v_max
+  /// (the first when none is): where fit_field_params should start. Index into candidates.
+  int best_start(const std::vector<FieldParams>& candidates, double theta_max, double v_max);
   /// log p(y_s | theta, v = p) of the fit subset under the PDE alone (memory 0), as the marginal
   /// estimator's likelihood: the value fit_field_params maximises, times the subset's size.
   double subset_log_likelihood(const FieldParams& p);

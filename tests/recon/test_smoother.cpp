@@ -378,6 +378,23 @@ TEST_CASE("the marginal likelihood identifies theta and v from a sweep", "[recon
   CHECK(pv.minCoeff() >= 0.0);
   CHECK(pv.maxCoeff() > 0.0);
   CHECK(pv.row(0).abs().maxCoeff() == 0.0);
+  // Where to start: best_start is the argmax of the subset likelihood over the candidates within
+  // the bounds (theta 30 > 20 and |v| 6 > 5 are skipped however they score).
+  const std::vector<FieldParams> starts{{0.001, Vec2::Zero()},  {1.5, Vec2(-0.6, 0.0)}, {30.0, truth.v},
+                                        {1.1, Vec2(0.5, -0.7)}, {1.0, Vec2(6.0, 0.0)},  {0.5, Vec2::Zero()}};
+  const int best = sm.best_start(starts, 20.0, 5.0);
+  CHECK(best == 3);
+  for (int i : {0, 1, 5})
+    CHECK(sm.subset_log_likelihood(starts[3]) > sm.subset_log_likelihood(starts[static_cast<size_t>(i)]));
+  // Nelder-Mead with the episode's budget (120 evaluations) from theta ~ 0, where the marginal
+  // estimator started before any identification, and from the best start.
+  const Smoother::ParamFit from_zero = sm.fit_field_params(starts[0], 20.0, 5.0, 120);
+  const Smoother::ParamFit from_best = sm.fit_field_params(starts[static_cast<size_t>(best)], 20.0, 5.0, 120);
+  INFO("from theta 0.001: theta " << from_zero.params.theta << ", v " << from_zero.params.v.transpose() << ", lml "
+                                  << from_zero.lml << "; from the best start: theta " << from_best.params.theta
+                                  << ", v " << from_best.params.v.transpose() << ", lml " << from_best.lml);
+  CHECK((from_best.params.v - truth.v).norm() < 0.05);
+  CHECK(from_best.lml > from_zero.lml);
 }
 
 TEST_CASE("the prior's memory forgets what a wrong drift cannot explain and keeps what the right one can",

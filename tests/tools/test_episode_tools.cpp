@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <tuple>
 
 #include "episode/episode_file.hpp"
 #include "io/h5.hpp"
@@ -152,6 +153,62 @@ TEST_CASE("episode-run --parameter-sd-scale widens theta, v's share of the map a
   CHECK(bad.status != 0);
   CHECK(bad.stderr_text.find("parameter-sd-scale") != std::string::npos);
   CHECK_FALSE(file_exists(d + "/bad.h5"));
+}
+
+TEST_CASE("the first marginal estimate must gain 2 nats on the parameters in use and be precise", "[tools]") {
+  // tune-18's lawnmower from its fifth start (seed 1): at k = 75 the best start's fit gains only
+  // 1.79 nats on theta = 0, v = 0 (the plume is barely seen) and is refused for it; at k = 125 the
+  // next one is accepted. Without the starts and the margin (--no-marginal-starts) no such reason.
+  const std::string d = fresh_dir("episode_first_margin");
+  const std::string f = d + "/tune-18.h5";
+  REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "suite/tune/tune-18.toml --steps 130 -o " + f).status == 0);
+  const std::string common = "-q -f " + f + " --planner lawnmower --starts 10 --seed 1 --only 4-4 ";
+  REQUIRE(run_tool("episode-run", common + "-o " + d + "/on.h5").status == 0);
+  REQUIRE(run_tool("episode-run", common + "--no-marginal-starts -o " + d + "/off.h5").status == 0);
+  // (step, accepted, reason) of the marginal rows: the reasons attribute has a line per row.
+  auto marginal_rows = [](const std::string& path) {
+    const EpisodeSummary s = read_episode_summary(path);
+    H5::H5File h5(path, H5F_ACC_RDONLY);
+    const H5::Attribute a = h5.openDataSet("ident_accepted").openAttribute("reasons");
+    std::string text;
+    a.read(a.getStrType(), text);
+    std::vector<std::string> lines;
+    for (size_t at = 0;;) {
+      const size_t nl = text.find('\n', at);
+      lines.push_back(text.substr(at, nl == std::string::npos ? std::string::npos : nl - at));
+      if (nl == std::string::npos) break;
+      at = nl + 1;
+    }
+    REQUIRE(lines.size() == s.estimates.size());
+    std::vector<std::tuple<int, bool, std::string>> out;
+    for (size_t i = 0; i < s.estimates.size(); ++i)
+      if (s.estimates[i].method == Method::marginal)
+        out.emplace_back(s.estimates[i].made_at, s.estimates[i].accepted, lines[i]);
+    return out;
+  };
+  const auto on = marginal_rows(d + "/on-004.h5"), off = marginal_rows(d + "/off-004.h5");
+  REQUIRE(on.size() == 2);
+  CHECK(std::get<0>(on[0]) == 75);
+  CHECK_FALSE(std::get<1>(on[0]));
+  CHECK(std::get<2>(on[0]).find("the first estimate gains 1.79") != std::string::npos);
+  CHECK(std::get<0>(on[1]) == 125);
+  CHECK(std::get<1>(on[1]));
+  REQUIRE_FALSE(off.empty());
+  for (const auto& row : off) CHECK(std::get<2>(row).find("first estimate") == std::string::npos);
+  // ... and be precise: field-2's lawnmower from its twelfth start (seed 1) finds at k = 75 an
+  // estimate whose standard error of v (the map's: Laplace times 2) is 0.21, refused; at k = 125
+  // one is accepted.
+  const std::string f2 = d + "/field-2.h5";
+  REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-2.toml --steps 130 -o " + f2).status == 0);
+  REQUIRE(run_tool("episode-run",
+                   "-q -f " + f2 + " --planner lawnmower --starts 30 --seed 1 --only 11-11 -o " + d + "/f2.h5")
+              .status == 0);
+  const auto f2rows = marginal_rows(d + "/f2-011.h5");
+  REQUIRE(f2rows.size() == 2);
+  CHECK(std::get<0>(f2rows[0]) == 75);
+  CHECK_FALSE(std::get<1>(f2rows[0]));
+  CHECK(std::get<2>(f2rows[0]).find("the first estimate's standard error of v 0.21") != std::string::npos);
+  CHECK(std::get<1>(f2rows[1]));
 }
 
 TEST_CASE("the marginal estimator refuses an optimum on its search bound", "[tools]") {
