@@ -52,7 +52,8 @@ struct EpisodeParams {
   bool marginal_gate = false;
   /// smoother: the marginal estimate starts from the best (by its likelihood) of the start given,
   /// the other estimators' estimates and, until one is accepted, a coarse grid; the first one
-  /// accepted must gain 2 nats on the parameters in use (smoother_map.cpp)
+  /// accepted must gain 2 nats on the parameters in use and be precise (v's sd in the map at most
+  /// 0.1) or confirmed by the previous fit (smoother_map.cpp)
   bool marginal_starts = true;
   int uncertainty_every = 100;    ///< smoother: the uncertainty map at every N-th step (and the last)
   bool param_uncertainty = true;  ///< smoother: add theta, v's uncertainty to the map's (not with known_params)

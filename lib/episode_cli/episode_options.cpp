@@ -151,7 +151,7 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
   app.add_flag("--no-marginal-starts", o.no_marginal_starts,
                "smoother: the marginal estimate starts from the parameters in use (or the window's spacetime "
                "estimate) only, not from the best of those, the other estimators' and a coarse grid, and the "
-               "first one accepted need not gain 2 nats on the parameters in use")
+               "first one accepted need not gain 2 nats on the parameters in use nor be precise or confirmed")
       ->group("estimation");
   app.add_option("--uncertainty-every", o.p.uncertainty_every, "smoother: uncertainty map every N steps and at the end")
       ->capture_default_str()
