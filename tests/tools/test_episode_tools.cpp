@@ -115,7 +115,9 @@ TEST_CASE("episode-run --parameter-sd-scale widens theta, v's share of the map a
   const std::string d = fresh_dir("episode_sd_scale");
   const std::string f = d + "/field-1.h5";
   REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-1.toml --steps 150 -o " + f).status == 0);
-  const std::string common = "-q -f " + f + " --planner lawnmower --start 30,30 --uncertainty-every 50 ";
+  // Without the estimator's starts: their first-acceptance rule reads the scaled sd (smoother_map.cpp).
+  const std::string common =
+      "-q -f " + f + " --planner lawnmower --start 30,30 --uncertainty-every 50 --no-marginal-starts ";
   REQUIRE(run_tool("episode-run", common + "--parameter-sd-scale 1 -o " + d + "/one.h5").status == 0);
   REQUIRE(run_tool("episode-run", common + "--parameter-sd-scale 2 -o " + d + "/two.h5").status == 0);
   io::InFile a(d + "/one.h5", kEpisodeSchema, kEpisodeSchemaVersion),
@@ -241,7 +243,9 @@ TEST_CASE("the marginal estimator refuses an estimate no better than in use and 
   // field-2 (theta 1, v = [0.7, 0.3]), the lawnmower with --marginal-gate, from two starts that drive
   // the gate (marginal_gate.hpp): from 17,17 the estimate at k = 275 gains less than 2 nats on the
   // parameters in use; from 8,30 the estimate at k = 175 contradicts the (wrong) one accepted at
-  // k = 125 by 5 standard errors and is held. Neither may change the parameters the map uses.
+  // k = 125 by 5 standard errors and is held. Neither may change the parameters the map uses. The
+  // estimator without its starts (--no-marginal-starts): with them the wrong estimate at k = 125
+  // is not found, so nothing contradicts.
   const std::string d = fresh_dir("episode_gate");
   const std::string f = d + "/field-2.h5";
   REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-2.toml -o " + f).status == 0);
@@ -263,9 +267,10 @@ TEST_CASE("the marginal estimator refuses an estimate no better than in use and 
   for (const std::string start : {"17,17", "8,30"}) {
     INFO("start " << start);
     const std::string ep = d + "/ep-" + start + ".h5";
-    REQUIRE(
-        run_tool("episode-run", "-q -f " + f + " --planner lawnmower --marginal-gate --start " + start + " -o " + ep)
-            .status == 0);
+    REQUIRE(run_tool("episode-run", "-q -f " + f +
+                                        " --planner lawnmower --marginal-gate --no-marginal-starts --start " + start +
+                                        " -o " + ep)
+                .status == 0);
     const EpisodeSummary s = read_episode_summary(ep);
     H5::H5File h5(ep, H5F_ACC_RDONLY);
     const H5::Attribute reasons = h5.openDataSet("ident_accepted").openAttribute("reasons");
