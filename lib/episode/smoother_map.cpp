@@ -131,18 +131,23 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
   if (!fit.converged)
     e.reason = "no convergence in " + std::to_string(fit.evaluations) + " evaluations";
   else if (within_bounds(e, p_.estimators) && !on_search_bound(e, p_.estimators)) {
-    double first_gain = kFirstMargin;
-    if (p_.marginal_starts && !accepted_) first_gain = fit.lml * fit.measurements - sm_.subset_log_likelihood(in_use);
-    if (first_gain < kFirstMargin) {
-      e.reason = "the first estimate gains " + fmt_num(first_gain) + " nats on the parameters in use (needs " +
+    // The fit's gain on the parameters in use, for the first-acceptance margin and the gate:
+    // computed at most once.
+    double gain = NAN;
+    auto gain_on_in_use = [&] {
+      if (std::isnan(gain)) gain = fit.lml * fit.measurements - sm_.subset_log_likelihood(in_use);
+      return gain;
+    };
+    const bool first = p_.marginal_starts && !accepted_;
+    if (first && gain_on_in_use() < kFirstMargin) {
+      e.reason = "the first estimate gains " + fmt_num(gain) + " nats on the parameters in use (needs " +
                  fmt_num(kFirstMargin) + ")";
-    } else if (p_.marginal_starts && !accepted_ && !first_precise(e)) {
+    } else if (first && !first_precise(e)) {
       // e.reason says why
     } else if (!p_.marginal_gate) {
       e.accepted = true;
     } else {
-      const double gain = fit.lml * fit.measurements - sm_.subset_log_likelihood(in_use);
-      gate_.judge(e, gain, [&](const FieldParams& fp) {
+      gate_.judge(e, gain_on_in_use(), [&](const FieldParams& fp) {
         const Eigen::Matrix3d cov = sm_.parameter_covariance(fp);
         return Eigen::Vector3d(cov.diagonal().cwiseSqrt());
       });

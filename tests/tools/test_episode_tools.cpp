@@ -25,6 +25,15 @@ std::string field(const std::string& name) {
     REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + name + ".toml --steps 60 -o " + path).status == 0);
   return path;
 }
+
+// An episode file's ident_accepted reasons attribute: one line per row of the estimates table.
+std::string ident_reasons(const std::string& path) {
+  H5::H5File h5(path, H5F_ACC_RDONLY);
+  const H5::Attribute a = h5.openDataSet("ident_accepted").openAttribute("reasons");
+  std::string text;
+  a.read(a.getStrType(), text);
+  return text;
+}
 }  // namespace
 
 TEST_CASE("episode-run writes one reproducible episode file per start", "[tools]") {
@@ -170,10 +179,7 @@ TEST_CASE("the first marginal estimate must gain 2 nats on the parameters in use
   // (step, accepted, reason) of the marginal rows: the reasons attribute has a line per row.
   auto marginal_rows = [](const std::string& path) {
     const EpisodeSummary s = read_episode_summary(path);
-    H5::H5File h5(path, H5F_ACC_RDONLY);
-    const H5::Attribute a = h5.openDataSet("ident_accepted").openAttribute("reasons");
-    std::string text;
-    a.read(a.getStrType(), text);
+    const std::string text = ident_reasons(path);
     std::vector<std::string> lines;
     for (size_t at = 0;;) {
       const size_t nl = text.find('\n', at);
@@ -232,11 +238,7 @@ TEST_CASE("the marginal estimator refuses an optimum on its search bound", "[too
     }
   CHECK(near_bound >= 1);
   // The reason is on record: the file's reasons attribute says which bound.
-  H5::H5File h5(d + "/ep.h5", H5F_ACC_RDONLY);
-  const H5::Attribute reasons = h5.openDataSet("ident_accepted").openAttribute("reasons");
-  std::string text;
-  reasons.read(reasons.getStrType(), text);
-  CHECK(text.find("on the search bound 0.7") != std::string::npos);
+  CHECK(ident_reasons(d + "/ep.h5").find("on the search bound 0.7") != std::string::npos);
 }
 
 TEST_CASE("the marginal estimator refuses an estimate no better than in use and holds a contradiction", "[tools]") {
@@ -272,10 +274,7 @@ TEST_CASE("the marginal estimator refuses an estimate no better than in use and 
                                         " -o " + ep)
                 .status == 0);
     const EpisodeSummary s = read_episode_summary(ep);
-    H5::H5File h5(ep, H5F_ACC_RDONLY);
-    const H5::Attribute reasons = h5.openDataSet("ident_accepted").openAttribute("reasons");
-    std::string text;
-    reasons.read(reasons.getStrType(), text);
+    const std::string text = ident_reasons(ep);
     const std::vector<double> v = v_used(ep);
     int gated = 0;
     for (const WindowEstimate& e : marginal_rows(s)) {
