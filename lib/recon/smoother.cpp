@@ -1,8 +1,10 @@
+// The smoother's posterior: the prior, the measurements' factor vectors and the m x m factor
+// that grows with them, and the mean. Its variance is in smoother_variance.cpp, the estimation of
+// its parameters in smoother_estimation.cpp.
 #include "recon/smoother.hpp"
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <string>
 
 #include "common/clock.hpp"
@@ -10,40 +12,9 @@
 #include "recon/dense.hpp"
 #include "recon/factor_vectors.hpp"
 #include "recon/kernel.hpp"
-#include "recon/param_uncertainty.hpp"
-#include "recon/prior_fit.hpp"
 #include "recon/propagator.hpp"
 
 namespace adfield {
-
-namespace {
-constexpr double kLog2Pi = 1.8378770664093453;
-
-// Lattice of interior indices 0, s, 2s, ... and n - 1.
-std::vector<int> lattice(int n, int s) {
-  std::vector<int> out;
-  for (int i = 0; i < n; i += s) out.push_back(i);
-  if (out.back() != n - 1) out.push_back(n - 1);
-  return out;
-}
-
-// n x |I| matrix of linear interpolation from the lattice points I to every index.
-Eigen::MatrixXd interpolation(int n, const std::vector<int>& I) {
-  Eigen::MatrixXd R = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(I.size()));
-  size_t p = 0;
-  for (int i = 0; i < n; ++i) {
-    while (p + 1 < I.size() && I[p + 1] <= i) ++p;
-    if (I[p] == i || p + 1 == I.size()) {
-      R(i, static_cast<Eigen::Index>(p)) = 1.0;
-      continue;
-    }
-    const double f = double(i - I[p]) / double(I[p + 1] - I[p]);
-    R(i, static_cast<Eigen::Index>(p)) = 1.0 - f;
-    R(i, static_cast<Eigen::Index>(p + 1)) = f;
-  }
-  return R;
-}
-}  // namespace
 
 void Smoother::Grow::ensure(int r, int c) {
   if (r > buf.rows() || c > buf.cols()) {
@@ -294,176 +265,6 @@ Frame Smoother::mean(int k) {
   }
   seconds_mean += since(t0);
   return out;
-}
-
-void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var) {
-  // Prior variance at step k: a^2 (A Kr A^T)[i, i] (B Kc B^T)[c, c] with A = Ar^k, B = Ac^k;
-  // the reduction g^T S^{-1} g = |L^{-1} g|^2 with g_j = a^2 (A Kr u_j)[i] (B Kc w_j)[c].
-  const int m = measurements(), ni = static_cast<int>(I.size()), nj = static_cast<int>(J.size());
-  powers_to(k);
-  const Mat& pr = pow_r_;
-  const Mat& pc = pow_c_;
-  Mat AI(ni, nr_), BJ(nj, nc_);
-  for (int a = 0; a < ni; ++a) AI.row(a) = pr.row(I[static_cast<size_t>(a)]);
-  for (int b = 0; b < nj; ++b) BJ.row(b) = pc.row(J[static_cast<size_t>(b)]);
-  Mat AK(ni, nr_), BK(nj, nc_);
-  dense::gemm(false, false, 1.0, AI, kr_, 0.0, AK);
-  dense::gemm(false, false, 1.0, BJ, kc_, 0.0, BK);
-  const Eigen::VectorXd prior_r = (AK.array() * AI.array()).rowwise().sum();
-  const Eigen::VectorXd prior_c = (BK.array() * BJ.array()).rowwise().sum();
-  const double a2 = prior_.amplitude * prior_.amplitude;
-  var = a2 * prior_r * prior_c.transpose();
-  if (m == 0) return;
-  Mat Br(ni, vec_r_), Bc(nj, vec_c_);
-  dense::gemm(false, false, 1.0, AI, UK_.buf.leftCols(vec_r_), 0.0, Br);
-  dense::gemm(false, false, 1.0, BJ, WK_.buf.leftCols(vec_c_), 0.0, Bc);
-  ensure_decay(std::max(k, meas_.back().k));
-  Mat G(m, ni * nj);
-  for (int a = 0; a < ni; ++a)
-    for (int b = 0; b < nj; ++b) {
-      double* g = G.col(a * nj + b).data();
-      for (int j = 0; j < m; ++j) {
-        const Measurement& q = meas_[static_cast<size_t>(j)];
-        g[j] = a2 * Br(a, q.rf) * Bc(b, q.cf) * decay_[static_cast<size_t>(std::abs(k - q.k))];
-      }
-    }
-  dense::trsm_left_lower(L_.buf.topLeftCorner(m, m), G, false);
-  const Eigen::VectorXd red = G.colwise().squaredNorm().transpose();
-  for (int a = 0; a < ni; ++a)
-    for (int b = 0; b < nj; ++b) var(a, b) = std::max(0.0, var(a, b) - red(a * nj + b));
-}
-
-Frame Smoother::variance(int k) {
-  if (k < 0) throw ParameterError("smoother: step " + std::to_string(k) + " < 0");
-  solve();
-  const auto t0 = Clock::now();
-  const int s = variance_stride();
-  const std::vector<int> I = lattice(nr_, s), J = lattice(nc_, s);
-  Mat v;
-  lattice_reduction(k, I, J, v);
-  const Mat full = interpolation(nr_, I) * v * interpolation(nc_, J).transpose();
-  Frame out = Frame::Zero(grid_.rows, grid_.cols);
-  out.block(1, 1, nr_, nc_) = full.array();
-  seconds_variance += since(t0);
-  return out;
-}
-
-Frame Smoother::variance_exact(int k) {
-  solve();
-  std::vector<int> I(static_cast<size_t>(nr_)), J(static_cast<size_t>(nc_));
-  for (int i = 0; i < nr_; ++i) I[static_cast<size_t>(i)] = i;
-  for (int j = 0; j < nc_; ++j) J[static_cast<size_t>(j)] = j;
-  Mat v;
-  lattice_reduction(k, I, J, v);
-  Frame out = Frame::Zero(grid_.rows, grid_.cols);
-  out.block(1, 1, nr_, nc_) = v.array();
-  return out;
-}
-
-double Smoother::log_marginal_likelihood() {
-  solve();
-  const int m = measurements();
-  return -0.5 * b_.squaredNorm() - 0.5 * logdet_ - 0.5 * m * kLog2Pi;
-}
-
-FitSubset Smoother::fit_subset() const { return make_fit_subset(meas_, row_f_, col_f_, p_.fit_max_measurements); }
-
-SubsetProblem Smoother::subset_problem(const FitSubset& s, bool memory) const {
-  return SubsetProblem(grid_, ts_, s, kr_, kc_, prior_.amplitude * prior_.amplitude, noise_var(),
-                       memory ? prior_.memory : 0.0);
-}
-
-Eigen::Matrix3d Smoother::parameter_covariance(const FieldParams& p) {
-  const auto t0 = Clock::now();
-  compute_vectors();
-  const FitSubset sub = fit_subset();
-  SubsetProblem prob = subset_problem(sub, false);
-  const Eigen::Matrix3d cov = laplace_covariance([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, p);
-  seconds_variance += since(t0);
-  return cov;
-}
-
-int Smoother::best_start(const std::vector<FieldParams>& candidates, double theta_max, double v_max) {
-  if (candidates.size() < 2 || measurements() == 0) return 0;
-  const auto t0 = Clock::now();
-  compute_vectors();
-  const FitSubset sub = fit_subset();
-  const SubsetProblem prob = subset_problem(sub, false);
-  int best = 0;
-  double best_value = -std::numeric_limits<double>::infinity();
-  for (size_t i = 0; i < candidates.size(); ++i) {
-    const FieldParams& c = candidates[i];
-    if (!(c.theta > 0 && c.theta <= theta_max) || !(c.v.norm() <= v_max)) continue;
-    const double value = prob.eval(c);
-    if (value > best_value) best_value = value, best = static_cast<int>(i);
-  }
-  seconds_marginal += since(t0);
-  return best;
-}
-
-double Smoother::subset_log_likelihood(const FieldParams& p) {
-  const auto t0 = Clock::now();
-  const FitSubset sub = fit_subset();
-  const double lml = subset_problem(sub, false).eval(p);
-  seconds_marginal += since(t0);
-  return lml;
-}
-
-Frame Smoother::parameter_variance(int k, const FieldParams& p, const Eigen::Matrix3d& cov) {
-  const auto t0 = Clock::now();
-  compute_vectors();
-  const FitSubset sub = fit_subset();
-  const SubsetProblem prob = subset_problem(sub, true);
-  const Frame var = delta_method_variance([&](const FieldParams& fp, Frame* mean) { return prob.eval(fp, k, mean); }, p,
-                                          cov, grid_.rows, grid_.cols);
-  seconds_variance += since(t0);
-  return var;
-}
-
-Smoother::ParamFit Smoother::fit_field_params(const FieldParams& start, double theta_max, double v_max,
-                                              int max_evaluations, double simplex_scale) {
-  if (measurements() == 0) {
-    ParamFit out;
-    out.params = start;
-    return out;
-  }
-  const auto t0 = Clock::now();
-  const FitSubset sub = fit_subset();
-  const SubsetProblem prob = subset_problem(sub, false);
-  const ParamFit out = adfield::fit_field_params([&](const FieldParams& fp) { return prob.eval(fp); }, sub.size(),
-                                                 start, theta_max, v_max, max_evaluations, simplex_scale);
-  seconds_marginal += since(t0);
-  return out;
-}
-
-double Smoother::fit_prior() {
-  const int m = measurements();
-  if (m == 0) return NAN;
-  const auto t0 = Clock::now();
-  compute_vectors();
-  const FitSubset sub = fit_subset();
-  SmootherParams bounds = p_;
-  if (p_.amplitude_data_max > 0) {
-    double ymax = 0;
-    for (const Measurement& q : meas_) ymax = std::max(ymax, std::abs(q.y));
-    bounds.amplitude_max = std::clamp(p_.amplitude_data_max * ymax, p_.amplitude_min, p_.amplitude_max);
-  }
-  const PriorSearch fit = adfield::fit_prior(sub, U_.buf, W_.buf, sigma_, bounds, prior_, fits_ == 0);
-  fit_evals_ += fit.evaluations;
-  ++fits_;
-  // A prior that moved by less than fit_tolerance is kept (no refactorisation).
-  const SmootherPrior& next = fit.prior;
-  const double tol = p_.fit_tolerance;
-  auto moved = [tol](double a, double b) { return std::abs(a / b - 1.0) > tol; };
-  // A memory that changes between never (0) and a finite one has moved.
-  const bool memory_moved =
-      (next.memory > 0) != (prior_.memory > 0) || (next.memory > 0 && moved(next.memory, prior_.memory));
-  if (moved(next.length, prior_.length) || moved(next.amplitude, prior_.amplitude) ||
-      (p_.fit_model_error && (prior_.model_sd <= 0 || moved(next.model_sd, prior_.model_sd))) ||
-      (p_.fit_memory && memory_moved))
-    set_prior(next);
-  seconds_fit += since(t0);
-  return fit.lml;
 }
 
 }  // namespace adfield

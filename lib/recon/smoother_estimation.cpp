@@ -1,0 +1,125 @@
+// The smoother's estimation of its own parameters: the marginal likelihood, the fit subset's
+// likelihood of θ, v and its Nelder-Mead fit, their Laplace covariance and its delta-method
+// variance, and the prior's fit.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "common/clock.hpp"
+#include "recon/param_uncertainty.hpp"
+#include "recon/prior_fit.hpp"
+#include "recon/smoother.hpp"
+
+namespace adfield {
+
+namespace {
+constexpr double kLog2Pi = 1.8378770664093453;
+}  // namespace
+
+double Smoother::log_marginal_likelihood() {
+  solve();
+  const int m = measurements();
+  return -0.5 * b_.squaredNorm() - 0.5 * logdet_ - 0.5 * m * kLog2Pi;
+}
+
+FitSubset Smoother::fit_subset() const { return make_fit_subset(meas_, row_f_, col_f_, p_.fit_max_measurements); }
+
+SubsetProblem Smoother::subset_problem(const FitSubset& s, bool memory) const {
+  return SubsetProblem(grid_, ts_, s, kr_, kc_, prior_.amplitude * prior_.amplitude, noise_var(),
+                       memory ? prior_.memory : 0.0);
+}
+
+Eigen::Matrix3d Smoother::parameter_covariance(const FieldParams& p) {
+  const auto t0 = Clock::now();
+  compute_vectors();
+  const FitSubset sub = fit_subset();
+  SubsetProblem prob = subset_problem(sub, false);
+  const Eigen::Matrix3d cov = laplace_covariance([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, p);
+  seconds_variance += since(t0);
+  return cov;
+}
+
+int Smoother::best_start(const std::vector<FieldParams>& candidates, double theta_max, double v_max) {
+  if (candidates.size() < 2 || measurements() == 0) return 0;
+  const auto t0 = Clock::now();
+  compute_vectors();
+  const FitSubset sub = fit_subset();
+  const SubsetProblem prob = subset_problem(sub, false);
+  int best = 0;
+  double best_value = -std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    const FieldParams& c = candidates[i];
+    if (!(c.theta > 0 && c.theta <= theta_max) || !(c.v.norm() <= v_max)) continue;
+    const double value = prob.eval(c);
+    if (value > best_value) best_value = value, best = static_cast<int>(i);
+  }
+  seconds_marginal += since(t0);
+  return best;
+}
+
+double Smoother::subset_log_likelihood(const FieldParams& p) {
+  const auto t0 = Clock::now();
+  const FitSubset sub = fit_subset();
+  const double lml = subset_problem(sub, false).eval(p);
+  seconds_marginal += since(t0);
+  return lml;
+}
+
+Frame Smoother::parameter_variance(int k, const FieldParams& p, const Eigen::Matrix3d& cov) {
+  const auto t0 = Clock::now();
+  compute_vectors();
+  const FitSubset sub = fit_subset();
+  const SubsetProblem prob = subset_problem(sub, true);
+  const Frame var = delta_method_variance([&](const FieldParams& fp, Frame* mean) { return prob.eval(fp, k, mean); }, p,
+                                          cov, grid_.rows, grid_.cols);
+  seconds_variance += since(t0);
+  return var;
+}
+
+Smoother::ParamFit Smoother::fit_field_params(const FieldParams& start, double theta_max, double v_max,
+                                              int max_evaluations, double simplex_scale) {
+  if (measurements() == 0) {
+    ParamFit out;
+    out.params = start;
+    return out;
+  }
+  const auto t0 = Clock::now();
+  const FitSubset sub = fit_subset();
+  const SubsetProblem prob = subset_problem(sub, false);
+  const ParamFit out = adfield::fit_field_params([&](const FieldParams& fp) { return prob.eval(fp); }, sub.size(),
+                                                 start, theta_max, v_max, max_evaluations, simplex_scale);
+  seconds_marginal += since(t0);
+  return out;
+}
+
+double Smoother::fit_prior() {
+  const int m = measurements();
+  if (m == 0) return NAN;
+  const auto t0 = Clock::now();
+  compute_vectors();
+  const FitSubset sub = fit_subset();
+  SmootherParams bounds = p_;
+  if (p_.amplitude_data_max > 0) {
+    double ymax = 0;
+    for (const Measurement& q : meas_) ymax = std::max(ymax, std::abs(q.y));
+    bounds.amplitude_max = std::clamp(p_.amplitude_data_max * ymax, p_.amplitude_min, p_.amplitude_max);
+  }
+  const PriorSearch fit = adfield::fit_prior(sub, U_.buf, W_.buf, sigma_, bounds, prior_, fits_ == 0);
+  fit_evals_ += fit.evaluations;
+  ++fits_;
+  // A prior that moved by less than fit_tolerance is kept (no refactorisation).
+  const SmootherPrior& next = fit.prior;
+  const double tol = p_.fit_tolerance;
+  auto moved = [tol](double a, double b) { return std::abs(a / b - 1.0) > tol; };
+  // A memory that changes between never (0) and a finite one has moved.
+  const bool memory_moved =
+      (next.memory > 0) != (prior_.memory > 0) || (next.memory > 0 && moved(next.memory, prior_.memory));
+  if (moved(next.length, prior_.length) || moved(next.amplitude, prior_.amplitude) ||
+      (p_.fit_model_error && (prior_.model_sd <= 0 || moved(next.model_sd, prior_.model_sd))) ||
+      (p_.fit_memory && memory_moved))
+    set_prior(next);
+  seconds_fit += since(t0);
+  return fit.lml;
+}
+
+}  // namespace adfield

@@ -1,0 +1,105 @@
+// The smoother's variance: the prior variance less the data's reduction, on a lattice of cells
+// interpolated to the grid (variance), or at every cell (variance_exact).
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "common/clock.hpp"
+#include "common/errors.hpp"
+#include "recon/dense.hpp"
+#include "recon/smoother.hpp"
+
+namespace adfield {
+
+namespace {
+// Lattice of interior indices 0, s, 2s, ... and n - 1.
+std::vector<int> lattice(int n, int s) {
+  std::vector<int> out;
+  for (int i = 0; i < n; i += s) out.push_back(i);
+  if (out.back() != n - 1) out.push_back(n - 1);
+  return out;
+}
+
+// n x |I| matrix of linear interpolation from the lattice points I to every index.
+Eigen::MatrixXd interpolation(int n, const std::vector<int>& I) {
+  Eigen::MatrixXd R = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(I.size()));
+  size_t p = 0;
+  for (int i = 0; i < n; ++i) {
+    while (p + 1 < I.size() && I[p + 1] <= i) ++p;
+    if (I[p] == i || p + 1 == I.size()) {
+      R(i, static_cast<Eigen::Index>(p)) = 1.0;
+      continue;
+    }
+    const double f = double(i - I[p]) / double(I[p + 1] - I[p]);
+    R(i, static_cast<Eigen::Index>(p)) = 1.0 - f;
+    R(i, static_cast<Eigen::Index>(p + 1)) = f;
+  }
+  return R;
+}
+}  // namespace
+
+void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var) {
+  // Prior variance at step k: a^2 (A Kr A^T)[i, i] (B Kc B^T)[c, c] with A = Ar^k, B = Ac^k;
+  // the reduction g^T S^{-1} g = |L^{-1} g|^2 with g_j = a^2 (A Kr u_j)[i] (B Kc w_j)[c].
+  const int m = measurements(), ni = static_cast<int>(I.size()), nj = static_cast<int>(J.size());
+  powers_to(k);
+  const Mat& pr = pow_r_;
+  const Mat& pc = pow_c_;
+  Mat AI(ni, nr_), BJ(nj, nc_);
+  for (int a = 0; a < ni; ++a) AI.row(a) = pr.row(I[static_cast<size_t>(a)]);
+  for (int b = 0; b < nj; ++b) BJ.row(b) = pc.row(J[static_cast<size_t>(b)]);
+  Mat AK(ni, nr_), BK(nj, nc_);
+  dense::gemm(false, false, 1.0, AI, kr_, 0.0, AK);
+  dense::gemm(false, false, 1.0, BJ, kc_, 0.0, BK);
+  const Eigen::VectorXd prior_r = (AK.array() * AI.array()).rowwise().sum();
+  const Eigen::VectorXd prior_c = (BK.array() * BJ.array()).rowwise().sum();
+  const double a2 = prior_.amplitude * prior_.amplitude;
+  var = a2 * prior_r * prior_c.transpose();
+  if (m == 0) return;
+  Mat Br(ni, vec_r_), Bc(nj, vec_c_);
+  dense::gemm(false, false, 1.0, AI, UK_.buf.leftCols(vec_r_), 0.0, Br);
+  dense::gemm(false, false, 1.0, BJ, WK_.buf.leftCols(vec_c_), 0.0, Bc);
+  ensure_decay(std::max(k, meas_.back().k));
+  Mat G(m, ni * nj);
+  for (int a = 0; a < ni; ++a)
+    for (int b = 0; b < nj; ++b) {
+      double* g = G.col(a * nj + b).data();
+      for (int j = 0; j < m; ++j) {
+        const Measurement& q = meas_[static_cast<size_t>(j)];
+        g[j] = a2 * Br(a, q.rf) * Bc(b, q.cf) * decay_[static_cast<size_t>(std::abs(k - q.k))];
+      }
+    }
+  dense::trsm_left_lower(L_.buf.topLeftCorner(m, m), G, false);
+  const Eigen::VectorXd red = G.colwise().squaredNorm().transpose();
+  for (int a = 0; a < ni; ++a)
+    for (int b = 0; b < nj; ++b) var(a, b) = std::max(0.0, var(a, b) - red(a * nj + b));
+}
+
+Frame Smoother::variance(int k) {
+  if (k < 0) throw ParameterError("smoother: step " + std::to_string(k) + " < 0");
+  solve();
+  const auto t0 = Clock::now();
+  const int s = variance_stride();
+  const std::vector<int> I = lattice(nr_, s), J = lattice(nc_, s);
+  Mat v;
+  lattice_reduction(k, I, J, v);
+  const Mat full = interpolation(nr_, I) * v * interpolation(nc_, J).transpose();
+  Frame out = Frame::Zero(grid_.rows, grid_.cols);
+  out.block(1, 1, nr_, nc_) = full.array();
+  seconds_variance += since(t0);
+  return out;
+}
+
+Frame Smoother::variance_exact(int k) {
+  solve();
+  std::vector<int> I(static_cast<size_t>(nr_)), J(static_cast<size_t>(nc_));
+  for (int i = 0; i < nr_; ++i) I[static_cast<size_t>(i)] = i;
+  for (int j = 0; j < nc_; ++j) J[static_cast<size_t>(j)] = j;
+  Mat v;
+  lattice_reduction(k, I, J, v);
+  Frame out = Frame::Zero(grid_.rows, grid_.cols);
+  out.block(1, 1, nr_, nc_) = v.array();
+  return out;
+}
+
+}  // namespace adfield
