@@ -9,7 +9,7 @@ DATA    ?= data
 FIELDS  := field-1 field-2 field-3 test-field-1 test-field-2
 SEED    ?= 1
 
-.PHONY: suite suite-configs all setup build tools test test-asan test-slow test-page test-slurm demo fields models episodes eval figures thesis sweep hifi \
+.PHONY: suite suite-draws suite-configs all setup build tools test test-asan test-slow test-page test-slurm demo fields models episodes eval figures thesis sweep hifi \
   hifi-graph thesis-model sweep-hifi regress regress-update graph-fields graph-models graph-episodes graph-eval graph-figures \
   bench bench-field bench-episode bench-dqn bench-smoother bench-smoother-scaling bench-gate bench-icp format format-check clean
 
@@ -246,14 +246,28 @@ SUITE_DATA   := $(DATA)/suite
 SUITE_FIELDS := $(sort $(basename $(notdir $(wildcard configs/suite/$(SUITE)/*.toml))))
 TUNE_FIELDS  := $(sort $(basename $(notdir $(wildcard configs/suite/tune/*.toml))))
 NET_PLANNERS := dqn dqn-only
-suite_cell    = $(SUITE_DATA)/$(if $(filter $(NET_PLANNERS),$(2)),$(SUITE_MODEL),baselines)/episodes/smoother/$(1)/$(2)/metrics.h5
-SUITE_CELLS  := $(foreach f,$(SUITE_FIELDS),$(foreach p,$(PLANNERS),$(call suite_cell,$(f),$(p))))
+# A cell of field $(1), planner $(2), the dqn planners with model $(3).
+suite_cell    = $(SUITE_DATA)/$(if $(filter $(NET_PLANNERS),$(2)),$(3),baselines)/episodes/smoother/$(1)/$(2)/metrics.h5
+suite_cells   = $(foreach f,$(SUITE_FIELDS),$(foreach p,$(PLANNERS),$(call suite_cell,$(f),$(p),$(1))))
 SUITE_SUMMARY := $(SUITE_DATA)/$(SUITE_MODEL)/summary-$(SUITE).md
+# `make suite-draws`: the same suite with several draws of the model, the fast preset on the tune
+# fields with each of SUITE_SEEDS (3 is the preset's own seed: fast-tune; others fast-tune-sN;
+# each trains 8 restarts from its seed, so seeds 8 apart share none), and dqn's figures per draw
+# beside each other (docs/experiments.md: a figure of dqn is a figure of one trained model).
+SUITE_SEEDS  ?= 3 11 21
+suite_model_of = $(if $(filter 3,$(1)),fast-tune,fast-tune-s$(1))
+SUITE_DRAWS  := $(foreach s,$(SUITE_SEEDS),$(call suite_model_of,$(s)))
+SUITE_DRAWS_SUMMARY := $(SUITE_DATA)/draws-$(SUITE).md
 
 suite: tools
 	+@$(STAGE) suite $(SUBMAKE) $(SUITE_SUMMARY)
-# The suite's fields are made by a chain of pattern rules: kept, not removed as intermediate.
-.SECONDARY: $(foreach f,$(SUITE_FIELDS) $(TUNE_FIELDS),$(SUITE_DATA)/fields/$(f).h5)
+suite-draws: tools
+	+@$(STAGE) suite-draws $(SUBMAKE) $(SUITE_DRAWS_SUMMARY)
+# The suite's fields, models, cells and summaries are made by chains of pattern rules: kept, not
+# removed as intermediate.
+.SECONDARY: $(foreach f,$(SUITE_FIELDS) $(TUNE_FIELDS),$(SUITE_DATA)/fields/$(f).h5) \
+  $(foreach m,$(sort $(SUITE_MODEL) $(SUITE_DRAWS)),$(DATA)/models/$(m).h5 $(call suite_cells,$(m)) \
+  $(SUITE_DATA)/$(m)/summary-$(SUITE).md)
 
 $(SUITE_DATA)/fields/%.h5: configs/suite/test/%.toml $(BIN)/adfield-gen
 	@mkdir -p $(@D)
@@ -266,6 +280,9 @@ $(SUITE_DATA)/fields/%.h5: configs/suite/tune/%.toml $(BIN)/adfield-gen
 $(DATA)/models/fast-tune.h5: $(foreach f,$(TUNE_FIELDS),$(SUITE_DATA)/fields/$(f).h5) $(BIN)/dqn-train
 	@mkdir -p $(@D)
 	$(BIN)/dqn-train -q $(foreach f,$(filter %.h5,$^),-f $(f)) --preset fast -o $@
+$(DATA)/models/fast-tune-s%.h5: $(foreach f,$(TUNE_FIELDS),$(SUITE_DATA)/fields/$(f).h5) $(BIN)/dqn-train
+	@mkdir -p $(@D)
+	$(BIN)/dqn-train -q $(foreach f,$(filter %.h5,$^),-f $(f)) --preset fast --seed $* -o $@
 
 # A suite cell: $(SUITE_DATA)/MODEL-or-baselines/episodes/smoother/FIELD/PLANNER/metrics.h5.
 scell_root    = $(word 1,$(subst /, ,$(1)))
@@ -276,11 +293,15 @@ $(SUITE_DATA)/%/metrics.h5: $(SUITE_DATA)/fields/$$(call scell_field,$$*).h5 $$(
     $(BIN)/episode-run $(BIN)/recon-eval scripts/run-cell.sh
 	@BIN=$(BIN) STARTS=$(SUITE_STARTS) SEED=$(SEED) MODEL=$(call scell_model,$*) FIELD_DIR=$(SUITE_DATA)/fields \
 	  bash scripts/run-cell.sh $(SUITE_DATA)/$(call scell_root,$*) smoother $(call scell_field,$*) $(call scell_planner,$*)
-$(SUITE_SUMMARY): $(SUITE_CELLS) scripts/suite-summary.py
-	@$(BIN)/recon-eval --table $(foreach c,$(SUITE_CELLS),$(dir $(c))ep-*.h5) \
+$(SUITE_DATA)/%/summary-$(SUITE).md: $$(call suite_cells,$$*) scripts/suite-summary.py
+	@$(BIN)/recon-eval --table $(foreach c,$(call suite_cells,$*),$(dir $(c))ep-*.h5) \
 	  --table-csv $(@:.md=.csv).tmp > $(@:.md=-table.md).tmp && mv $(@:.md=-table.md).tmp $(@:.md=-table.md) \
 	  && mv $(@:.md=.csv).tmp $(@:.md=.csv)
-	@$(PYTHON) scripts/suite-summary.py $(@:.md=.csv) --configs configs/suite/$(SUITE) --model $(SUITE_MODEL) -o $@
+	@$(PYTHON) scripts/suite-summary.py $(@:.md=.csv) --configs configs/suite/$(SUITE) --model $* -o $@
+	@cat $@
+$(SUITE_DRAWS_SUMMARY): $(foreach m,$(SUITE_DRAWS),$(SUITE_DATA)/$(m)/summary-$(SUITE).md) scripts/suite-summary.py
+	@$(PYTHON) scripts/suite-summary.py --draws $(foreach m,$(SUITE_DRAWS),$(m)=$(SUITE_DATA)/$(m)/summary-$(SUITE).csv) \
+	  --configs configs/suite/$(SUITE) -o $@
 	@cat $@
 
 

@@ -10,6 +10,10 @@ suite's configs (each field's theta, |v| and blob count), and writes Markdown:
   - the targets of issue 22 (met or missed, with the figure);
   - dqn's median by kind of field (theta, |v|, blob count), to show where a target is missed.
   suite-summary.py COMPARISON.csv --configs configs/suite/test [--model NAME] -o SUMMARY.md
+With --draws NAME=COMPARISON.csv ... (make suite-draws: the same suite with several trainings of
+dqn's model), one row per model instead: dqn's median, worst and identification, the share of
+fields where it is below each baseline, the targets met, and the span over the draws.
+  suite-summary.py --draws fast-tune=A.csv fast-tune-s11=B.csv --configs configs/suite/test -o DRAWS.md
 """
 import argparse
 import csv
@@ -62,7 +66,8 @@ def fmt(x, pct=False):
     return f"{100 * x:.0f} %" if pct else f"{x:.3f}"
 
 
-def summarise(table, fields, model):
+def suite_planners(table, fields):
+    """The suite's fields with a dqn row and the planners run on them (every row present)."""
     names = sorted(f for f in fields if (f, "dqn") in table)
     if not names:
         die("no dqn rows for the suite's fields")
@@ -70,6 +75,24 @@ def summarise(table, fields, model):
     missing = [(f, p) for f in names for p in planners if (f, p) not in table]
     if missing:
         die(f"rows missing: {', '.join(f + '/' + p for f, p in missing[:5])}")
+    return names, planners
+
+
+def planner_stats(table, names, planners):
+    """Per planner over the fields: median and worst mean final, mean identification shares, and the
+    share of fields where dqn's mean final is below the planner's."""
+    stats = {}
+    for p in planners:
+        finals = [table[(f, p)]["final_mean"] for f in names]
+        wins = sum(table[(f, "dqn")]["final_mean"] < table[(f, p)]["final_mean"] for f in names) / len(names)
+        stats[p] = {"median": statistics.median(finals), "worst": max(finals),
+                    "v": statistics.fmean(table[(f, p)]["v_within"] for f in names),
+                    "theta": statistics.fmean(table[(f, p)]["theta_within"] for f in names), "wins": wins}
+    return stats
+
+
+def summarise(table, fields, model):
+    names, planners = suite_planners(table, fields)
     out = [f"# Field suite: {len(names)} fields, dqn with {model}", ""]
     out.append("Mean final e_M/Σ|z| per field (recon-eval over its starts; dqn bold where it is below every "
                "baseline); v, θ: the shares of episodes with v̂ within 0.05 and θ̂ within 10 %.")
@@ -91,14 +114,9 @@ def summarise(table, fields, model):
     out.append("")
     out.append("| planner | median | worst | v̂ within 0.05 | θ̂ within 10 % | fields where dqn is below |")
     out.append("|---|---:|---:|---:|---:|---:|")
-    stats = {}
+    stats = planner_stats(table, names, planners)
     for p in planners:
-        finals = [table[(f, p)]["final_mean"] for f in names]
-        wins = sum(table[(f, "dqn")]["final_mean"] < table[(f, p)]["final_mean"] for f in names) / len(names)
-        stats[p] = {"median": statistics.median(finals), "worst": max(finals),
-                    "v": statistics.fmean(table[(f, p)]["v_within"] for f in names),
-                    "theta": statistics.fmean(table[(f, p)]["theta_within"] for f in names), "wins": wins}
-        s = stats[p]
+        s, wins = stats[p], stats[p]["wins"]
         out.append(f"| {p} | {fmt(s['median'])} | {fmt(s['worst'])} | {fmt(s['v'], True)} | "
                    f"{fmt(s['theta'], True)} | {'—' if p == 'dqn' else fmt(wins, True)} |")
     out.append("")
@@ -107,7 +125,8 @@ def summarise(table, fields, model):
     return "\n".join(out) + "\n"
 
 
-def targets(stats, planners):
+def target_rows(stats, planners):
+    """Issue 22's targets: (what, measured, met, a share)."""
     d = stats["dqn"]
     # (what, measured, bound, at least (else at most), a share)
     rows = [("dqn: v̂ within 0.05 ≥ 90 %", d["v"], 0.90, True, True),
@@ -122,11 +141,51 @@ def targets(stats, planners):
     if "lawnmower" in stats:
         rows.append(("lawnmower: v̂ within 0.05 ≥ 80 %", stats["lawnmower"]["v"], 0.80, True, True))
         rows.append(("lawnmower: θ̂ within 10 % ≥ 75 %", stats["lawnmower"]["theta"], 0.75, True, True))
+    return [(what, x, x >= bound if at_least else x <= bound, share) for what, x, bound, at_least, share in rows]
+
+
+def targets(stats, planners):
     out = ["Targets (issue 22):", "", "| target | measured | |", "|---|---:|---|"]
-    for what, x, bound, at_least, share in rows:
-        met = x >= bound if at_least else x <= bound
+    for what, x, met, share in target_rows(stats, planners):
         out.append(f"| {what} | {fmt(x, share)} | {'met' if met else '**missed**'} |")
     return out + [""]
+
+
+def summarise_draws(draws, fields):
+    """dqn with each model (name, table), one row each, and the span over them."""
+    rows, names0 = [], None
+    for model, table in draws:
+        names, planners = suite_planners(table, fields)
+        if names0 is not None and names != names0:
+            die(f"{model}: not the same fields as {draws[0][0]}")
+        names0 = names
+        stats = planner_stats(table, names, planners)
+        met = target_rows(stats, planners)
+        rows.append((model, stats, planners, sum(m for _, _, m, _ in met), len(met)))
+    planners = rows[0][2]
+    if any(r[2] != planners for r in rows):
+        die("the draws were not run with the same planners")
+    cols = [("median", False), ("worst", False), ("v", True), ("theta", True)]
+    out = [f"# Field suite: {len(names0)} fields, dqn with {len(draws)} draws of its model", "",
+           "dqn's median and worst of the fields' mean final e_M/Σ|z|, its shares of v̂ within 0.05 and θ̂ "
+           "within 10 %, the share of fields where it is below each baseline (the baselines need no model: "
+           "the same runs for every draw), and issue 22's targets met.", ""]
+    head = ["model", "median", "worst", "v̂ within 0.05", "θ̂ within 10 %"] + [f"below {p}" for p in planners[1:]]
+    out += ["| " + " | ".join(head + ["targets met"]) + " |", "|---|" + "---:|" * len(head)]
+    for model, stats, _, met, n in rows:
+        d = stats["dqn"]
+        cells = [fmt(d[k], pct) for k, pct in cols] + [fmt(stats[p]["wins"], True) for p in planners[1:]]
+        out.append(f"| {model} | " + " | ".join(cells) + f" | {met} of {n} |")
+    span = []
+    for k, pct in cols:
+        xs = [r[1]["dqn"][k] for r in rows]
+        span.append(f"{fmt(min(xs), pct)}–{fmt(max(xs), pct)}")
+    for p in planners[1:]:
+        xs = [r[1][p]["wins"] for r in rows]
+        span.append(f"{fmt(min(xs), True)}–{fmt(max(xs), True)}")
+    mets = [r[3] for r in rows]
+    out.append("| span | " + " | ".join(span) + f" | {min(mets)}–{max(mets)} |")
+    return "\n".join(out) + "\n"
 
 
 def by_kind(table, fields, names):
@@ -147,12 +206,24 @@ def by_kind(table, fields, names):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("csv")
+    ap.add_argument("csv", nargs="?")
     ap.add_argument("--configs", required=True)
     ap.add_argument("--model", default="?")
+    ap.add_argument("--draws", nargs="+", metavar="NAME=CSV", help="one comparison table per model")
     ap.add_argument("-o", "--out", required=True)
     a = ap.parse_args()
-    text = summarise(read_rows(a.csv), read_fields(a.configs), a.model)
+    if (a.csv is None) == (a.draws is None):
+        die("give one comparison table, or --draws NAME=CSV ...")
+    if a.draws:
+        draws = []
+        for d in a.draws:
+            name, sep, path = d.partition("=")
+            if not sep or not name or not path:
+                die(f"--draws {d}: expected NAME=CSV")
+            draws.append((name, read_rows(path)))
+        text = summarise_draws(draws, read_fields(a.configs))
+    else:
+        text = summarise(read_rows(a.csv), read_fields(a.configs), a.model)
     with open(a.out + ".tmp", "w") as f:
         f.write(text)
     os.replace(a.out + ".tmp", a.out)

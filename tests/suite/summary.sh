@@ -58,4 +58,22 @@ echo "x,y" > "$d/w.csv"; echo "1,2" >> "$d/w.csv"
 msg=$("$py" scripts/suite-summary.py "$d/w.csv" --configs "$d/configs" -o "$d/w.md" 2>&1); status=$?
 [ $status = 1 ] && [[ $msg == *"not recon-eval's --table-csv"* ]] || fail "a foreign CSV: exit $status, '$msg'"
 [ ! -e "$d/u.md" ] && [ ! -e "$d/w.md" ] || fail "an output written on bad input"
+# --draws: the same suite with a second model whose dqn ends at 0.12, 0.14, 0.25 (median 0.14,
+# worst 0.25, now met; below the lawnmower on b and c); targets met 3 of 8, then 4 of 8.
+sed -e "s/^a,dqn,smoother,10,0.08/a,dqn,smoother,10,0.12/" -e "s/^b,dqn,smoother,10,0.20/b,dqn,smoother,10,0.14/" \
+  -e "s/^c,dqn,smoother,10,0.35/c,dqn,smoother,10,0.25/" "$d/t.csv" > "$d/t2.csv"
+"$py" scripts/suite-summary.py --draws "m1=$d/t.csv" "m2=$d/t2.csv" --configs "$d/configs" -o "$d/d.md" ||
+  fail "the draws summary did not run"
+hasd() { grep -qF -- "$1" "$d/d.md" || fail "draws, missing: $1"; }
+hasd "# Field suite: 3 fields, dqn with 2 draws of its model"
+hasd "| model | median | worst | v̂ within 0.05 | θ̂ within 10 % | below lawnmower | below random | targets met |"
+hasd "| m1 | 0.200 | 0.350 | 90 % | 90 % | 67 % | 100 % | 3 of 8 |"
+hasd "| m2 | 0.140 | 0.250 | 90 % | 90 % | 67 % | 100 % | 4 of 8 |"
+hasd "| span | 0.140–0.200 | 0.250–0.350 | 90 %–90 % | 90 %–90 % | 67 %–67 % | 100 %–100 % | 3–4 |"
+msg=$("$py" scripts/suite-summary.py --draws "m1$d/t.csv" --configs "$d/configs" -o "$d/e.md" 2>&1); status=$?
+[ $status = 1 ] && [[ $msg == *"expected NAME=CSV"* ]] || fail "a draw without a name: exit $status, '$msg'"
+grep -v "^c," "$d/t2.csv" > "$d/t3.csv"
+msg=$("$py" scripts/suite-summary.py --draws "m1=$d/t.csv" "m3=$d/t3.csv" --configs "$d/configs" -o "$d/f.md" 2>&1); status=$?
+[ $status = 1 ] && [[ $msg == *"m3: not the same fields as m1"* ]] || fail "draws over other fields: exit $status, '$msg'"
+[ ! -e "$d/e.md" ] && [ ! -e "$d/f.md" ] || fail "a draws output written on bad input"
 echo "suite-summary: the made-up table's summary is the one computed by hand"
