@@ -23,6 +23,7 @@ void EpisodeParams::validate(const char* where) const {
   smoother.validate(where);
   require_at_least(where, "smoother-every", smoother_every, 1);
   require_at_least(where, "marginal-every", marginal_every, 0);
+  require_at_least(where, "marginal-every-first", marginal_every_first, 0);
   if ((v_estimator == Method::marginal || theta_estimator == Method::marginal) &&
       (recon != ReconMethod::smoother || marginal_every == 0))
     throw ParameterError(std::string(where) +

@@ -46,6 +46,8 @@ struct EpisodeParams {
   SmootherParams smoother;
   int smoother_every = 10;  ///< smoother: solve every N steps; in between its map is propagated
   int marginal_every = 50;  ///< smoother: the marginal-likelihood estimate of theta, v at most every N steps (0: never)
+  /// smoother: the same, before the first marginal estimate is accepted (0: marginal_every)
+  int marginal_every_first = 0;
   /// smoother: the marginal estimate must also gain 2 nats on the parameters in use, and one that
   /// contradicts the accepted estimate is held until confirmed (marginal_gate.hpp; off: measured
   /// to cost identification, docs/recon.md)

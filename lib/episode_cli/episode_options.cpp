@@ -144,6 +144,10 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "smoother: the marginal-likelihood estimate of theta, v at most every N steps (0: never)")
       ->capture_default_str()
       ->group("estimation");
+  app.add_option("--marginal-every-first", o.p.marginal_every_first,
+                 "smoother: the same, until a marginal estimate is accepted (0: --marginal-every)")
+      ->capture_default_str()
+      ->group("estimation");
   app.add_flag("--marginal-gate", o.p.marginal_gate,
                "smoother: a marginal estimate must also gain 2 nats on the parameters in use, and one that "
                "contradicts the accepted estimate beyond 3 standard errors is held until the next confirms it")

@@ -219,6 +219,36 @@ TEST_CASE("the first marginal estimate must gain 2 nats on the parameters in use
   CHECK(std::get<1>(f2rows[1]));
 }
 
+TEST_CASE("episode-run --marginal-every-first spaces the marginal fits until one is accepted", "[tools]") {
+  // tune-18's lawnmower from its fifth start (seed 1), the windows every 25 steps: by default a
+  // marginal fit at most every 50 (75 refused, 125 accepted, 175); with 25 until one is accepted,
+  // 75 (refused) and 100 (accepted), then 50 apart again (150, 200).
+  const std::string d = fresh_dir("episode_marginal_first");
+  const std::string f = d + "/tune-18.h5";
+  REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "suite/tune/tune-18.toml --steps 210 -o " + f).status == 0);
+  const std::string common = "-q -f " + f + " --planner lawnmower --starts 10 --seed 1 --only 4-4 ";
+  REQUIRE(run_tool("episode-run", common + "-o " + d + "/every.h5").status == 0);
+  REQUIRE(run_tool("episode-run", common + "--marginal-every-first 25 -o " + d + "/first.h5").status == 0);
+  auto marginal = [](const std::string& path) {
+    std::vector<std::pair<int, bool>> out;
+    for (const auto& e : read_episode_summary(path).estimates)
+      if (e.method == Method::marginal) out.emplace_back(e.made_at, e.accepted);
+    return out;
+  };
+  using Rows = std::vector<std::pair<int, bool>>;
+  CHECK(marginal(d + "/every-004.h5") == Rows{{75, false}, {125, true}, {175, true}});
+  const Rows first = marginal(d + "/first-004.h5");
+  REQUIRE(first.size() == 4);
+  CHECK(first[0] == std::make_pair(75, false));
+  CHECK(first[1] == std::make_pair(100, true));
+  CHECK(first[2].first == 150);
+  CHECK(first[3].first == 200);
+  const RunResult bad = run_tool("episode-run", common + "--marginal-every-first -1 -o " + d + "/bad.h5");
+  CHECK(bad.status != 0);
+  CHECK(bad.stderr_text.find("--marginal-every-first") != std::string::npos);
+  CHECK_FALSE(file_exists(d + "/bad-004.h5"));
+}
+
 TEST_CASE("the marginal estimator refuses an optimum on its search bound", "[tools]") {
   // field-1's theta is 1: with the search box cut to theta <= 0.7 the likelihood climbs to the box's
   // wall (theta-hat 0.696-0.70 at k = 75, 125 and 225 from this start), which is no estimate and
