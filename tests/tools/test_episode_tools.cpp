@@ -34,6 +34,16 @@ std::string ident_reasons(const std::string& path) {
   a.read(a.getStrType(), text);
   return text;
 }
+
+// tune-18 of the given length in d, and the options that run its lawnmower from the fifth start
+// (seed 1), whose marginal fits the first-acceptance and schedule tests read.
+std::string tune18_lawnmower(const std::string& d, int steps) {
+  const std::string f = d + "/tune-18.h5";
+  REQUIRE(run_tool("adfield-gen",
+                   "-q -c " + kConfigs + "suite/tune/tune-18.toml --steps " + std::to_string(steps) + " -o " + f)
+              .status == 0);
+  return "-q -f " + f + " --planner lawnmower --starts 10 --seed 1 --only 4-4 ";
+}
 }  // namespace
 
 TEST_CASE("episode-run writes one reproducible episode file per start", "[tools]") {
@@ -171,9 +181,7 @@ TEST_CASE("the first marginal estimate must gain 2 nats on the parameters in use
   // 1.79 nats on theta = 0, v = 0 (the plume is barely seen) and is refused for it; at k = 125 the
   // next one is accepted. Without the starts and the margin (--no-marginal-starts) no such reason.
   const std::string d = fresh_dir("episode_first_margin");
-  const std::string f = d + "/tune-18.h5";
-  REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "suite/tune/tune-18.toml --steps 130 -o " + f).status == 0);
-  const std::string common = "-q -f " + f + " --planner lawnmower --starts 10 --seed 1 --only 4-4 ";
+  const std::string common = tune18_lawnmower(d, 130);
   REQUIRE(run_tool("episode-run", common + "-o " + d + "/on.h5").status == 0);
   REQUIRE(run_tool("episode-run", common + "--no-marginal-starts -o " + d + "/off.h5").status == 0);
   // (step, accepted, reason) of the marginal rows: the reasons attribute has a line per row.
@@ -224,9 +232,7 @@ TEST_CASE("episode-run --marginal-every-first spaces the marginal fits until one
   // marginal fit at most every 50 (75 refused, 125 accepted, 175); with 25 until one is accepted,
   // 75 (refused) and 100 (accepted), then 50 apart again (150, 200).
   const std::string d = fresh_dir("episode_marginal_first");
-  const std::string f = d + "/tune-18.h5";
-  REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "suite/tune/tune-18.toml --steps 210 -o " + f).status == 0);
-  const std::string common = "-q -f " + f + " --planner lawnmower --starts 10 --seed 1 --only 4-4 ";
+  const std::string common = tune18_lawnmower(d, 210);
   REQUIRE(run_tool("episode-run", common + "-o " + d + "/every.h5").status == 0);
   REQUIRE(run_tool("episode-run", common + "--marginal-every-first 25 -o " + d + "/first.h5").status == 0);
   auto marginal = [](const std::string& path) {
