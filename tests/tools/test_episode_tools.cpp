@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <tuple>
 
 #include "episode/episode_file.hpp"
 #include "io/h5.hpp"
@@ -33,6 +32,29 @@ std::string ident_reasons(const std::string& path) {
   std::string text;
   a.read(a.getStrType(), text);
   return text;
+}
+
+// The marginal estimator's rows of an episode file's estimates table, each with its line of the
+// reasons attribute (one line per row).
+struct MarginalRow {
+  WindowEstimate e;
+  std::string reason;
+};
+std::vector<MarginalRow> marginal_rows(const std::string& path) {
+  const EpisodeSummary s = read_episode_summary(path);
+  const std::string text = ident_reasons(path);
+  std::vector<std::string> lines;
+  for (size_t at = 0;;) {
+    const size_t nl = text.find('\n', at);
+    lines.push_back(text.substr(at, nl == std::string::npos ? std::string::npos : nl - at));
+    if (nl == std::string::npos) break;
+    at = nl + 1;
+  }
+  REQUIRE(lines.size() == s.estimates.size());
+  std::vector<MarginalRow> out;
+  for (size_t i = 0; i < s.estimates.size(); ++i)
+    if (s.estimates[i].method == Method::marginal) out.push_back({s.estimates[i], lines[i]});
+  return out;
 }
 
 // tune-18 of the given length in d, and the options that run its lawnmower from the fifth start
@@ -184,33 +206,15 @@ TEST_CASE("the first marginal estimate must gain 2 nats on the parameters in use
   const std::string common = tune18_lawnmower(d, 130);
   REQUIRE(run_tool("episode-run", common + "-o " + d + "/on.h5").status == 0);
   REQUIRE(run_tool("episode-run", common + "--no-marginal-starts -o " + d + "/off.h5").status == 0);
-  // (step, accepted, reason) of the marginal rows: the reasons attribute has a line per row.
-  auto marginal_rows = [](const std::string& path) {
-    const EpisodeSummary s = read_episode_summary(path);
-    const std::string text = ident_reasons(path);
-    std::vector<std::string> lines;
-    for (size_t at = 0;;) {
-      const size_t nl = text.find('\n', at);
-      lines.push_back(text.substr(at, nl == std::string::npos ? std::string::npos : nl - at));
-      if (nl == std::string::npos) break;
-      at = nl + 1;
-    }
-    REQUIRE(lines.size() == s.estimates.size());
-    std::vector<std::tuple<int, bool, std::string>> out;
-    for (size_t i = 0; i < s.estimates.size(); ++i)
-      if (s.estimates[i].method == Method::marginal)
-        out.emplace_back(s.estimates[i].made_at, s.estimates[i].accepted, lines[i]);
-    return out;
-  };
   const auto on = marginal_rows(d + "/on-004.h5"), off = marginal_rows(d + "/off-004.h5");
   REQUIRE(on.size() == 2);
-  CHECK(std::get<0>(on[0]) == 75);
-  CHECK_FALSE(std::get<1>(on[0]));
-  CHECK(std::get<2>(on[0]).find("the first estimate gains 1.79") != std::string::npos);
-  CHECK(std::get<0>(on[1]) == 125);
-  CHECK(std::get<1>(on[1]));
+  CHECK(on[0].e.made_at == 75);
+  CHECK_FALSE(on[0].e.accepted);
+  CHECK(on[0].reason.find("the first estimate gains 1.79") != std::string::npos);
+  CHECK(on[1].e.made_at == 125);
+  CHECK(on[1].e.accepted);
   REQUIRE_FALSE(off.empty());
-  for (const auto& row : off) CHECK(std::get<2>(row).find("first estimate") == std::string::npos);
+  for (const auto& row : off) CHECK(row.reason.find("first estimate") == std::string::npos);
   // ... and be precise: field-2's lawnmower from its twelfth start (seed 1) finds at k = 75 an
   // estimate whose standard error of v (the map's: Laplace times 2) is 0.21, refused; at k = 125
   // one is accepted.
@@ -221,10 +225,10 @@ TEST_CASE("the first marginal estimate must gain 2 nats on the parameters in use
               .status == 0);
   const auto f2rows = marginal_rows(d + "/f2-011.h5");
   REQUIRE(f2rows.size() == 2);
-  CHECK(std::get<0>(f2rows[0]) == 75);
-  CHECK_FALSE(std::get<1>(f2rows[0]));
-  CHECK(std::get<2>(f2rows[0]).find("the first estimate's standard error of v 0.21") != std::string::npos);
-  CHECK(std::get<1>(f2rows[1]));
+  CHECK(f2rows[0].e.made_at == 75);
+  CHECK_FALSE(f2rows[0].e.accepted);
+  CHECK(f2rows[0].reason.find("the first estimate's standard error of v 0.21") != std::string::npos);
+  CHECK(f2rows[1].e.accepted);
 }
 
 TEST_CASE("episode-run --marginal-every-first spaces the marginal fits until one is accepted", "[tools]") {
@@ -237,8 +241,7 @@ TEST_CASE("episode-run --marginal-every-first spaces the marginal fits until one
   REQUIRE(run_tool("episode-run", common + "--marginal-every-first 25 -o " + d + "/first.h5").status == 0);
   auto marginal = [](const std::string& path) {
     std::vector<std::pair<int, bool>> out;
-    for (const auto& e : read_episode_summary(path).estimates)
-      if (e.method == Method::marginal) out.emplace_back(e.made_at, e.accepted);
+    for (const MarginalRow& r : marginal_rows(path)) out.emplace_back(r.e.made_at, r.e.accepted);
     return out;
   };
   using Rows = std::vector<std::pair<int, bool>>;
@@ -296,12 +299,6 @@ TEST_CASE("the marginal estimator refuses an estimate no better than in use and 
     ds.read(v.data(), H5::PredType::NATIVE_DOUBLE);
     return v;
   };
-  auto marginal_rows = [](const EpisodeSummary& s) {
-    std::vector<WindowEstimate> out;
-    for (const WindowEstimate& e : s.estimates)
-      if (e.method == Method::marginal) out.push_back(e);
-    return out;
-  };
   for (const std::string start : {"17,17", "8,30"}) {
     INFO("start " << start);
     const std::string ep = d + "/ep-" + start + ".h5";
@@ -309,11 +306,11 @@ TEST_CASE("the marginal estimator refuses an estimate no better than in use and 
                                         " --planner lawnmower --marginal-gate --no-marginal-starts --start " + start +
                                         " -o " + ep)
                 .status == 0);
-    const EpisodeSummary s = read_episode_summary(ep);
     const std::string text = ident_reasons(ep);
     const std::vector<double> v = v_used(ep);
     int gated = 0;
-    for (const WindowEstimate& e : marginal_rows(s)) {
+    for (const MarginalRow& r : marginal_rows(ep)) {
+      const WindowEstimate& e = r.e;
       if (e.accepted) continue;
       const bool margin = start == "17,17" && e.made_at == 275;
       const bool held = start == "8,30" && e.made_at == 175;
