@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 
 #include "common/errors.hpp"
 #include "estimation/estimators.hpp"
@@ -85,37 +86,61 @@ Samples gather(const Track& t, int k0, int k1, double ts, const FormationParams&
   return s;
 }
 
+/// The columns of the design matrix, one point per lane: column j (monomial j) is
+/// sum over its powers n of kappa^n / n! (lap^n x^a y^b)(u). Each element is the same sum in the
+/// same order as a row-by-row evaluation would give (no fused multiply-add in either clone), so
+/// the clones agree to the bit; the point loops are the ones the compiler can vectorise.
+__attribute__((target_clones("avx2", "default"))) void design_columns(const double* __restrict ux,
+                                                                      const double* __restrict uy,
+                                                                      const double* __restrict kappa, int n,
+                                                                      const HeatBasis& hb, double* __restrict px,
+                                                                      double* __restrict py, double* __restrict kn,
+                                                                      double* __restrict term, double* __restrict A) {
+  // px[d * n + i] = ux_i^d, py likewise; kn[p * n + i] = kappa_i^p / p! by the recurrence.
+  for (int i = 0; i < n; ++i) px[i] = py[i] = kn[i] = 1.0;
+  for (int d = 1; d < 8; ++d)
+    for (int i = 0; i < n; ++i)
+      px[d * n + i] = px[(d - 1) * n + i] * ux[i], py[d * n + i] = py[(d - 1) * n + i] * uy[i];
+  for (int p = 1; p <= hb.max_power; ++p) {
+    const double pd = static_cast<double>(p);
+    for (int i = 0; i < n; ++i) kn[p * n + i] = kn[(p - 1) * n + i] * (kappa[i] / pd);
+  }
+  const int m = hb.size();
+  for (int j = 0; j < m; ++j) {
+    double* col = A + static_cast<std::ptrdiff_t>(j) * n;
+    for (int i = 0; i < n; ++i) col[i] = 0.0;
+    const int s0 = hb.first[static_cast<size_t>(j)], s1 = hb.first[static_cast<size_t>(j + 1)];
+    for (int slot = s0; slot < s1; ++slot) {
+      // The slot's first term starts the sum (0 + x is x but for the sign of a zero, which an
+      // addition to the column, itself started at +0, cannot see).
+      const int t0 = hb.start[static_cast<size_t>(slot)], t1 = hb.start[static_cast<size_t>(slot + 1)];
+      for (int t = t0; t < t1; ++t) {
+        const Term& q = hb.terms[static_cast<size_t>(t)];
+        const double* xa = px + q.a * n;
+        const double* yb = py + q.b * n;
+        if (t == t0)
+          for (int i = 0; i < n; ++i) term[i] = q.coef * xa[i] * yb[i];
+        else
+          for (int i = 0; i < n; ++i) term[i] += q.coef * xa[i] * yb[i];
+      }
+      const double* kp = kn + (slot - s0) * n;
+      for (int i = 0; i < n; ++i) col[i] += kp[i] * term[i];
+    }
+  }
+}
+
 /// Residual vector of the best F at (theta, v).
 Eigen::VectorXd residuals(const Samples& s, const HeatBasis& hb, double scale, double theta, const Vec2& v) {
   const int n = static_cast<int>(s.r.size()), m = hb.size();
-  Eigen::MatrixXd A(n, m);
   const double inv = 1.0 / scale;
-  std::array<double, 8> px{}, py{};
-  std::array<double, 8> kn{};  // kappa^p / p!, by the same recurrence as the sum
+  Eigen::VectorXd ux(n), uy(n), kappa(n), term(n);
   for (int i = 0; i < n; ++i) {
     const Vec2 u = (s.r[static_cast<size_t>(i)] - v * s.tau[static_cast<size_t>(i)]) * inv;
-    const double kappa = theta * s.tau[static_cast<size_t>(i)] * inv * inv;
-    px[0] = py[0] = 1.0;
-    for (int d = 1; d < 8; ++d)
-      px[static_cast<size_t>(d)] = px[static_cast<size_t>(d - 1)] * u.x(),
-      py[static_cast<size_t>(d)] = py[static_cast<size_t>(d - 1)] * u.y();
-    kn[0] = 1.0;
-    for (int p = 1; p <= hb.max_power; ++p)
-      kn[static_cast<size_t>(p)] = kn[static_cast<size_t>(p - 1)] * (kappa / static_cast<double>(p));
-    for (int j = 0; j < m; ++j) {
-      double val = 0;
-      const int s0 = hb.first[static_cast<size_t>(j)], s1 = hb.first[static_cast<size_t>(j + 1)];
-      for (int slot = s0; slot < s1; ++slot) {
-        double term = 0;
-        for (int t = hb.start[static_cast<size_t>(slot)]; t < hb.start[static_cast<size_t>(slot + 1)]; ++t) {
-          const Term& q = hb.terms[static_cast<size_t>(t)];
-          term += q.coef * px[static_cast<size_t>(q.a)] * py[static_cast<size_t>(q.b)];
-        }
-        val += kn[static_cast<size_t>(slot - s0)] * term;
-      }
-      A(i, j) = val;
-    }
+    ux(i) = u.x(), uy(i) = u.y();
+    kappa(i) = theta * s.tau[static_cast<size_t>(i)] * inv * inv;
   }
+  Eigen::MatrixXd px(n, 8), py(n, 8), kn(n, hb.max_power + 1), A(n, m);
+  design_columns(ux.data(), uy.data(), kappa.data(), n, hb, px.data(), py.data(), kn.data(), term.data(), A.data());
   Eigen::MatrixXd AtA = A.transpose() * A;
   AtA.diagonal().array() += 1e-12 * AtA.diagonal().mean();
   const Eigen::VectorXd c = AtA.ldlt().solve(A.transpose() * s.y);
