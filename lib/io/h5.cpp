@@ -64,7 +64,11 @@ H5::DSetCreatPropList dataset_plist(const std::vector<hsize_t>& dims) {
   for (hsize_t d : dims) total *= d;
   if (dims.empty() || total < 512) return plist;
   std::vector<hsize_t> chunk = dims;
-  if (dims.size() == 3) {
+  // A stack of frames (3-D, frames of at least 1024 values: fields, maps, uncertainty) is stored a
+  // frame per chunk; a 3-D dataset of small rows (robot_cells [steps][4][2], poses) like a table,
+  // since a chunk of a few values costs more to index and compress than it holds.
+  const hsize_t frame = dims.size() == 3 ? dims[1] * dims[2] : 0;
+  if (frame >= 1024) {
     // One frame per chunk (f["z"][k] reads one chunk) while a frame holds at most 2^20 values
     // (8 MiB); larger frames are split into bands of whole rows (or of columns, for rows of more
     // than 2^20), so compression keeps working and HDF5's 4 GiB chunk limit is never reached.
