@@ -86,6 +86,12 @@ void check_window(const Track& t, int k0, int k1, const char* where);
 /// exposed for tests.
 double spacetime_rss(const Track& t, int k0, int k1, double ts, const FormationParams& f, double dx,
                      const EstimatorParams& p, double theta, const Vec2& v);
+/// The spacetime model's projected residual vector at (theta, v) over [k0, k1] and, with jacobian,
+/// its derivative in (theta, v_x, v_y) by variable projection, the one the search steps with;
+/// exposed for tests.
+Eigen::VectorXd spacetime_residuals(const Track& t, int k0, int k1, double ts, const FormationParams& f, double dx,
+                                    const EstimatorParams& p, double theta, const Vec2& v,
+                                    Eigen::MatrixXd* jacobian = nullptr);
 
 /// The accepted estimates of one method combined: the component-wise median over windows, so
 /// that one bad window among three does not move it.

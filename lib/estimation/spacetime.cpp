@@ -129,8 +129,54 @@ __attribute__((target_clones("avx2", "default"))) void design_columns(const doub
   }
 }
 
-/// Residual vector of the best F at (theta, v).
-Eigen::VectorXd residuals(const Samples& s, const HeatBasis& hb, double scale, double theta, const Vec2& v) {
+/// The design matrix's derivatives in kappa and u, column by column: with T_n = lap^n x^a y^b
+/// at u and kn_n = kappa^n / n!, dA/dkappa = sum_n kn_{n-1} T_n and dA/du_x = sum_n kn_n dT_n/du_x
+/// (likewise u_y). px, py, kn as design_columns left them; t, tx, ty are scratch of n.
+__attribute__((target_clones("avx2", "default"))) void design_derivatives(
+    int n, const HeatBasis& hb, const double* __restrict px, const double* __restrict py, const double* __restrict kn,
+    double* __restrict t, double* __restrict tx, double* __restrict ty, double* __restrict dk, double* __restrict dux,
+    double* __restrict duy) {
+  const int m = hb.size();
+  for (int j = 0; j < m; ++j) {
+    double* ck = dk + static_cast<std::ptrdiff_t>(j) * n;
+    double* cx = dux + static_cast<std::ptrdiff_t>(j) * n;
+    double* cy = duy + static_cast<std::ptrdiff_t>(j) * n;
+    for (int i = 0; i < n; ++i) ck[i] = cx[i] = cy[i] = 0.0;
+    const int s0 = hb.first[static_cast<size_t>(j)], s1 = hb.first[static_cast<size_t>(j + 1)];
+    for (int slot = s0; slot < s1; ++slot) {
+      for (int i = 0; i < n; ++i) t[i] = tx[i] = ty[i] = 0.0;
+      for (int q = hb.start[static_cast<size_t>(slot)]; q < hb.start[static_cast<size_t>(slot + 1)]; ++q) {
+        const Term& term = hb.terms[static_cast<size_t>(q)];
+        const double* xa = px + term.a * n;
+        const double* yb = py + term.b * n;
+        for (int i = 0; i < n; ++i) t[i] += term.coef * xa[i] * yb[i];
+        if (term.a > 0) {
+          const double* xa1 = px + (term.a - 1) * n;
+          const double ca = term.coef * term.a;
+          for (int i = 0; i < n; ++i) tx[i] += ca * xa1[i] * yb[i];
+        }
+        if (term.b > 0) {
+          const double* yb1 = py + (term.b - 1) * n;
+          const double cb = term.coef * term.b;
+          for (int i = 0; i < n; ++i) ty[i] += cb * xa[i] * yb1[i];
+        }
+      }
+      const int pw = slot - s0;
+      const double* kp = kn + pw * n;
+      if (pw > 0) {
+        const double* kp1 = kn + (pw - 1) * n;
+        for (int i = 0; i < n; ++i) ck[i] += kp1[i] * t[i];
+      }
+      for (int i = 0; i < n; ++i) cx[i] += kp[i] * tx[i], cy[i] += kp[i] * ty[i];
+    }
+  }
+}
+
+/// Residual vector of the best F at (theta, v), and with jac its Jacobian in (theta, v_x, v_y) by
+/// variable projection: with M = A^T A (+ the ridge, held fixed) and c = M^-1 A^T y, r = y - A c
+/// has dr = -(dA c + A M^-1 (dA^T r - A^T dA c)) (Golub and Pereyra's full derivative).
+Eigen::VectorXd residuals(const Samples& s, const HeatBasis& hb, double scale, double theta, const Vec2& v,
+                          Eigen::MatrixXd* jac = nullptr) {
   const int n = static_cast<int>(s.r.size()), m = hb.size();
   const double inv = 1.0 / scale;
   Eigen::VectorXd ux(n), uy(n), kappa(n), term(n);
@@ -143,8 +189,28 @@ Eigen::VectorXd residuals(const Samples& s, const HeatBasis& hb, double scale, d
   design_columns(ux.data(), uy.data(), kappa.data(), n, hb, px.data(), py.data(), kn.data(), term.data(), A.data());
   Eigen::MatrixXd AtA = A.transpose() * A;
   AtA.diagonal().array() += 1e-12 * AtA.diagonal().mean();
-  const Eigen::VectorXd c = AtA.ldlt().solve(A.transpose() * s.y);
-  return s.y - A * c;
+  const Eigen::LDLT<Eigen::MatrixXd> M(AtA);
+  const Eigen::VectorXd c = M.solve(A.transpose() * s.y);
+  Eigen::VectorXd r = s.y - A * c;
+  if (jac) {
+    // u = (r - v tau) / scale and kappa = theta tau / scale^2: the chain rule per point.
+    Eigen::MatrixXd dk(n, m), dux(n, m), duy(n, m);
+    Eigen::VectorXd tx(n), ty(n);
+    design_derivatives(n, hb, px.data(), py.data(), kn.data(), term.data(), tx.data(), ty.data(), dk.data(), dux.data(),
+                       duy.data());
+    Eigen::VectorXd tau(n);
+    for (int i = 0; i < n; ++i) tau(i) = s.tau[static_cast<size_t>(i)];
+    const Eigen::VectorXd dkappa = tau * (inv * inv), du = -tau * inv;
+    jac->resize(n, 3);
+    const Eigen::MatrixXd* dA[3] = {&dk, &dux, &duy};
+    const Eigen::VectorXd* chain[3] = {&dkappa, &du, &du};
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::VectorXd dAc = chain[k]->cwiseProduct(*dA[k] * c);
+      const Eigen::VectorXd dAr = dA[k]->transpose() * chain[k]->cwiseProduct(r);
+      jac->col(k) = -(dAc + A * M.solve(dAr - A.transpose() * dAc));
+    }
+  }
+  return r;
 }
 
 /// Nelder-Mead minimisation of f over 3 parameters.
@@ -210,6 +276,12 @@ double spacetime_rss(const Track& t, int k0, int k1, double ts, const FormationP
   return residuals(s, basis(p.degree), p.length_scale, theta, v).squaredNorm();
 }
 
+Eigen::VectorXd spacetime_residuals(const Track& t, int k0, int k1, double ts, const FormationParams& f, double dx,
+                                    const EstimatorParams& p, double theta, const Vec2& v, Eigen::MatrixXd* jacobian) {
+  const Samples s = gather(t, k0, k1, ts, f, dx);
+  return residuals(s, basis(p.degree), p.length_scale, theta, v, jacobian);
+}
+
 WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, const FormationParams& f, double dx,
                                   double sigma, const EstimatorParams& p, double guess_theta, const Vec2& guess_v) {
   check_window(t, k0, k1, "estimate_spacetime");
@@ -233,26 +305,23 @@ WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, con
   auto cost = [&](const Eigen::Vector3d& x) {
     return inside(x) ? residuals(s, hb, p.length_scale, x(0), x.tail<2>()).squaredNorm() : big;
   };
-  // The search: Levenberg-Marquardt on the projected residual (Jacobian by forward differences)
-  // from the caller's guess; without one, a short Nelder-Mead search from a neutral point first.
-  auto resid = [&](const Eigen::Vector3d& x) { return residuals(s, hb, p.length_scale, x(0), x.tail<2>()); };
+  // The search: Levenberg-Marquardt on the projected residual (its Jacobian by variable
+  // projection) from the caller's guess; without one, a short Nelder-Mead search from a neutral
+  // point first.
+  auto resid = [&](const Eigen::Vector3d& x, Eigen::MatrixXd* jac) {
+    return residuals(s, hb, p.length_scale, x(0), x.tail<2>(), jac);
+  };
   Eigen::Vector3d xbest(0.5, 0.0, 0.0);
   double fbest = big;
   if (std::isfinite(guess_theta) && guess_v.allFinite())
     xbest = Eigen::Vector3d(std::clamp(guess_theta, 0.05, p.theta_max), guess_v.x(), guess_v.y());
   else
     xbest = nelder_mead(cost, xbest, Eigen::Vector3d(0.3, 0.3, 0.3), 40, fbest);
-  Eigen::VectorXd r = resid(xbest);
+  Eigen::MatrixXd J;
+  Eigen::VectorXd r = resid(xbest, &J);
   fbest = inside(xbest) ? r.squaredNorm() : big;
   double lambda = 1e-3;
   for (int it = 0; it < 30 && fbest < big; ++it) {
-    Eigen::MatrixXd J(n, 3);
-    for (int j = 0; j < 3; ++j) {
-      Eigen::Vector3d xp = xbest;
-      const double h = 1e-6 * std::max(1.0, std::abs(xp(j)));
-      xp(j) += h;
-      J.col(j) = (resid(xp) - r) / h;
-    }
     const Eigen::Matrix3d JtJ = J.transpose() * J;
     const Eigen::Vector3d g = J.transpose() * r;
     bool improved = false;
@@ -261,13 +330,15 @@ WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, con
       A.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-12);
       const Eigen::Vector3d step = A.ldlt().solve(-g);
       const Eigen::Vector3d xn = xbest + step;
-      // One residual per trial: its squared norm is the cost, and it is kept when the step is.
+      // One evaluation per trial: its residual's squared norm is the cost, and the residual and
+      // the Jacobian are kept when the step is.
       Eigen::VectorXd rn;
+      Eigen::MatrixXd Jn;
       double fn = big;
-      if (inside(xn)) rn = resid(xn), fn = rn.squaredNorm();
+      if (inside(xn)) rn = resid(xn, &Jn), fn = rn.squaredNorm();
       if (fn < fbest) {
         const double rel = (fbest - fn) / fbest;
-        xbest = xn, fbest = fn, r = std::move(rn);
+        xbest = xn, fbest = fn, r = std::move(rn), J = std::move(Jn);
         lambda = std::max(lambda * 0.3, 1e-9);
         improved = true;
         if (rel < 1e-10 || step.cwiseAbs().maxCoeff() < 1e-7) it = 30;
@@ -281,18 +352,7 @@ WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, con
   e.v = xbest.tail<2>();
   const int dof = n - hb.size() - 3;
   e.residual = std::sqrt(fbest / std::max(dof, 1));
-  // Standard errors from the Gauss-Newton approximation J^T J / s^2, J by central differences of
-  // the projected residual vector.
-  Eigen::MatrixXd J(n, 3);
-  for (int j = 0; j < 3; ++j) {
-    const double h = 1e-4;
-    Eigen::Vector3d xp = xbest, xm = xbest;
-    xp(j) += h;
-    xm(j) = j == 0 ? std::max(0.0, xm(j) - h) : xm(j) - h;  // theta stays >= 0
-    J.col(j) = (residuals(s, hb, p.length_scale, xp(0), xp.tail<2>()) -
-                residuals(s, hb, p.length_scale, xm(0), xm.tail<2>())) /
-               (xp(j) - xm(j));
-  }
+  // Standard errors from the Gauss-Newton approximation J^T J / s^2 at the estimate.
   const Eigen::Matrix3d JtJ = J.transpose() * J;
   const Eigen::Matrix3d cov = e.residual * e.residual * JtJ.ldlt().solve(Eigen::Matrix3d::Identity());
   e.v_std = std::sqrt(std::max(cov(1, 1), cov(2, 2)));

@@ -85,6 +85,34 @@ TEST_CASE("the spacetime model is exact for a heat-advected polynomial", "[estim
   CHECK(e.theta == Approx(z.theta).epsilon(1e-3));
 }
 
+TEST_CASE("the spacetime fit's Jacobian matches central differences of its residual", "[estimation]") {
+  // Variable projection's derivative (the search's) against the residual vector differenced, at
+  // points off the optimum (where the second term of the derivative matters) and at theta = 0.
+  const GaussianPlume z{20.0, 64.0, 1.0, Vec2(0.6, -0.8), Vec2(40, 40)};
+  const Track t = record(z, 90, z.c + Vec2(2, 1), z.v, 0.1, 4);
+  const EstimatorParams p;
+  for (const Eigen::Vector3d& x : {Eigen::Vector3d(1.0, 0.6, -0.8), Eigen::Vector3d(0.4, -0.3, 0.2),
+                                   Eigen::Vector3d(2.2, 1.1, 0.5), Eigen::Vector3d(0.0, 0.2, 0.1)}) {
+    Eigen::MatrixXd J;
+    const Eigen::VectorXd r = spacetime_residuals(t, 0, 89, kTs, kF, kDx, p, x(0), x.tail<2>(), &J);
+    REQUIRE(J.rows() == r.size());
+    REQUIRE(J.cols() == 3);
+    CHECK(r.squaredNorm() == Approx(spacetime_rss(t, 0, 89, kTs, kF, kDx, p, x(0), x.tail<2>())).epsilon(1e-12));
+    for (int j = 0; j < 3; ++j) {
+      const double h = 1e-5;
+      Eigen::Vector3d xp = x, xm = x;
+      xp(j) += h, xm(j) -= h;
+      const Eigen::VectorXd fd = (spacetime_residuals(t, 0, 89, kTs, kF, kDx, p, xp(0), xp.tail<2>()) -
+                                  spacetime_residuals(t, 0, 89, kTs, kF, kDx, p, xm(0), xm.tail<2>())) /
+                                 (2 * h);
+      INFO("x " << x.transpose() << " column " << j << ": |J| " << J.col(j).norm() << " |J - fd| "
+                << (J.col(j) - fd).norm());
+      CHECK(J.col(j).norm() > 1e-3);
+      CHECK((J.col(j) - fd).norm() < 1e-5 * J.col(j).norm());
+    }
+  }
+}
+
 TEST_CASE("spacetime and peak recover v and theta of a drifting Gaussian plume", "[estimation]") {
   // s = 8 length (10 cells), theta 1, |v| 1: field-1's blobs in free space.
   const GaussianPlume z{20.0, 64.0, 1.0, Vec2(0.6, -0.8), Vec2(40, 40)};
