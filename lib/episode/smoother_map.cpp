@@ -33,6 +33,9 @@ constexpr double kFirstMargin = 2.0;
 /// ... and its v must be this precise (the map's standard error, length/time): on field-2 and
 /// heldout-1 first estimates with 0.1-0.2 were more than 0.1 off in half the cases.
 constexpr double kFirstMaxVStd = 0.1;
+/// ... or confirmed by a candidate at least this many steps older (fits 50 apart, the default,
+/// always are; with --marginal-every-first 25 the one just before shares most of its data).
+constexpr int kConfirmGap = 50;
 
 /// Where the marginal estimator may start: the start given and every estimate the other
 /// estimators made at this step (theta from the start, or 1, when they give none); before an
@@ -162,11 +165,16 @@ bool SmootherMap::first_precise(WindowEstimate& e) {
   // lawnmower's map worse than the empty one mid-episode (docs/recon.md).
   const Eigen::Matrix3d cov = sm_.parameter_covariance(FieldParams{e.theta, e.v});
   e.v_std = p_.param_sd_scale * std::sqrt(std::max(cov(1, 1), cov(2, 2)));
-  // ... or confirmed: within 2 of its standard errors of the previous marginal fit (refused or not).
+  // ... or confirmed: within 2 of its standard errors of the latest earlier candidate made at least
+  // kConfirmGap steps before (refused or not).
   const bool precise = e.v_std <= kFirstMaxVStd;
-  const bool confirmed = have_previous_ && (e.v - previous_v_).norm() <= 2.0 * e.v_std;
-  previous_v_ = e.v;
-  have_previous_ = true;
+  bool confirmed = false;
+  for (auto c = candidates_.rbegin(); c != candidates_.rend(); ++c)
+    if (c->first <= e.made_at - kConfirmGap) {
+      confirmed = (e.v - c->second).norm() <= 2.0 * e.v_std;
+      break;
+    }
+  candidates_.emplace_back(e.made_at, e.v);
   if (precise || confirmed) return true;
   e.reason = "the first estimate's standard error of v " + fmt_num(e.v_std) + " above " + fmt_num(kFirstMaxVStd) +
              ", unconfirmed";

@@ -5,6 +5,7 @@
 // the measurements have doubled, and at the end; the marginal-likelihood estimate of theta, v; the
 // uncertainty map.
 #include <array>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -45,8 +46,7 @@ class SmootherMap {
   int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
   bool accepted_ = false;  // a marginal estimate was accepted
   bool first_precise(WindowEstimate& e);
-  Vec2 previous_v_ = Vec2::Zero();  // the last first-acceptance candidate's v
-  bool have_previous_ = false;
+  std::vector<std::pair<int, Vec2>> candidates_;  // the first-acceptance candidates so far: step, v
   MarginalGate gate_;
 };
 
