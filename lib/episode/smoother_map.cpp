@@ -155,8 +155,26 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
       });
     }
   }
+  if (e.accepted) polish(e);
   accepted_ = accepted_ || e.accepted;
   out.push_back(e);
+}
+
+void SmootherMap::polish(WindowEstimate& e) {
+  // The search and the gate run on the fit subset (fit_max_measurements); the accepted estimate
+  // is then refined on the larger polish subset, which pins v down where every q-th step leaves
+  // it 0.05-0.1 off (docs/recon.md). A polished point outside the bounds is not used.
+  const Smoother::ParamFit pol =
+      sm_.polish_field_params(FieldParams{e.theta, e.v}, p_.estimators.theta_max, p_.estimators.v_max);
+  if (pol.evaluations == 0) return;
+  WindowEstimate polished = e;
+  polished.theta = pol.params.theta;
+  polished.v = pol.params.v;
+  if (!within_bounds(polished, p_.estimators) || on_search_bound(polished, p_.estimators)) return;
+  e.theta = polished.theta;
+  e.v = polished.v;
+  e.residual = -pol.lml;
+  e.samples = pol.measurements;
 }
 
 bool SmootherMap::first_precise(WindowEstimate& e) {

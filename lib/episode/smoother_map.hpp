@@ -46,6 +46,7 @@ class SmootherMap {
   int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
   bool accepted_ = false;  // a marginal estimate was accepted
   bool first_precise(WindowEstimate& e);
+  void polish(WindowEstimate& e);
   std::vector<std::pair<int, Vec2>> candidates_;  // the first-acceptance candidates so far: step, v
   MarginalGate gate_;
 };

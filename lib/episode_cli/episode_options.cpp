@@ -173,6 +173,11 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "smoother: the fit uses every q-th step so that at most this many measurements enter")
       ->capture_default_str()
       ->group("reconstruction");
+  app.add_option("--polish-measurements", o.p.smoother.polish_max_measurements,
+                 "smoother: an accepted marginal estimate of theta, v is refined by Newton steps on every q-th "
+                 "step so that at most this many measurements enter (0: not refined)")
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_flag("--no-parameter-uncertainty", o.no_param_uncertainty,
                "smoother: the uncertainty map leaves out that of theta_hat, v_hat (Laplace, delta method)")
       ->group("reconstruction");

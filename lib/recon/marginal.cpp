@@ -4,7 +4,10 @@
 #include <array>
 #include <limits>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
+
+#include "recon/param_uncertainty.hpp"
 
 namespace adfield {
 
@@ -69,6 +72,52 @@ ParamFit fit_field_params(const LogLikelihood& loglik, int measurements, const F
     if (f[i] > f[best]) best = i;
   out.params = FieldParams{std::exp(x[best](0)), Vec2(x[best](1), x[best](2))};
   out.lml = f[best] / out.measurements;
+  return out;
+}
+
+ParamFit newton_polish(const LogLikelihood& loglik, int measurements, const FieldParams& start, double theta_max,
+                       double v_max, int max_steps) {
+  ParamFit out;
+  out.params = start;
+  out.measurements = measurements;
+  auto counted = [&](const FieldParams& fp) {
+    ++out.evaluations;
+    return loglik(fp);
+  };
+  auto inside = [&](const Eigen::Vector3d& x) { return x(0) > 0 && x(0) <= theta_max && x.tail<2>().norm() <= v_max; };
+  double f = NAN;
+  for (int step = 0; step < max_steps; ++step) {
+    const LocalQuadratic q = local_quadratic(counted, out.params);
+    if (step == 0) out.lml_start = q.f0 / measurements;
+    f = q.f0;
+    if (!std::isfinite(q.f0) || !q.grad.allFinite() || !q.hess.allFinite()) break;
+    const Eigen::LLT<Eigen::Matrix3d> llt(-q.hess);
+    if (llt.info() != Eigen::Success) break;
+    Eigen::Vector3d d = llt.solve(q.grad);
+    const double gain = 0.5 * q.grad.dot(d);  // the quadratic model's rise; d^T (-H) d = 2 gain
+    if (!(gain >= 0) || !std::isfinite(gain)) break;
+    if (gain < 0.01) {
+      out.converged = true;
+      break;
+    }
+    const double metric = std::sqrt(2.0 * gain);
+    if (metric > 3.0) d *= 3.0 / metric;
+    const Eigen::Vector3d x0(out.params.theta, out.params.v.x(), out.params.v.y());
+    bool moved = false;
+    for (int half = 0; half < 2 && !moved; ++half, d *= 0.5) {
+      const Eigen::Vector3d x1 = x0 + d;
+      if (!inside(x1)) continue;
+      const FieldParams p1{x1(0), Vec2(x1(1), x1(2))};
+      const double f1 = counted(p1);
+      if (f1 > f) {
+        out.params = p1;
+        f = f1;
+        moved = true;
+      }
+    }
+    if (!moved) break;
+  }
+  out.lml = f / measurements;
   return out;
 }
 

@@ -23,4 +23,13 @@ using LogLikelihood = std::function<double(const FieldParams&)>;
 ParamFit fit_field_params(const LogLikelihood& loglik, int measurements, const FieldParams& start, double theta_max,
                           double v_max, int max_evaluations = 120, double simplex_scale = 1.0);
 
+/// Newton steps in (theta, vx, vy) on loglik from start: the gradient and Hessian of
+/// local_quadratic (param_uncertainty.hpp), a step taken only where minus the Hessian is positive
+/// definite, at most 3 in its metric (3 standard deviations), within theta <= theta_max,
+/// |v| <= v_max, and kept only if the likelihood rises (else halved once); at most max_steps steps,
+/// fewer once a step's predicted gain is below 0.01. converged: it stopped for that reason.
+/// lml_start and lml per measurement; evaluations counted.
+ParamFit newton_polish(const LogLikelihood& loglik, int measurements, const FieldParams& start, double theta_max,
+                       double v_max, int max_steps = 2);
+
 }  // namespace adfield

@@ -7,20 +7,23 @@
 
 namespace adfield {
 
-Eigen::Matrix3d laplace_covariance(const std::function<double(const FieldParams&)>& loglik, const FieldParams& p) {
+LocalQuadratic local_quadratic(const std::function<double(const FieldParams&)>& loglik, const FieldParams& p) {
   const Eigen::Vector3d x0(p.theta, p.v.x(), p.v.y());
   const Eigen::Vector3d h(std::max(0.02 * p.theta, 1e-3), 0.01, 0.01);
   auto f = [&](const Eigen::Vector3d& x) { return loglik(FieldParams{std::max(x(0), 1e-6), Vec2(x(1), x(2))}); };
   // Forward differences: f(x0), f(x0 + h_i e_i), f(x0 - h_i e_i), f(x0 + h_i e_i + h_j e_j): 10 evaluations.
+  LocalQuadratic q;
   const double f0 = f(x0);
+  q.f0 = f0;
   Eigen::Vector3d fp, fm;
   for (int i = 0; i < 3; ++i) {
     Eigen::Vector3d e = Eigen::Vector3d::Zero();
     e(i) = h(i);
     fp(i) = f(x0 + e);
     fm(i) = f(x0 - e);
+    q.grad(i) = (fp(i) - fm(i)) / (2.0 * h(i));
   }
-  Eigen::Matrix3d H;
+  Eigen::Matrix3d& H = q.hess;
   for (int i = 0; i < 3; ++i) {
     H(i, i) = (fp(i) - 2.0 * f0 + fm(i)) / (h(i) * h(i));
     for (int j = 0; j < i; ++j) {
@@ -30,6 +33,11 @@ Eigen::Matrix3d laplace_covariance(const std::function<double(const FieldParams&
       H(i, j) = H(j, i) = (f(x0 + d) - fp(i) - fp(j) + f0) / (h(i) * h(j));
     }
   }
+  return q;
+}
+
+Eigen::Matrix3d laplace_covariance(const std::function<double(const FieldParams&)>& loglik, const FieldParams& p) {
+  const Eigen::Matrix3d H = local_quadratic(loglik, p).hess;
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(-H);
   Eigen::Vector3d lam = es.eigenvalues();
   // Information floor: at most a standard deviation of theta (or 1 in v) along any direction.

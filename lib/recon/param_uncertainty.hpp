@@ -9,6 +9,15 @@
 
 namespace adfield {
 
+/// A log likelihood's value, gradient (central differences) and Hessian (forward differences) in
+/// (theta, vx, vy) at p, steps h = (max(2 % of theta, 1e-3), 0.01, 0.01): 10 evaluations.
+struct LocalQuadratic {
+  double f0 = 0;
+  Eigen::Vector3d grad = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d hess = Eigen::Matrix3d::Zero();
+};
+LocalQuadratic local_quadratic(const std::function<double(const FieldParams&)>& loglik, const FieldParams& p);
+
 /// The inverse of minus the Hessian of loglik at p, by finite differences (steps 2 % of theta,
 /// 0.01 in v; 10 evaluations), its eigenvalues floored so that no direction's standard deviation
 /// exceeds max(theta, 1).

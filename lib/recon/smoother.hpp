@@ -25,7 +25,7 @@
 //   kernel.hpp            the prior's kernel and Gram products
 //   factor_vectors.hpp    (A^k)^T e by binary powers
 //   prior_fit.hpp         l, a, tau by the marginal likelihood (pattern search)
-//   marginal.hpp          theta, v by the marginal likelihood (Nelder-Mead)
+//   marginal.hpp          theta, v by the marginal likelihood (Nelder-Mead, a Newton polish)
 //   param_uncertainty.hpp their Laplace covariance and its share of the map (delta method)
 #include <cmath>
 #include <vector>
@@ -69,6 +69,10 @@ class Smoother {
   /// The first simplex spans 0.3 in log theta and 0.15 in v, times simplex_scale.
   ParamFit fit_field_params(const FieldParams& start, double theta_max, double v_max, int max_evaluations = 120,
                             double simplex_scale = 1.0);
+  /// An estimate polished on a larger subset (every q-th step, at most polish_max_measurements):
+  /// newton_polish (marginal.hpp) from p. Returns p unchanged (no evaluations) when polishing is
+  /// off or that subset is no larger than the fit's.
+  ParamFit polish_field_params(const FieldParams& p, double theta_max, double v_max);
   /// The candidate with the largest subset_log_likelihood among those within theta_max, v_max
   /// (the first when none is): where fit_field_params should start. Index into candidates.
   int best_start(const std::vector<FieldParams>& candidates, double theta_max, double v_max);
@@ -123,7 +127,7 @@ class Smoother {
   double cov(int j, int l) const;
   void ensure_decay(int max_lag);
   void lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var);
-  FitSubset fit_subset() const;
+  FitSubset fit_subset(int max_measurements) const;
   SubsetProblem subset_problem(const FitSubset& s, bool memory) const;
 
   Grid grid_;

@@ -22,7 +22,9 @@ double Smoother::log_marginal_likelihood() {
   return -0.5 * b_.squaredNorm() - 0.5 * logdet_ - 0.5 * m * kLog2Pi;
 }
 
-FitSubset Smoother::fit_subset() const { return make_fit_subset(meas_, row_f_, col_f_, p_.fit_max_measurements); }
+FitSubset Smoother::fit_subset(int max_measurements) const {
+  return make_fit_subset(meas_, row_f_, col_f_, max_measurements);
+}
 
 SubsetProblem Smoother::subset_problem(const FitSubset& s, bool memory) const {
   return SubsetProblem(grid_, ts_, s, kr_, kc_, prior_.amplitude * prior_.amplitude, noise_var(),
@@ -32,7 +34,7 @@ SubsetProblem Smoother::subset_problem(const FitSubset& s, bool memory) const {
 Eigen::Matrix3d Smoother::parameter_covariance(const FieldParams& p) {
   const auto t0 = Clock::now();
   compute_vectors();
-  const FitSubset sub = fit_subset();
+  const FitSubset sub = fit_subset(p_.fit_max_measurements);
   SubsetProblem prob = subset_problem(sub, false);
   const Eigen::Matrix3d cov = laplace_covariance([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, p);
   seconds_variance += since(t0);
@@ -43,7 +45,7 @@ int Smoother::best_start(const std::vector<FieldParams>& candidates, double thet
   if (candidates.size() < 2 || measurements() == 0) return 0;
   const auto t0 = Clock::now();
   compute_vectors();
-  const FitSubset sub = fit_subset();
+  const FitSubset sub = fit_subset(p_.fit_max_measurements);
   const SubsetProblem prob = subset_problem(sub, false);
   int best = 0;
   double best_value = -std::numeric_limits<double>::infinity();
@@ -59,7 +61,7 @@ int Smoother::best_start(const std::vector<FieldParams>& candidates, double thet
 
 double Smoother::subset_log_likelihood(const FieldParams& p) {
   const auto t0 = Clock::now();
-  const FitSubset sub = fit_subset();
+  const FitSubset sub = fit_subset(p_.fit_max_measurements);
   const double lml = subset_problem(sub, false).eval(p);
   seconds_marginal += since(t0);
   return lml;
@@ -68,7 +70,7 @@ double Smoother::subset_log_likelihood(const FieldParams& p) {
 Frame Smoother::parameter_variance(int k, const FieldParams& p, const Eigen::Matrix3d& cov) {
   const auto t0 = Clock::now();
   compute_vectors();
-  const FitSubset sub = fit_subset();
+  const FitSubset sub = fit_subset(p_.fit_max_measurements);
   const SubsetProblem prob = subset_problem(sub, true);
   const Frame var = delta_method_variance([&](const FieldParams& fp, Frame* mean) { return prob.eval(fp, k, mean); }, p,
                                           cov, grid_.rows, grid_.cols);
@@ -84,10 +86,29 @@ Smoother::ParamFit Smoother::fit_field_params(const FieldParams& start, double t
     return out;
   }
   const auto t0 = Clock::now();
-  const FitSubset sub = fit_subset();
+  const FitSubset sub = fit_subset(p_.fit_max_measurements);
   const SubsetProblem prob = subset_problem(sub, false);
   const ParamFit out = adfield::fit_field_params([&](const FieldParams& fp) { return prob.eval(fp); }, sub.size(),
                                                  start, theta_max, v_max, max_evaluations, simplex_scale);
+  seconds_marginal += since(t0);
+  return out;
+}
+
+Smoother::ParamFit Smoother::polish_field_params(const FieldParams& p, double theta_max, double v_max) {
+  ParamFit out;
+  out.params = p;
+  const int m = measurements();
+  if (p_.polish_max_measurements <= 0 || m == 0) return out;
+  // make_fit_subset keeps every q-th step: the larger subset is a different one only when its q is smaller.
+  const int q_fit = std::max(1, (m + p_.fit_max_measurements - 1) / p_.fit_max_measurements);
+  const int q_polish = std::max(1, (m + p_.polish_max_measurements - 1) / p_.polish_max_measurements);
+  if (q_polish >= q_fit) return out;
+  const auto t0 = Clock::now();
+  const FitSubset sub = fit_subset(p_.polish_max_measurements);
+  SubsetProblem prob = subset_problem(sub, false);
+  // One step: from the fit's optimum (within about a standard error of the polish subset's) a
+  // second moved v by less than 0.005 on the tune suite and cost 10 more evaluations (docs/recon.md).
+  out = newton_polish([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, sub.size(), p, theta_max, v_max, 1);
   seconds_marginal += since(t0);
   return out;
 }
@@ -97,7 +118,7 @@ double Smoother::fit_prior() {
   if (m == 0) return NAN;
   const auto t0 = Clock::now();
   compute_vectors();
-  const FitSubset sub = fit_subset();
+  const FitSubset sub = fit_subset(p_.fit_max_measurements);
   SmootherParams bounds = p_;
   if (p_.amplitude_data_max > 0) {
     double ymax = 0;

@@ -8,7 +8,10 @@ struct SmootherParams {
   double amplitude = 10.0;         ///< prior standard deviation a, field units (likewise)
   bool fit = true;                 ///< choose l and a by the marginal likelihood
   int fit_max_measurements = 300;  ///< the fit uses every q-th step so that at most this many enter
-  double fit_tolerance = 0.05;     ///< a fitted prior within this fraction of the current one is not applied
+  /// An accepted marginal estimate of theta, v is polished by Newton steps on every q-th step's
+  /// measurements, at most this many (0: never; no polish when the fit's subset holds them all).
+  int polish_max_measurements = 600;
+  double fit_tolerance = 0.05;  ///< a fitted prior within this fraction of the current one is not applied
   double length_min = 2.0, length_max = 60.0;        ///< search bounds, cells
   double amplitude_min = 1e-3, amplitude_max = 1e4;  ///< search bounds
   /// > 0: the fitted a is also at most this times the largest |measurement| so far. A larger one

@@ -121,6 +121,8 @@ const Eigen::MatrixXd& SubsetProblem::axis_gram(bool rows, const FieldParams& fp
   const double v = rows ? fp.v.x() : fp.v.y();
   for (const AxisGram& a : grams)
     if (a.theta == fp.theta && a.v == v) return a.gram;
+  // At most 12 kept (the Laplace covariance's points need 6 an axis), the oldest dropped.
+  if (grams.size() >= 12) grams.erase(grams.begin());
   grams.push_back(AxisGram{fp.theta, v, axis(rows, fp).gram});
   return grams.back().gram;
 }

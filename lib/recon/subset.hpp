@@ -53,7 +53,7 @@ class SubsetProblem {
   /// eval(fp) that keeps each axis's Gram matrix: the row part depends on (theta, v_x) only, the
   /// column part on (theta, v_y) only, so points that share one (the Laplace covariance's
   /// coordinate steps: 6 row parts and 6 column parts for 10 points) compute it once. The same
-  /// value, bit for bit.
+  /// value, bit for bit. Keeps the 12 latest an axis.
   double eval_reusing(const FieldParams& fp);
   int measurements() const { return s_.size(); }
 

@@ -334,18 +334,22 @@ TEST_CASE("the marginal likelihood identifies theta and v from a sweep", "[recon
   const Propagator prop(g, truth, 0.1);
   SmootherParams sp;
   sp.length = 8.0;
+  sp.polish_max_measurements = 0;  // no polish (the default's is checked at the end)
   Smoother sm(g, 0.1, 0.1, sp);
-  std::mt19937_64 rng(9);
-  std::normal_distribution<double> n01;
-  for (int k = 0; k <= 150; ++k) {
-    const Frame zk = prop.forward(z, k);
-    const int lane = k % 60, pass = k / 60;
-    const int r = 8 + 12 * pass, c = pass % 2 ? 44 - lane / 2 * 1 : 6 + lane / 2;
-    std::vector<Vec2> pos{Vec2(r - 5, c - 5), Vec2(r - 5, c + 5), Vec2(r + 5, c - 5), Vec2(r + 5, c + 5)};
-    std::vector<double> y;
-    for (const Vec2& q : pos) y.push_back(zk(static_cast<int>(q.x()), static_cast<int>(q.y())) + 0.1 * n01(rng));
-    sm.add(k, pos, y);
-  }
+  auto feed = [&](Smoother& s) {
+    std::mt19937_64 rng(9);
+    std::normal_distribution<double> n01;
+    for (int k = 0; k <= 150; ++k) {
+      const Frame zk = prop.forward(z, k);
+      const int lane = k % 60, pass = k / 60;
+      const int r = 8 + 12 * pass, c = pass % 2 ? 44 - lane / 2 * 1 : 6 + lane / 2;
+      std::vector<Vec2> pos{Vec2(r - 5, c - 5), Vec2(r - 5, c + 5), Vec2(r + 5, c - 5), Vec2(r + 5, c + 5)};
+      std::vector<double> y;
+      for (const Vec2& q : pos) y.push_back(zk(static_cast<int>(q.x()), static_cast<int>(q.y())) + 0.1 * n01(rng));
+      s.add(k, pos, y);
+    }
+  };
+  feed(sm);
   // Alternating: the prior at the current parameters, then the parameters under that prior.
   Smoother::ParamFit fit;
   fit.params = FieldParams{0.5, Vec2(0.2, -0.2)};
@@ -395,6 +399,39 @@ TEST_CASE("the marginal likelihood identifies theta and v from a sweep", "[recon
                                   << ", v " << from_best.params.v.transpose() << ", lml " << from_best.lml);
   CHECK((from_best.params.v - truth.v).norm() < 0.05);
   CHECK(from_best.lml > from_zero.lml);
+  // Polishing: off with 0; with at most 600 (the default) measurements (every 2nd step of 604, against the
+  // fit's every 3rd) Newton steps from the fit climb that subset's likelihood to where Nelder-Mead
+  // on the same subset (a smoother whose fit subset it is) ends.
+  CHECK(sm.polish_field_params(fit.params, 20.0, 5.0).evaluations == 0);
+  SmootherParams pp = sp;
+  pp.polish_max_measurements = 300;  // every 3rd step too: nothing to polish on
+  Smoother same(g, 0.1, 0.1, pp);
+  feed(same);
+  same.set_prior(sm.prior());
+  CHECK(same.polish_field_params(fit.params, 20.0, 5.0).evaluations == 0);
+  pp.polish_max_measurements = SmootherParams{}.polish_max_measurements;
+  REQUIRE(pp.polish_max_measurements == 600);
+  Smoother polisher(g, 0.1, 0.1, pp);
+  feed(polisher);
+  polisher.set_prior(sm.prior());
+  const Smoother::ParamFit pol = polisher.polish_field_params(fit.params, 20.0, 5.0);
+  SmootherParams wide = sp;
+  wide.fit_max_measurements = 600;
+  Smoother nm(g, 0.1, 0.1, wide);
+  feed(nm);
+  nm.set_prior(sm.prior());
+  const Smoother::ParamFit nm_fit = nm.fit_field_params(fit.params, 20.0, 5.0, 300, 0.33);
+  INFO("polished: theta " << pol.params.theta << ", v " << pol.params.v.transpose() << " (" << pol.evaluations
+                          << " evaluations, " << pol.measurements << " measurements); Nelder-Mead there: theta "
+                          << nm_fit.params.theta << ", v " << nm_fit.params.v.transpose());
+  CHECK(pol.evaluations > 0);
+  CHECK(pol.measurements == 304);
+  CHECK(pol.measurements == nm_fit.measurements);
+  CHECK(pol.lml > pol.lml_start);
+  CHECK(pol.lml >= nm_fit.lml - 0.01 / pol.measurements);
+  CHECK((pol.params.v - nm_fit.params.v).norm() < 0.01);
+  CHECK(std::abs(pol.params.theta / nm_fit.params.theta - 1.0) < 0.02);
+  CHECK((pol.params.v - truth.v).norm() < 0.05);
 }
 
 TEST_CASE("the prior's memory forgets what a wrong drift cannot explain and keeps what the right one can",

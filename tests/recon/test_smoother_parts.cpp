@@ -223,6 +223,48 @@ TEST_CASE("Nelder-Mead finds a known optimum, respects the bounds and reports th
   CHECK(capped.evaluations <= 8 + 3);
 }
 
+TEST_CASE("Newton polishing reaches a quadratic's optimum, keeps to the bounds and refuses a saddle",
+          "[recon][smoother]") {
+  // A Gaussian log likelihood in (theta, vx, vy), sd 0.2 / 0.3 / 0.22, maximum at (1.3, 0.5, -0.4):
+  // finite differences are exact on a quadratic, so one step lands on the optimum.
+  Eigen::Matrix3d C;
+  C << 0.04, 0.01, 0.0, 0.01, 0.09, -0.02, 0.0, -0.02, 0.05;
+  const Eigen::Matrix3d P = C.inverse();
+  const Eigen::Vector3d mu(1.3, 0.5, -0.4);
+  auto f = [&](const FieldParams& p) {
+    const Eigen::Vector3d d = Eigen::Vector3d(p.theta, p.v.x(), p.v.y()) - mu;
+    return -0.5 * d.dot(P * d);
+  };
+  const LocalQuadratic q = local_quadratic(f, FieldParams{1.1, Vec2(0.6, -0.3)});
+  CHECK((q.grad - P * (mu - Eigen::Vector3d(1.1, 0.6, -0.3))).norm() < 1e-6);
+  CHECK((q.hess + P).norm() < 1e-4 * P.norm());
+  // From about 1.2 sd away: one step, then a converged second stencil (21 evaluations).
+  const ParamFit near = newton_polish(f, 100, FieldParams{1.1, Vec2(0.6, -0.3)}, 5.0, 2.0);
+  CHECK(near.converged);
+  CHECK(near.params.theta == Approx(1.3).margin(1e-6));
+  CHECK(near.params.v.x() == Approx(0.5).margin(1e-6));
+  CHECK(near.params.v.y() == Approx(-0.4).margin(1e-6));
+  CHECK(near.lml > near.lml_start);
+  CHECK(near.evaluations == 21);
+  // From 8 sd away the step is cut to 3 sd in the Hessian's metric: closer, not there.
+  const FieldParams far{1.3 + 8 * 0.2, Vec2(0.5, -0.4)};
+  const ParamFit cut = newton_polish(f, 100, far, 5.0, 2.0, 1);
+  CHECK_FALSE(cut.converged);
+  const Eigen::Vector3d moved = Eigen::Vector3d(cut.params.theta, cut.params.v.x(), cut.params.v.y()) -
+                                Eigen::Vector3d(far.theta, far.v.x(), far.v.y());
+  CHECK(std::sqrt(moved.dot(P * moved)) == Approx(3.0).epsilon(1e-4));
+  CHECK(cut.lml > cut.lml_start);
+  // The optimum beyond |v| <= 0.5: no step leaves the bounds (the start is kept).
+  const ParamFit bounded = newton_polish(f, 100, FieldParams{1.1, Vec2(0.3, -0.3)}, 5.0, 0.45);
+  CHECK(bounded.params.v.norm() <= 0.45);
+  // A saddle (minus the Hessian not positive definite): no step, the start returned.
+  auto saddle = [](const FieldParams& p) { return -p.theta * p.theta + p.v.x() * p.v.x() - p.v.y() * p.v.y(); };
+  const ParamFit none = newton_polish(saddle, 100, FieldParams{1.0, Vec2(0.2, 0.1)}, 5.0, 2.0);
+  CHECK(none.params.theta == 1.0);
+  CHECK(none.params.v == Vec2(0.2, 0.1));
+  CHECK(none.evaluations == 10);
+}
+
 TEST_CASE("the Laplace covariance of a Gaussian log likelihood is its covariance", "[recon][smoother]") {
   Eigen::Matrix3d C;
   C << 0.04, 0.01, 0.0, 0.01, 0.09, -0.02, 0.0, -0.02, 0.05;
