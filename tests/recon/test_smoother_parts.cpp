@@ -38,6 +38,20 @@ Problem random_problem(int steps, int per, int n, std::uint64_t seed) {
     }
   return p;
 }
+
+// A Gaussian log likelihood in (theta, vx, vy): covariance C (sd 0.2 / 0.3 / 0.22), maximum at mu.
+struct GaussianLoglik {
+  Eigen::Matrix3d C, P;
+  Eigen::Vector3d mu{1.3, 0.5, -0.4};
+  GaussianLoglik() {
+    C << 0.04, 0.01, 0.0, 0.01, 0.09, -0.02, 0.0, -0.02, 0.05;
+    P = C.inverse();
+  }
+  double operator()(const FieldParams& p) const {
+    const Eigen::Vector3d d = Eigen::Vector3d(p.theta, p.v.x(), p.v.y()) - mu;
+    return -0.5 * d.dot(P * d);
+  }
+};
 }  // namespace
 
 TEST_CASE("the SE kernel and its Gram products match their definitions", "[recon][smoother]") {
@@ -227,14 +241,10 @@ TEST_CASE("Newton polishing reaches a quadratic's optimum, keeps to the bounds a
           "[recon][smoother]") {
   // A Gaussian log likelihood in (theta, vx, vy), sd 0.2 / 0.3 / 0.22, maximum at (1.3, 0.5, -0.4):
   // finite differences are exact on a quadratic, so one step lands on the optimum.
-  Eigen::Matrix3d C;
-  C << 0.04, 0.01, 0.0, 0.01, 0.09, -0.02, 0.0, -0.02, 0.05;
-  const Eigen::Matrix3d P = C.inverse();
-  const Eigen::Vector3d mu(1.3, 0.5, -0.4);
-  auto f = [&](const FieldParams& p) {
-    const Eigen::Vector3d d = Eigen::Vector3d(p.theta, p.v.x(), p.v.y()) - mu;
-    return -0.5 * d.dot(P * d);
-  };
+  const GaussianLoglik g;
+  const Eigen::Matrix3d& P = g.P;
+  const Eigen::Vector3d& mu = g.mu;
+  auto f = [&](const FieldParams& p) { return g(p); };
   const LocalQuadratic q = local_quadratic(f, FieldParams{1.1, Vec2(0.6, -0.3)});
   CHECK((q.grad - P * (mu - Eigen::Vector3d(1.1, 0.6, -0.3))).norm() < 1e-6);
   CHECK((q.hess + P).norm() < 1e-4 * P.norm());
@@ -266,16 +276,10 @@ TEST_CASE("Newton polishing reaches a quadratic's optimum, keeps to the bounds a
 }
 
 TEST_CASE("the Laplace covariance of a Gaussian log likelihood is its covariance", "[recon][smoother]") {
-  Eigen::Matrix3d C;
-  C << 0.04, 0.01, 0.0, 0.01, 0.09, -0.02, 0.0, -0.02, 0.05;
-  const Eigen::Matrix3d P = C.inverse();
-  const Eigen::Vector3d mu(1.3, 0.5, -0.4);
-  auto f = [&](const FieldParams& p) {
-    const Eigen::Vector3d d = Eigen::Vector3d(p.theta, p.v.x(), p.v.y()) - mu;
-    return -0.5 * d.dot(P * d);
-  };
+  const GaussianLoglik g;
+  auto f = [&](const FieldParams& p) { return g(p); };
   const Eigen::Matrix3d cov = laplace_covariance(f, FieldParams{1.3, Vec2(0.5, -0.4)});
-  CHECK((cov - C).norm() < 1e-6);
+  CHECK((cov - g.C).norm() < 1e-6);
   // A flat likelihood: the floor, sd = max(theta, 1) along every direction.
   const Eigen::Matrix3d flat = laplace_covariance([](const FieldParams&) { return 0.0; }, FieldParams{2.0, Vec2(0, 0)});
   CHECK((flat - 4.0 * Eigen::Matrix3d::Identity()).norm() < 1e-12);
