@@ -10,11 +10,13 @@
 #include <string>
 #include <vector>
 
+#include "../common/guard.hpp"
 #include "common/heap.hpp"
 #include "dqn/trainer.hpp"
 #include "field/series.hpp"
 
-int main(int argc, char** argv) {
+namespace {
+int bench_main(int argc, char** argv) {
   const int n = argc > 1 ? std::atoi(argv[1]) : 200;
   adfield::retain_freed_memory();  // as the tools do (common/heap.hpp)
   adfield::DqnConfig cfg = adfield::DqnConfig::preset_named("thesis");
@@ -36,4 +38,9 @@ int main(int argc, char** argv) {
   std::sort(rates.begin(), rates.end());
   std::printf("%.3f %s\n", rates[1], adfield::blas_core().c_str());
   return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  return adfield::bench::guarded("bench-dqn", [&] { return bench_main(argc, argv); });
 }

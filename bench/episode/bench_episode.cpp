@@ -11,6 +11,7 @@
 #include <string>
 
 #include "../common/episodes.hpp"
+#include "../common/guard.hpp"
 #include "common/clock.hpp"
 #include "common/heap.hpp"
 #include "io/field_file.hpp"
@@ -49,7 +50,8 @@ void time_planner(const char* label, const io::FieldFile& field, int n, double t
 }
 }  // namespace
 
-int main(int argc, char** argv) {
+namespace {
+int bench_main(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr, "usage: bench-episode FIELD-1.h5 [WEIGHTS.h5] [EPISODES]\n");
     return 2;
@@ -67,4 +69,9 @@ int main(int argc, char** argv) {
     });
   }
   return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  return adfield::bench::guarded("bench-episode", [&] { return bench_main(argc, argv); });
 }

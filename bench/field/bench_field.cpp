@@ -6,10 +6,12 @@
 #include <cstdlib>
 #include <vector>
 
+#include "../common/guard.hpp"
 #include "field/initial.hpp"
 #include "field/solver.hpp"
 
-int main(int argc, char** argv) {
+namespace {
+int bench_main(int argc, char** argv) {
   if (argc != 5) {
     std::fprintf(stderr, "usage: bench-field ROWS COLS STEPS REPEATS\n");
     return 2;
@@ -32,4 +34,9 @@ int main(int argc, char** argv) {
   std::sort(times.begin(), times.end());
   std::printf("%d %d %d %d %.9f %.17g\n", rows, cols, steps, solver.substeps(), times[times.size() / 2], z.sum());
   return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  return adfield::bench::guarded("bench-field", [&] { return bench_main(argc, argv); });
 }

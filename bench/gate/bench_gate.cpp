@@ -17,6 +17,7 @@
 #include <memory>
 #include <string>
 
+#include "../common/guard.hpp"
 #include "common/clock.hpp"
 #include "common/heap.hpp"
 #include "episode/episode.hpp"
@@ -75,7 +76,8 @@ void report(const char* name, const char* what, const std::vector<double>& work,
 
 }  // namespace
 
-int main(int argc, char** argv) {
+namespace {
+int bench_main(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr, "usage: bench-gate FIELD-1.h5 [ROUNDS]\n");
     return 2;
@@ -102,4 +104,9 @@ int main(int argc, char** argv) {
   report("insert", "30 lawnmower episodes (--recon insert)", t_ins, "9000 solver steps", t_solver);
   report("smoother", "2 lawnmower episodes (smoother, marginal)", t_smo, "10 Cholesky 1204^2", t_chol);
   return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  return adfield::bench::guarded("bench-gate", [&] { return bench_main(argc, argv); });
 }

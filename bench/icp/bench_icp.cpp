@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "../common/guard.hpp"
 #include "common/clock.hpp"
 #include "localization/icp.hpp"
 #include "pcl_anchors.hpp"
@@ -149,7 +150,8 @@ void print_row(const std::string& name, double rate, const Score& s, int failed)
 
 }  // namespace
 
-int main(int argc, char** argv) {
+namespace {
+int bench_main(int argc, char** argv) {
   const int n = argc > 1 ? std::stoi(argv[1]) : 2000;
   const int rounds = argc > 2 ? std::stoi(argv[2]) : 3;
   const Arena arena = default_arena();
@@ -224,4 +226,9 @@ int main(int argc, char** argv) {
     std::printf("ratio adfield / the fastest PCL anchor (%s): %.2fx\n", best.c_str(), r_ours / best_rate);
   }
   return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  return adfield::bench::guarded("bench-icp", [&] { return bench_main(argc, argv); });
 }

@@ -27,6 +27,7 @@
 #include <Eigen/Cholesky>
 
 #include "../common/episodes.hpp"
+#include "../common/guard.hpp"
 #include "common/clock.hpp"
 #include "common/heap.hpp"
 #include "field/initial.hpp"
@@ -289,7 +290,8 @@ int heap_defaults(int argc, char** argv) {
   return 0;
 }
 
-int main(int argc, char** argv) {
+namespace {
+int bench_main(int argc, char** argv) {
   if (argc > 3 && std::string(argv[1]) == "--heap-defaults") return heap_defaults(argc, argv);
   if (argc > 1 && std::string(argv[1]) == "--scaling") {
     scaling();
@@ -343,4 +345,9 @@ int main(int argc, char** argv) {
         t_s / t_i, t_st / t_i, target, scaled <= target ? "met" : "missed", scaled, t_st * 30.0 / n);
   }
   return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  return adfield::bench::guarded("bench-smoother", [&] { return bench_main(argc, argv); });
 }
