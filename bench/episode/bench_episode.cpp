@@ -48,9 +48,6 @@ void time_planner(const char* label, const io::FieldFile& field, int n, double t
   std::printf("  target 30 episodes < %.0f s: %s (ratio target/actual %.2f)\n", target_s,
               scaled < target_s ? "met" : "missed", target_s / scaled);
 }
-}  // namespace
-
-namespace {
 int bench_main(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr, "usage: bench-episode FIELD-1.h5 [WEIGHTS.h5] [EPISODES]\n");

@@ -74,9 +74,6 @@ void report(const char* name, const char* what, const std::vector<double>& work,
   std::printf("ratio %s %.3f\n", name, w / b);
 }
 
-}  // namespace
-
-namespace {
 int bench_main(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr, "usage: bench-gate FIELD-1.h5 [ROUNDS]\n");

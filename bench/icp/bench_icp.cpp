@@ -148,9 +148,6 @@ void print_row(const std::string& name, double rate, const Score& s, int failed)
               1e3 * s.pos_max, s.yaw_rmse * 180 / M_PI, s.yaw_max * 180 / M_PI, failed, s.off5);
 }
 
-}  // namespace
-
-namespace {
 int bench_main(int argc, char** argv) {
   const int n = argc > 1 ? std::stoi(argv[1]) : 2000;
   const int rounds = argc > 2 ? std::stoi(argv[2]) : 3;

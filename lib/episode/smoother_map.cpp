@@ -170,11 +170,9 @@ void SmootherMap::polish(WindowEstimate& e) {
   WindowEstimate polished = e;
   polished.theta = pol.params.theta;
   polished.v = pol.params.v;
-  if (!within_bounds(polished, p_.estimators) || on_search_bound(polished, p_.estimators)) return;
-  e.theta = polished.theta;
-  e.v = polished.v;
-  e.residual = -pol.lml;
-  e.samples = pol.measurements;
+  polished.residual = -pol.lml;
+  polished.samples = pol.measurements;
+  if (within_bounds(polished, p_.estimators) && !on_search_bound(polished, p_.estimators)) e = polished;
 }
 
 bool SmootherMap::first_precise(WindowEstimate& e) {

@@ -174,7 +174,7 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
       ->capture_default_str()
       ->group("reconstruction");
   app.add_option("--polish-measurements", o.p.smoother.polish_max_measurements,
-                 "smoother: an accepted marginal estimate of theta, v is refined by Newton steps on every q-th "
+                 "smoother: an accepted marginal estimate of theta, v is refined by a Newton step on every q-th "
                  "step so that at most this many measurements enter (0: not refined)")
       ->capture_default_str()
       ->group("reconstruction");

@@ -99,10 +99,8 @@ Smoother::ParamFit Smoother::polish_field_params(const FieldParams& p, double th
   out.params = p;
   const int m = measurements();
   if (p_.polish_max_measurements <= 0 || m == 0) return out;
-  // make_fit_subset keeps every q-th step: the larger subset is a different one only when its q is smaller.
-  const int q_fit = std::max(1, (m + p_.fit_max_measurements - 1) / p_.fit_max_measurements);
-  const int q_polish = std::max(1, (m + p_.polish_max_measurements - 1) / p_.polish_max_measurements);
-  if (q_polish >= q_fit) return out;
+  // The larger subset is a different one only when its stride is smaller.
+  if (subset_stride(m, p_.polish_max_measurements) >= subset_stride(m, p_.fit_max_measurements)) return out;
   const auto t0 = Clock::now();
   const FitSubset sub = fit_subset(p_.polish_max_measurements);
   SubsetProblem prob = subset_problem(sub, false);

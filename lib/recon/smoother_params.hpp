@@ -8,7 +8,7 @@ struct SmootherParams {
   double amplitude = 10.0;         ///< prior standard deviation a, field units (likewise)
   bool fit = true;                 ///< choose l and a by the marginal likelihood
   int fit_max_measurements = 300;  ///< the fit uses every q-th step so that at most this many enter
-  /// An accepted marginal estimate of theta, v is polished by Newton steps on every q-th step's
+  /// An accepted marginal estimate of theta, v is polished by a Newton step on every q-th step's
   /// measurements, at most this many (0: never; no polish when the fit's subset holds them all).
   int polish_max_measurements = 600;
   double fit_tolerance = 0.05;  ///< a fitted prior within this fraction of the current one is not applied

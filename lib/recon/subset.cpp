@@ -14,13 +14,15 @@ namespace {
 constexpr double kLog2Pi = 1.8378770664093453;
 }
 
+int subset_stride(int m, int max_measurements) { return std::max(1, (m + max_measurements - 1) / max_measurements); }
+
 FitSubset make_fit_subset(const std::vector<SmootherMeasurement>& meas, const std::vector<FactorKey>& row_keys,
                           const std::vector<FactorKey>& col_keys, int max_measurements) {
   const int m = static_cast<int>(meas.size());
   std::vector<int> steps;
   for (const SmootherMeasurement& q : meas)
     if (steps.empty() || steps.back() != q.k) steps.push_back(q.k);
-  const int q = std::max(1, (m + max_measurements - 1) / max_measurements);
+  const int q = subset_stride(m, max_measurements);
   FitSubset s;
   size_t si = 0;
   for (int j = 0; j < m; ++j) {

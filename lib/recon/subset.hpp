@@ -28,7 +28,10 @@ struct FitSubset {
   int size() const { return static_cast<int>(subset.size()); }
 };
 
-/// Every q-th step's measurements, q = max(1, ceil(m / max_measurements)); row_keys, col_keys:
+/// The subset's step stride for m measurements: q = max(1, ceil(m / max_measurements)).
+int subset_stride(int m, int max_measurements);
+
+/// Every q-th step's measurements, q = subset_stride(m, max_measurements); row_keys, col_keys:
 /// the factor tables the measurements index.
 FitSubset make_fit_subset(const std::vector<SmootherMeasurement>& meas, const std::vector<FactorKey>& row_keys,
                           const std::vector<FactorKey>& col_keys, int max_measurements);
