@@ -41,6 +41,24 @@ ReconMethod parse_recon_method(const std::string& what, const std::string& name)
   throw UsageError(what + ": unknown reconstruction '" + name + "' (insert, smoother)");
 }
 
+const char* marginal_schedule_name(MarginalSchedule m) {
+  switch (m) {
+    case MarginalSchedule::off:
+      return "off";
+    case MarginalSchedule::always:
+      return "always";
+    default:
+      return "unidentified";
+  }
+}
+
+MarginalSchedule parse_marginal_schedule(const std::string& what, const std::string& name) {
+  if (name == "off") return MarginalSchedule::off;
+  if (name == "unidentified") return MarginalSchedule::unidentified;
+  if (name == "always") return MarginalSchedule::always;
+  throw UsageError(what + ": unknown schedule '" + name + "' (off, unidentified, always)");
+}
+
 std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t index) {
   std::uint64_t x = seed + 0x9E3779B97F4A7C15ULL * (index + 1);
   x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;

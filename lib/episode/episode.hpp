@@ -22,6 +22,15 @@ const char* recon_method_name(ReconMethod m);
 /// Throws UsageError "<what>: ..." for an unknown name.
 ReconMethod parse_recon_method(const std::string& what, const std::string& name);
 
+/// When the smoother's marginal estimator runs besides the planner's identification windows: never
+/// (off), on the schedule's steps while v is unidentified, or on them always. A planner with its
+/// own identification phase (dqn) offers windows only when its detector fires; one whose first
+/// window left v unidentified would otherwise never be asked again (docs/recon.md).
+enum class MarginalSchedule { off, unidentified, always };
+const char* marginal_schedule_name(MarginalSchedule m);
+/// Throws UsageError "<what>: ..." for an unknown name.
+MarginalSchedule parse_marginal_schedule(const std::string& what, const std::string& name);
+
 struct EpisodeParams {
   FormationParams formation;
   FilterParams filter;
@@ -57,6 +66,8 @@ struct EpisodeParams {
   /// accepted must gain 2 nats on the parameters in use and be precise (v's sd in the map at most
   /// 0.1) or confirmed by the previous fit (smoother_map.cpp)
   bool marginal_starts = true;
+  /// smoother: the marginal estimate also on the schedule's steps (above) while v is unidentified
+  MarginalSchedule marginal_schedule = MarginalSchedule::unidentified;
   int uncertainty_every = 100;    ///< smoother: the uncertainty map at every N-th step (and the last)
   bool param_uncertainty = true;  ///< smoother: add theta, v's uncertainty to the map's (not with known_params)
   /// smoother: theta, v's Laplace standard deviations times this before they enter the map

@@ -178,15 +178,9 @@ class EpisodeLoop {
     const int k0 = planner_.identify_window(k, p_.schedule);
     if (k0 >= 0 && k0 < k) {
       identify_window(track_, k0, k, field_, p_, rec_.estimates);
-      // The marginal likelihood starts from what the map uses once v is identified, else from
-      // this window's spacetime estimate when it passed its gate.
-      if (smap_) {
-        FieldParams start{theta_used_, v_used_};
-        if (rec_.identified_at < 0)
-          for (const auto& e : rec_.estimates)
-            if (e.method == Method::spacetime && e.accepted) start = FieldParams{e.theta, e.v};
-        smap_->estimate(k, start, FieldParams{theta_used_, v_used_}, rec_.estimates);
-      }
+      if (smap_) smap_->estimate(k, marginal_start(), FieldParams{theta_used_, v_used_}, rec_.estimates);
+    } else if (smap_ && marginal_on_schedule(k)) {
+      smap_->estimate(k, marginal_start(), FieldParams{theta_used_, v_used_}, rec_.estimates);
     }
     bool rerun = false;
     if (rec_.estimates.size() > before) {
@@ -206,6 +200,27 @@ class EpisodeLoop {
     }
     rec_.seconds_identify += since(t0_);
     return rerun;
+  }
+
+  /// The marginal likelihood starts from what the map uses once v is identified, else from the
+  /// last spacetime estimate that passed its gate.
+  FieldParams marginal_start() const {
+    FieldParams start{theta_used_, v_used_};
+    if (rec_.identified_at < 0)
+      for (const auto& e : rec_.estimates)
+        if (e.method == Method::spacetime && e.accepted) start = FieldParams{e.theta, e.v};
+    return start;
+  }
+
+  /// Whether the marginal estimator runs at k without a window from the planner: on the
+  /// schedule's steps, while v is unidentified or always (EpisodeParams::marginal_schedule), but
+  /// not while the planner is in its identification phase: its window is due, and a fit just
+  /// before it would hold the window's fit off by --marginal-every (measured: field-3's dqn
+  /// identified at k = 75 instead of 79-106 and ended at 0.074 instead of 0.059).
+  bool marginal_on_schedule(int k) const {
+    if (p_.marginal_schedule == MarginalSchedule::off || planner_.mode() == Mode::identify) return false;
+    if (p_.marginal_schedule == MarginalSchedule::unidentified && rec_.identified_at >= 0) return false;
+    return k + 1 >= p_.schedule.window && k % p_.schedule.every == 0;
   }
 
   /// The map at k: the smoother's, or the source's insert (its view scope written, then

@@ -157,6 +157,13 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                "estimate) only, not from the best of those, the other estimators' and a coarse grid, and the "
                "first one accepted need not gain 2 nats on the parameters in use nor be precise or confirmed")
       ->group("estimation");
+  app.add_option("--marginal-schedule", o.marginal_schedule_name,
+                 "smoother: besides the planner's identification windows, the marginal estimate also runs on "
+                 "the schedule's steps (--identify-every, --identify-window; at most every --marginal-every) "
+                 "outside the planner's identification phase: while v is unidentified (unidentified), "
+                 "always, or never (off: dqn asks only in its identification windows)")
+      ->capture_default_str()
+      ->group("estimation");
   app.add_option("--uncertainty-every", o.p.uncertainty_every, "smoother: uncertainty map every N steps and at the end")
       ->capture_default_str()
       ->group("reconstruction");
@@ -221,6 +228,7 @@ void resolve_episode_options(EpisodeOptions& o) {
   o.p.smoother.fit_model_error = !o.no_model_error;
   o.p.smoother.fit_memory = !o.no_memory;
   o.p.marginal_starts = !o.no_marginal_starts;
+  o.p.marginal_schedule = parse_marginal_schedule("--marginal-schedule", o.marginal_schedule_name);
   o.p.param_uncertainty = !o.no_param_uncertainty;
   const bool smoother = o.p.recon == ReconMethod::smoother;
   const std::string default_method = method_name(smoother ? Method::marginal : Method::spacetime);

@@ -93,3 +93,55 @@ TEST_CASE("the full loop identifies v and theta on field-1 and re-runs the recon
     CHECK(r.e_map.back() < g.e_map.back());
   }
 }
+
+namespace {
+// The lawnmower, offering the estimators one window only, [0, 61] at k = 61 (before the schedule's
+// first step, 75): like dqn after a detection whose window left v unidentified, it never asks again.
+class OneWindowLawnmower : public LawnmowerPlanner {
+ public:
+  int identify_window(int k, const IdentifySchedule&) override { return k == 61 ? 0 : -1; }
+};
+}  // namespace
+
+TEST_CASE("the marginal estimator also runs on the schedule until v is identified", "[estimation][episode]") {
+  const FieldSeries& f = field1();
+  EpisodeParams p;
+  p.recon = ReconMethod::smoother;
+  p.v_estimator = p.theta_estimator = Method::marginal;
+  p.uncertainty_every = 300;
+  p.save_every = 0;
+  auto run = [&](MarginalSchedule s) {
+    p.marginal_schedule = s;
+    OneWindowLawnmower planner;
+    return run_episode(f, p, planner, Cell{30, 30}, 5);
+  };
+  auto marginal_steps = [](const EpisodeRecord& r) {
+    std::vector<int> ks;
+    for (const auto& e : r.estimates)
+      if (e.method == Method::marginal) ks.push_back(e.made_at);
+    return ks;
+  };
+  const EpisodeRecord off = run(MarginalSchedule::off), unid = run(MarginalSchedule::unidentified),
+                      always = run(MarginalSchedule::always);
+  // Off: the planner's one window, and nothing identified from it.
+  CHECK(marginal_steps(off) == std::vector<int>{61});
+  CHECK(off.identified_at < 0);
+  CHECK(off.v_used.back().norm() == 0.0);
+  // Unidentified: then on the schedule's steps (every 25, at most every marginal_every = 50) until
+  // one is accepted, and no more after it.
+  const std::vector<int> ku = marginal_steps(unid);
+  REQUIRE(ku.size() >= 2);
+  CHECK(ku.front() == 61);
+  for (size_t i = 1; i < ku.size(); ++i) {
+    CHECK(ku[i] % p.schedule.every == 0);
+    CHECK(ku[i] - ku[i - 1] >= p.marginal_every);
+  }
+  REQUIRE(unid.identified_at > 0);
+  CHECK(ku.back() == unid.identified_at);
+  CHECK((unid.v_used.back() - f.params.v).norm() < 0.05);
+  // Always: the same until then, and on after it.
+  const std::vector<int> ka = marginal_steps(always);
+  REQUIRE(ka.size() > ku.size());
+  CHECK(std::equal(ku.begin(), ku.end(), ka.begin()));
+  CHECK(always.identified_at == unid.identified_at);
+}
