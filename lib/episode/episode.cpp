@@ -22,6 +22,10 @@ void EpisodeParams::validate(const char* where) const {
   require_finite_nonnegative(where, "rerun-dtheta", rerun_dtheta);
   smoother.validate(where);
   require_at_least(where, "smoother-every", smoother_every, 1);
+  require_finite_nonnegative(where, "prior-refit-growth", prior_refit_growth);
+  if (prior_refit_growth > 0 && prior_refit_growth <= 1)
+    throw ParameterError(where, "prior-refit-growth",
+                         "must be 0 (off) or > 1 (got " + fmt_num(prior_refit_growth) + ")");
   require_at_least(where, "marginal-every", marginal_every, 0);
   require_at_least(where, "marginal-every-first", marginal_every_first, 0);
   if ((v_estimator == Method::marginal || theta_estimator == Method::marginal) &&

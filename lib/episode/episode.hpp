@@ -54,6 +54,11 @@ struct EpisodeParams {
   ReconMethod recon = ReconMethod::insert;
   SmootherParams smoother;
   int smoother_every = 10;  ///< smoother: solve every N steps; in between its map is propagated
+  /// smoother: the prior is also fitted again when the largest |measurement| so far has grown this
+  /// many-fold since the last fit and is at least 5 sigma: a plume met after the fit, whose
+  /// amplitude the fit could not know (docs/recon.md). 0: only at re-runs, whenever the
+  /// measurements have doubled, and at the end.
+  double prior_refit_growth = 4.0;
   int marginal_every = 50;  ///< smoother: the marginal-likelihood estimate of theta, v at most every N steps (0: never)
   /// smoother: the same, before the first marginal estimate is accepted (0: marginal_every)
   int marginal_every_first = 0;

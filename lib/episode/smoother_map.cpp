@@ -79,6 +79,14 @@ void SmootherMap::measure(int k, const std::array<Vec2, 4>& positions, const std
     pos.emplace_back(std::clamp(q.x(), 0.0, solver_.grid().rows - 1.0),
                      std::clamp(q.y(), 0.0, solver_.grid().cols - 1.0));
   sm_.add(k, pos, std::vector<double>(meas.begin(), meas.end()));
+  for (double y : meas) max_abs_y_ = std::max(max_abs_y_, std::abs(y));
+}
+
+bool SmootherMap::prior_fit_due(int m, bool rerun, bool last) const {
+  if (!p_.smoother.fit || m < 100) return false;
+  if (rerun || last || m >= 2 * fitted_m_) return true;
+  const double g = p_.prior_refit_growth;
+  return g > 0 && max_abs_y_ >= 5 * p_.sigma && max_abs_y_ >= g * fitted_max_abs_y_;
 }
 
 const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, bool last, EpisodeRecord& rec,
@@ -91,11 +99,12 @@ const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, b
     solve = true;
   }
   const int m = sm_.measurements();
-  if (!force && p_.smoother.fit && m >= 100 && (rerun || last || m >= 2 * fitted_m_)) {
+  if (!force && prior_fit_due(m, rerun, last)) {
     const double lml = sm_.fit_prior();
     const SmootherPrior& pr = sm_.prior();
     rec.prior_fits.push_back({k, pr.length, pr.amplitude, pr.model_sd, lml, m, pr.memory});
     fitted_m_ = m;
+    fitted_max_abs_y_ = max_abs_y_;
     solve = true;
   }
   // Between solves the map is propagated by the field's solver (SSP-RK3; the smoother's own

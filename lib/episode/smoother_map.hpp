@@ -2,8 +2,8 @@
 // The smoother's map over an episode (docs/recon.md), driven by the episode loop (episode.cpp):
 // measurements added every step, a solve every smoother_every steps, at re-runs, prior fits and
 // uncertainty steps, and the map propagated in between; the prior refitted at re-runs, whenever
-// the measurements have doubled, and at the end; the marginal-likelihood estimate of theta, v; the
-// uncertainty map.
+// the measurements have doubled or their largest magnitude has grown (prior_refit_growth), and at
+// the end; the marginal-likelihood estimate of theta, v; the uncertainty map.
 #include <array>
 #include <utility>
 #include <vector>
@@ -44,6 +44,8 @@ class SmootherMap {
   Solver solver_;
   Frame zhat_;
   int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
+  double max_abs_y_ = 0, fitted_max_abs_y_ = 0;  // the largest |measurement| so far, and at the last prior fit
+  bool prior_fit_due(int m, bool rerun, bool last) const;
   bool accepted_ = false;  // a marginal estimate was accepted
   bool first_precise(WindowEstimate& e);
   void polish(WindowEstimate& e);

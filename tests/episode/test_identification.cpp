@@ -145,3 +145,49 @@ TEST_CASE("the marginal estimator also runs on the schedule until v is identifie
   CHECK(std::equal(ku.begin(), ku.end(), ka.begin()));
   CHECK(always.identified_at == unid.identified_at);
 }
+
+TEST_CASE("the prior is fitted again when a plume is met after the fit", "[episode]") {
+  // Noise only at (8, 92) until k = 150, then towards blob 1: the prior fitted on the noise knows
+  // nothing of a plume that peaks at 20. Known parameters: no re-runs, so the fits follow the
+  // measurements alone.
+  const FieldSeries& f = field1();
+  EpisodeParams p;
+  p.recon = ReconMethod::smoother;
+  p.known_params = true;
+  p.uncertainty_every = 300;
+  p.save_every = 0;
+  auto run = [&](double growth) {
+    p.prior_refit_growth = growth;
+    ScriptedPlanner late([](int k) { return k < 150 ? Cell{8, 92} : blob1_centre(k); });
+    return run_episode(f, p, late, Cell{8, 92}, 3);
+  };
+  auto fit_steps = [](const EpisodeRecord& r) {
+    std::vector<int> ks;
+    for (const auto& fit : r.prior_fits) ks.push_back(fit.k);
+    return ks;
+  };
+  // The largest |measurement| at steps 0..k.
+  auto max_abs = [](const EpisodeRecord& r, int k) {
+    double m = 0;
+    for (int j = 0; j <= k; ++j)
+      for (double y : r.measurements[static_cast<size_t>(j)]) m = std::max(m, std::abs(y));
+    return m;
+  };
+  const EpisodeRecord off = run(0), on = run(4);
+  // Off: whenever the measurements have doubled (100, 200, 400, 800 of them), and at the end.
+  CHECK(fit_steps(off) == std::vector<int>{24, 49, 99, 199, 300});
+  REQUIRE(max_abs(off, 149) < 0.5);  // 5 sigma: noise until the move
+  // On: a fit at the first step where the largest |measurement| is 4 times what the last fit saw.
+  const std::vector<int> ks = fit_steps(on);
+  const auto extra = std::find_if(ks.begin(), ks.end(), [](int k) { return k > 150 && k != 199 && k != 300; });
+  REQUIRE(extra != ks.end());
+  const int k = *extra, before = *(extra - 1);
+  INFO("fits at " << ::Catch::Detail::stringify(ks));
+  CHECK(max_abs(on, k) >= 4 * max_abs(on, before));
+  CHECK(max_abs(on, k - 1) < 4 * max_abs(on, before));
+  // ... whose amplitude follows the plume.
+  const size_t i = static_cast<size_t>(extra - ks.begin());
+  CHECK(on.prior_fits[i].amplitude > 10 * on.prior_fits[i - 1].amplitude);
+  // Before it, the same fits.
+  for (size_t j = 0; j < i; ++j) CHECK(on.prior_fits[j].amplitude == off.prior_fits[j].amplitude);
+}
