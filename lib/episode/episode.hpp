@@ -73,6 +73,10 @@ struct EpisodeParams {
   bool marginal_starts = true;
   /// smoother: the marginal estimate also on the schedule's steps (above) while v is unidentified
   MarginalSchedule marginal_schedule = MarginalSchedule::unidentified;
+  /// smoother: a marginal estimate at the last step too, whatever its spacing from the one before,
+  /// so that the final map's theta, v use the steps since (off: measured to move the repository
+  /// fields' identification shares both ways by up to 10 points, docs/recon.md)
+  bool marginal_at_end = false;
   int uncertainty_every = 100;    ///< smoother: the uncertainty map at every N-th step (and the last)
   bool param_uncertainty = true;  ///< smoother: add theta, v's uncertainty to the map's (not with known_params)
   /// smoother: theta, v's Laplace standard deviations times this before they enter the map

@@ -178,9 +178,9 @@ class EpisodeLoop {
     const int k0 = planner_.identify_window(k, p_.schedule);
     if (k0 >= 0 && k0 < k) {
       identify_window(track_, k0, k, field_, p_, rec_.estimates);
-      if (smap_) smap_->estimate(k, marginal_start(), FieldParams{theta_used_, v_used_}, rec_.estimates);
-    } else if (smap_ && marginal_on_schedule(k)) {
-      smap_->estimate(k, marginal_start(), FieldParams{theta_used_, v_used_}, rec_.estimates);
+      if (smap_) smap_->estimate(k, marginal_start(), FieldParams{theta_used_, v_used_}, rec_.estimates, k == T_);
+    } else if (smap_ && (marginal_on_schedule(k) || (k == T_ && p_.marginal_at_end))) {
+      smap_->estimate(k, marginal_start(), FieldParams{theta_used_, v_used_}, rec_.estimates, k == T_);
     }
     bool rerun = false;
     if (rec_.estimates.size() > before) {

@@ -117,10 +117,12 @@ const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, b
   return zhat_;
 }
 
-void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& in_use,
-                           std::vector<WindowEstimate>& out) {
+void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& in_use, std::vector<WindowEstimate>& out,
+                           bool last) {
   const int every = !accepted_ && p_.marginal_every_first > 0 ? p_.marginal_every_first : p_.marginal_every;
-  if (p_.marginal_every == 0 || sm_.measurements() < 100 || (last_marginal_ >= 0 && k - last_marginal_ < every)) return;
+  if (p_.marginal_every == 0 || sm_.measurements() < 100 ||
+      (last_marginal_ >= 0 && k - last_marginal_ < every && !(last && p_.marginal_at_end)))
+    return;
   last_marginal_ = k;
   // From the best of several starts (start_candidates); from an accepted marginal estimate with a
   // smaller first simplex.

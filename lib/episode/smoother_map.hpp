@@ -26,9 +26,11 @@ class SmootherMap {
   /// force: solve now (a planner asks for the posterior); without a rerun or last step no prior fit.
   const Frame& update(int k, bool rerun, const FieldParams& params, bool last, EpisodeRecord& rec, bool force = false);
   /// The marginal-likelihood estimate of theta, v from every measurement so far (at most every
-  /// marginal_every steps, from 100 measurements on), as a row of the estimates table, searched
-  /// from start and judged against in_use, the parameters the map uses (marginal_gate.hpp).
-  void estimate(int k, const FieldParams& start, const FieldParams& in_use, std::vector<WindowEstimate>& out);
+  /// marginal_every steps, from 100 measurements on; at the last step whatever the spacing with
+  /// marginal_at_end), as a row of the estimates table, searched from start and judged against
+  /// in_use, the parameters the map uses (marginal_gate.hpp).
+  void estimate(int k, const FieldParams& start, const FieldParams& in_use, std::vector<WindowEstimate>& out,
+                bool last = false);
   bool uncertainty_step(int k, bool last) const { return last || k % p_.uncertainty_every == 0; }
   /// The posterior standard deviation at step k (the map must have been solved at k): the map's
   /// variance for the parameters used, plus (param_uncertainty) that of theta, v themselves.

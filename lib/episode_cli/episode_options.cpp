@@ -164,6 +164,10 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "always, or never (off: dqn asks only in its identification windows)")
       ->capture_default_str()
       ->group("estimation");
+  app.add_flag("--marginal-at-end", o.p.marginal_at_end,
+               "smoother: a marginal estimate at the last step too, whatever its spacing (--marginal-every), so "
+               "that the final map's theta, v use every step's data")
+      ->group("estimation");
   app.add_option("--uncertainty-every", o.p.uncertainty_every, "smoother: uncertainty map every N steps and at the end")
       ->capture_default_str()
       ->group("reconstruction");

@@ -191,3 +191,31 @@ TEST_CASE("the prior is fitted again when a plume is met after the fit", "[episo
   // Before it, the same fits.
   for (size_t j = 0; j < i; ++j) CHECK(on.prior_fits[j].amplitude == off.prior_fits[j].amplitude);
 }
+
+TEST_CASE("the marginal estimator makes an estimate at the last step whatever its spacing", "[estimation][episode]") {
+  const FieldSeries& f = field1();
+  EpisodeParams p;
+  p.recon = ReconMethod::smoother;
+  p.v_estimator = p.theta_estimator = Method::marginal;
+  p.uncertainty_every = 300;
+  p.save_every = 0;
+  auto marginal_steps = [&](bool at_end) {
+    p.marginal_at_end = at_end;
+    LawnmowerPlanner planner;
+    const EpisodeRecord r = run_episode(f, p, planner, Cell{30, 30}, 5);
+    std::vector<int> ks;
+    for (const auto& e : r.estimates)
+      if (e.method == Method::marginal) ks.push_back(e.made_at);
+    return ks;
+  };
+  const std::vector<int> off = marginal_steps(false), on = marginal_steps(true);
+  const int T = f.steps;
+  REQUIRE(!off.empty());
+  // Without it the last one is where the spacing (50) allowed, before the end; with it, the same
+  // ones and one more at the last step.
+  CHECK(off.back() < T);
+  CHECK(T - off.back() < p.marginal_every);
+  REQUIRE(on.size() == off.size() + 1);
+  CHECK(std::equal(off.begin(), off.end(), on.begin()));
+  CHECK(on.back() == T);
+}
