@@ -101,25 +101,33 @@ class OneWindowLawnmower : public LawnmowerPlanner {
  public:
   int identify_window(int k, const IdentifySchedule&) override { return k == 61 ? 0 : -1; }
 };
-}  // namespace
 
-TEST_CASE("the marginal estimator also runs on the schedule until v is identified", "[estimation][episode]") {
-  const FieldSeries& f = field1();
+// The smoother with the marginal estimator for theta and v, an uncertainty map only at the end.
+EpisodeParams smoother_marginal_params() {
   EpisodeParams p;
   p.recon = ReconMethod::smoother;
   p.v_estimator = p.theta_estimator = Method::marginal;
   p.uncertainty_every = 300;
   p.save_every = 0;
+  return p;
+}
+
+// The steps at which the marginal estimator made its estimates.
+std::vector<int> marginal_steps(const EpisodeRecord& r) {
+  std::vector<int> ks;
+  for (const auto& e : r.estimates)
+    if (e.method == Method::marginal) ks.push_back(e.made_at);
+  return ks;
+}
+}  // namespace
+
+TEST_CASE("the marginal estimator also runs on the schedule until v is identified", "[estimation][episode]") {
+  const FieldSeries& f = field1();
+  EpisodeParams p = smoother_marginal_params();
   auto run = [&](MarginalSchedule s) {
     p.marginal_schedule = s;
     OneWindowLawnmower planner;
     return run_episode(f, p, planner, Cell{30, 30}, 5);
-  };
-  auto marginal_steps = [](const EpisodeRecord& r) {
-    std::vector<int> ks;
-    for (const auto& e : r.estimates)
-      if (e.method == Method::marginal) ks.push_back(e.made_at);
-    return ks;
   };
   const EpisodeRecord off = run(MarginalSchedule::off), unid = run(MarginalSchedule::unidentified),
                       always = run(MarginalSchedule::always);
@@ -194,21 +202,13 @@ TEST_CASE("the prior is fitted again when a plume is met after the fit", "[episo
 
 TEST_CASE("the marginal estimator makes an estimate at the last step whatever its spacing", "[estimation][episode]") {
   const FieldSeries& f = field1();
-  EpisodeParams p;
-  p.recon = ReconMethod::smoother;
-  p.v_estimator = p.theta_estimator = Method::marginal;
-  p.uncertainty_every = 300;
-  p.save_every = 0;
-  auto marginal_steps = [&](bool at_end) {
+  EpisodeParams p = smoother_marginal_params();
+  auto steps_with = [&](bool at_end) {
     p.marginal_at_end = at_end;
     LawnmowerPlanner planner;
-    const EpisodeRecord r = run_episode(f, p, planner, Cell{30, 30}, 5);
-    std::vector<int> ks;
-    for (const auto& e : r.estimates)
-      if (e.method == Method::marginal) ks.push_back(e.made_at);
-    return ks;
+    return marginal_steps(run_episode(f, p, planner, Cell{30, 30}, 5));
   };
-  const std::vector<int> off = marginal_steps(false), on = marginal_steps(true);
+  const std::vector<int> off = steps_with(false), on = steps_with(true);
   const int T = f.steps;
   REQUIRE(!off.empty());
   // Without it the last one is where the spacing (50) allowed, before the end; with it, the same
