@@ -176,12 +176,10 @@ class EpisodeLoop {
     // the schedule for planners without one).
     t0_ = Clock::now();
     const int k0 = planner_.identify_window(k, p_.schedule);
-    if (k0 >= 0 && k0 < k) {
-      identify_window(track_, k0, k, field_, p_, rec_.estimates);
-      if (smap_) smap_->estimate(k, marginal_start(), FieldParams{theta_used_, v_used_}, rec_.estimates, k == T_);
-    } else if (smap_ && (marginal_on_schedule(k) || (k == T_ && p_.marginal_at_end))) {
-      smap_->estimate(k, marginal_start(), FieldParams{theta_used_, v_used_}, rec_.estimates, k == T_);
-    }
+    const bool window = k0 >= 0 && k0 < k, at_end = k == T_ && p_.marginal_at_end;
+    if (window) identify_window(track_, k0, k, field_, p_, rec_.estimates);
+    if (smap_ && (window || at_end || marginal_on_schedule(k)))
+      smap_->estimate(k, marginal_start(), FieldParams{theta_used_, v_used_}, rec_.estimates, at_end);
     bool rerun = false;
     if (rec_.estimates.size() > before) {
       const Combined cv = combine_final(rec_.estimates, p_.v_estimator);

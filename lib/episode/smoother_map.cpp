@@ -79,14 +79,13 @@ void SmootherMap::measure(int k, const std::array<Vec2, 4>& positions, const std
     pos.emplace_back(std::clamp(q.x(), 0.0, solver_.grid().rows - 1.0),
                      std::clamp(q.y(), 0.0, solver_.grid().cols - 1.0));
   sm_.add(k, pos, std::vector<double>(meas.begin(), meas.end()));
-  for (double y : meas) max_abs_y_ = std::max(max_abs_y_, std::abs(y));
 }
 
 bool SmootherMap::prior_fit_due(int m, bool rerun, bool last) const {
   if (!p_.smoother.fit || m < 100) return false;
   if (rerun || last || m >= 2 * fitted_m_) return true;
-  const double g = p_.prior_refit_growth;
-  return g > 0 && max_abs_y_ >= 5 * p_.sigma && max_abs_y_ >= g * fitted_max_abs_y_;
+  const double g = p_.prior_refit_growth, y = sm_.max_abs_measurement();
+  return g > 0 && y >= 5 * p_.sigma && y >= g * fitted_max_abs_y_;
 }
 
 const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, bool last, EpisodeRecord& rec,
@@ -104,7 +103,7 @@ const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, b
     const SmootherPrior& pr = sm_.prior();
     rec.prior_fits.push_back({k, pr.length, pr.amplitude, pr.model_sd, lml, m, pr.memory});
     fitted_m_ = m;
-    fitted_max_abs_y_ = max_abs_y_;
+    fitted_max_abs_y_ = sm_.max_abs_measurement();
     solve = true;
   }
   // Between solves the map is propagated by the field's solver (SSP-RK3; the smoother's own
@@ -118,10 +117,10 @@ const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, b
 }
 
 void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& in_use, std::vector<WindowEstimate>& out,
-                           bool last) {
+                           bool at_end) {
   const int every = !accepted_ && p_.marginal_every_first > 0 ? p_.marginal_every_first : p_.marginal_every;
   if (p_.marginal_every == 0 || sm_.measurements() < 100 ||
-      (last_marginal_ >= 0 && k - last_marginal_ < every && !(last && p_.marginal_at_end)))
+      (last_marginal_ >= 0 && k - last_marginal_ < every && !at_end))
     return;
   last_marginal_ = k;
   // From the best of several starts (start_candidates); from an accepted marginal estimate with a

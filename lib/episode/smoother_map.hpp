@@ -26,11 +26,11 @@ class SmootherMap {
   /// force: solve now (a planner asks for the posterior); without a rerun or last step no prior fit.
   const Frame& update(int k, bool rerun, const FieldParams& params, bool last, EpisodeRecord& rec, bool force = false);
   /// The marginal-likelihood estimate of theta, v from every measurement so far (at most every
-  /// marginal_every steps, from 100 measurements on; at the last step whatever the spacing with
-  /// marginal_at_end), as a row of the estimates table, searched from start and judged against
+  /// marginal_every steps, from 100 measurements on; whatever the spacing when at_end: the last
+  /// step with marginal_at_end), as a row of the estimates table, searched from start and judged against
   /// in_use, the parameters the map uses (marginal_gate.hpp).
   void estimate(int k, const FieldParams& start, const FieldParams& in_use, std::vector<WindowEstimate>& out,
-                bool last = false);
+                bool at_end = false);
   bool uncertainty_step(int k, bool last) const { return last || k % p_.uncertainty_every == 0; }
   /// The posterior standard deviation at step k (the map must have been solved at k): the map's
   /// variance for the parameters used, plus (param_uncertainty) that of theta, v themselves.
@@ -46,7 +46,7 @@ class SmootherMap {
   Solver solver_;
   Frame zhat_;
   int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
-  double max_abs_y_ = 0, fitted_max_abs_y_ = 0;  // the largest |measurement| so far, and at the last prior fit
+  double fitted_max_abs_y_ = 0;  // the largest |measurement| at the last prior fit
   bool prior_fit_due(int m, bool rerun, bool last) const;
   bool accepted_ = false;  // a marginal estimate was accepted
   bool first_precise(WindowEstimate& e);

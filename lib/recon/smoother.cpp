@@ -112,6 +112,7 @@ void Smoother::add(int k, const std::vector<Vec2>& positions, const std::vector<
       throw ParameterError("smoother: measurement at (" + fmt_num(q.x()) + ", " + fmt_num(q.y()) +
                            ") = " + fmt_num(values[i]) + " is not finite or not on the grid");
     meas_.push_back(Measurement{k, factor(row_f_, k, q.x()), factor(col_f_, k, q.y()), values[i]});
+    max_abs_y_ = std::max(max_abs_y_, std::abs(values[i]));
   }
 }
 

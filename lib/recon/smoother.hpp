@@ -100,6 +100,8 @@ class Smoother {
   double log_marginal_likelihood();
 
   int measurements() const { return static_cast<int>(meas_.size()); }
+  /// The largest |measurement| so far (0 before any).
+  double max_abs_measurement() const { return max_abs_y_; }
   int variance_stride() const;
   int rebuilds() const { return rebuilds_; }
   int fit_evaluations() const { return fit_evals_; }
@@ -143,6 +145,7 @@ class Smoother {
   Mat jump_r_, jump_c_;               // Ar^jump_d_, Ac^jump_d_
   std::vector<Mat> bins_r_, bins_c_;  // Ar^(2^j), Ac^(2^j) (for the factor vectors)
   std::vector<Measurement> meas_;
+  double max_abs_y_ = 0;  // the largest |y| in meas_
   std::vector<Factor> row_f_, col_f_;
   Grow U_, W_;    // factor vectors u (nr x nfr), w (nc x nfc)
   Grow UK_, WK_;  // Kr U, Kc W

@@ -118,11 +118,8 @@ double Smoother::fit_prior() {
   compute_vectors();
   const FitSubset sub = fit_subset(p_.fit_max_measurements);
   SmootherParams bounds = p_;
-  if (p_.amplitude_data_max > 0) {
-    double ymax = 0;
-    for (const Measurement& q : meas_) ymax = std::max(ymax, std::abs(q.y));
-    bounds.amplitude_max = std::clamp(p_.amplitude_data_max * ymax, p_.amplitude_min, p_.amplitude_max);
-  }
+  if (p_.amplitude_data_max > 0)
+    bounds.amplitude_max = std::clamp(p_.amplitude_data_max * max_abs_y_, p_.amplitude_min, p_.amplitude_max);
   const PriorSearch fit = adfield::fit_prior(sub, U_.buf, W_.buf, sigma_, bounds, prior_, fits_ == 0);
   fit_evals_ += fit.evaluations;
   ++fits_;
