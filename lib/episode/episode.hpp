@@ -23,7 +23,7 @@ const char* recon_method_name(ReconMethod m);
 ReconMethod parse_recon_method(const std::string& what, const std::string& name);
 
 /// When the smoother's marginal estimator runs besides the planner's identification windows: never
-/// (off), on the schedule's steps while v is unidentified, or on them always. A planner with its
+/// (off), on the schedule's steps (or at the last step) while v is unidentified, or always. A planner with its
 /// own identification phase (dqn) offers windows only when its detector fires; one whose first
 /// window left v unidentified would otherwise never be asked again (docs/recon.md).
 enum class MarginalSchedule { off, unidentified, always };
@@ -74,9 +74,10 @@ struct EpisodeParams {
   /// smoother: the marginal estimate also on the schedule's steps (above) while v is unidentified
   MarginalSchedule marginal_schedule = MarginalSchedule::unidentified;
   /// smoother: a marginal estimate at the last step too, whatever its spacing from the one before,
-  /// so that the final map's theta, v use the steps since (off: measured to move the repository
-  /// fields' identification shares both ways by up to 10 points, docs/recon.md)
-  bool marginal_at_end = false;
+  /// so that the final map's theta, v use the steps since: always, while v is unidentified, or
+  /// never (docs/recon.md: always lowers the tune suite's final errors; it redraws borderline
+  /// identifications both ways)
+  MarginalSchedule marginal_at_end = MarginalSchedule::always;
   int uncertainty_every = 100;    ///< smoother: the uncertainty map at every N-th step (and the last)
   bool param_uncertainty = true;  ///< smoother: add theta, v's uncertainty to the map's (not with known_params)
   /// smoother: theta, v's Laplace standard deviations times this before they enter the map

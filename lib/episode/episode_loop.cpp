@@ -176,7 +176,7 @@ class EpisodeLoop {
     // the schedule for planners without one).
     t0_ = Clock::now();
     const int k0 = planner_.identify_window(k, p_.schedule);
-    const bool window = k0 >= 0 && k0 < k, at_end = k == T_ && p_.marginal_at_end;
+    const bool window = k0 >= 0 && k0 < k, at_end = k == T_ && marginal_at_end();
     if (window) identify_window(track_, k0, k, field_, p_, rec_.estimates);
     if (smap_ && (window || at_end || marginal_on_schedule(k)))
       smap_->estimate(k, marginal_start(), FieldParams{theta_used_, v_used_}, rec_.estimates, at_end);
@@ -198,6 +198,13 @@ class EpisodeLoop {
     }
     rec_.seconds_identify += since(t0_);
     return rerun;
+  }
+
+  /// Whether the marginal estimator runs at the last step whatever its spacing
+  /// (EpisodeParams::marginal_at_end).
+  bool marginal_at_end() const {
+    return p_.marginal_at_end == MarginalSchedule::always ||
+           (p_.marginal_at_end == MarginalSchedule::unidentified && rec_.identified_at < 0);
   }
 
   /// The marginal likelihood starts from what the map uses once v is identified, else from the

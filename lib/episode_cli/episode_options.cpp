@@ -164,9 +164,11 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "always, or never (off: dqn asks only in its identification windows)")
       ->capture_default_str()
       ->group("estimation");
-  app.add_flag("--marginal-at-end", o.p.marginal_at_end,
-               "smoother: a marginal estimate at the last step too, whatever its spacing (--marginal-every), so "
-               "that the final map's theta, v use every step's data")
+  app.add_option("--marginal-at-end", o.marginal_at_end_name,
+                 "smoother: a marginal estimate at the last step too, whatever its spacing (--marginal-every), so "
+                 "that the final map's theta, v use every step's data: while v is unidentified (unidentified), "
+                 "always, or never (off)")
+      ->capture_default_str()
       ->group("estimation");
   app.add_option("--uncertainty-every", o.p.uncertainty_every, "smoother: uncertainty map every N steps and at the end")
       ->capture_default_str()
@@ -239,6 +241,7 @@ void resolve_episode_options(EpisodeOptions& o) {
   o.p.smoother.fit_memory = !o.no_memory;
   o.p.marginal_starts = !o.no_marginal_starts;
   o.p.marginal_schedule = parse_marginal_schedule("--marginal-schedule", o.marginal_schedule_name);
+  o.p.marginal_at_end = parse_marginal_schedule("--marginal-at-end", o.marginal_at_end_name);
   o.p.param_uncertainty = !o.no_param_uncertainty;
   const bool smoother = o.p.recon == ReconMethod::smoother;
   const std::string default_method = method_name(smoother ? Method::marginal : Method::spacetime);

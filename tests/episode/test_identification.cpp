@@ -109,6 +109,7 @@ EpisodeParams smoother_marginal_params() {
   p.v_estimator = p.theta_estimator = Method::marginal;
   p.uncertainty_every = 300;
   p.save_every = 0;
+  p.marginal_at_end = MarginalSchedule::off;  // the tests of the last step's estimate set it
   return p;
 }
 
@@ -203,19 +204,37 @@ TEST_CASE("the prior is fitted again when a plume is met after the fit", "[episo
 TEST_CASE("the marginal estimator makes an estimate at the last step whatever its spacing", "[estimation][episode]") {
   const FieldSeries& f = field1();
   EpisodeParams p = smoother_marginal_params();
-  auto steps_with = [&](bool at_end) {
+  auto run = [&](MarginalSchedule at_end) {
     p.marginal_at_end = at_end;
     LawnmowerPlanner planner;
-    return marginal_steps(run_episode(f, p, planner, Cell{30, 30}, 5));
+    return run_episode(f, p, planner, Cell{30, 30}, 5);
   };
-  const std::vector<int> off = steps_with(false), on = steps_with(true);
+  const EpisodeRecord off = run(MarginalSchedule::off);
+  const std::vector<int> koff = marginal_steps(off), kon = marginal_steps(run(MarginalSchedule::always));
   const int T = f.steps;
-  REQUIRE(!off.empty());
+  REQUIRE(!koff.empty());
   // Without it the last one is where the spacing (50) allowed, before the end; with it, the same
   // ones and one more at the last step.
-  CHECK(off.back() < T);
-  CHECK(T - off.back() < p.marginal_every);
-  REQUIRE(on.size() == off.size() + 1);
-  CHECK(std::equal(off.begin(), off.end(), on.begin()));
-  CHECK(on.back() == T);
+  CHECK(koff.back() < T);
+  CHECK(T - koff.back() < p.marginal_every);
+  REQUIRE(kon.size() == koff.size() + 1);
+  CHECK(std::equal(koff.begin(), koff.end(), kon.begin()));
+  CHECK(kon.back() == T);
+  // While v is unidentified only: this episode identified v, so none at the end.
+  REQUIRE(off.identified_at > 0);
+  CHECK(marginal_steps(run(MarginalSchedule::unidentified)) == koff);
+}
+
+TEST_CASE("the estimate at the last step comes while v is unidentified", "[estimation][episode]") {
+  const FieldSeries& f = field1();
+  EpisodeParams p = smoother_marginal_params();
+  p.marginal_schedule = MarginalSchedule::off;
+  p.marginal_at_end = MarginalSchedule::unidentified;
+  // One window that leaves v unidentified (above), then the last step's estimate identifies it
+  // from every step's data.
+  OneWindowLawnmower planner;
+  const EpisodeRecord r = run_episode(f, p, planner, Cell{30, 30}, 5);
+  CHECK(marginal_steps(r) == std::vector<int>{61, f.steps});
+  CHECK(r.identified_at == f.steps);
+  CHECK((r.v_used.back() - f.params.v).norm() < 0.05);
 }

@@ -64,7 +64,8 @@ std::string tune18_lawnmower(const std::string& d, int steps) {
   REQUIRE(run_tool("adfield-gen",
                    "-q -c " + kConfigs + "suite/tune/tune-18.toml --steps " + std::to_string(steps) + " -o " + f)
               .status == 0);
-  return "-q -f " + f + " --planner lawnmower --starts 10 --seed 1 --only 4-4 ";
+  // Without the last step's estimate: these episodes are cut short to hold the windows' estimates.
+  return "-q -f " + f + " --planner lawnmower --starts 10 --seed 1 --only 4-4 --marginal-at-end off ";
 }
 }  // namespace
 
@@ -221,7 +222,8 @@ TEST_CASE("the first marginal estimate must gain 2 nats on the parameters in use
   const std::string f2 = d + "/field-2.h5";
   REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-2.toml --steps 130 -o " + f2).status == 0);
   REQUIRE(run_tool("episode-run",
-                   "-q -f " + f2 + " --planner lawnmower --starts 30 --seed 1 --only 11-11 -o " + d + "/f2.h5")
+                   "-q -f " + f2 + " --planner lawnmower --starts 30 --seed 1 --only 11-11 --marginal-at-end off -o " +
+                       d + "/f2.h5")
               .status == 0);
   const auto f2rows = marginal_rows(d + "/f2-011.h5");
   REQUIRE(f2rows.size() == 2);
