@@ -84,6 +84,11 @@ struct EpisodeParams {
   /// (docs/recon.md: the Laplace covariance alone is overconfident, median |error| / sd 1.21
   /// on the tune suite; 2 chosen there by the map's NLPD and +-2 sd coverage, against 1 and 3).
   double param_sd_scale = 2.0;
+  /// smoother: while v is unidentified, an independent sd of this much per component of v is added
+  /// to the Laplace covariance in the map's uncertainty: the Laplace covariance at v = 0, not an
+  /// optimum, is no measure of what the map does not know about the drift (0: the Laplace one;
+  /// 0.5 chosen on the tune suite by the NLPD at k = 100 against 0 and 1, docs/recon.md)
+  double unidentified_v_sd = 0.5;
   double reward_a = 0.01;  ///< the training reward, recorded for comparison:
   double r_max = 1000.0;   ///< a * sum_Gamma z per step, -R_max on leaving, +R_max at T_max
 

@@ -276,7 +276,7 @@ class EpisodeLoop {
       t = Clock::now();
       rec_.uncertainty_k.push_back(k);
       Eigen::Vector3d psd;
-      rec_.uncertainty.push_back(smap_->uncertainty(k, &psd));
+      rec_.uncertainty.push_back(smap_->uncertainty(k, rec_.identified_at >= 0, &psd));
       rec_.param_sd.push_back(psd);
       std::array<double, 3> cover{};
       double nl = NAN;
@@ -297,7 +297,7 @@ class EpisodeLoop {
       if (!smap_) return false;
       smap_->update(k, false, FieldParams{theta_used_, v_used_}, false, rec_, true);
       mean = smap_->map();
-      sd = smap_->uncertainty(k);
+      sd = smap_->uncertainty(k, rec_.identified_at >= 0);
       return true;
     };
     const int a = planner_.act(PlannerInput{k, centre_, kf_, g_, p_.formation, &posterior});

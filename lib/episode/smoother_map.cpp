@@ -207,11 +207,14 @@ bool SmootherMap::first_precise(WindowEstimate& e) {
   return false;
 }
 
-Frame SmootherMap::uncertainty(int k, Eigen::Vector3d* param_sd) {
+Frame SmootherMap::uncertainty(int k, bool v_identified, Eigen::Vector3d* param_sd) {
   Frame var = sm_.variance(k);
   Eigen::Vector3d psd = Eigen::Vector3d::Constant(NAN);
   if (p_.param_uncertainty && !p_.known_params && sm_.measurements() >= 100) {
-    const Eigen::Matrix3d cov = p_.param_sd_scale * p_.param_sd_scale * sm_.parameter_covariance(sm_.field_params());
+    Eigen::Matrix3d cov = p_.param_sd_scale * p_.param_sd_scale * sm_.parameter_covariance(sm_.field_params());
+    // While v is unidentified, an independent sd per component of v on top: every cell's variance
+    // grows.
+    if (!v_identified) cov.diagonal().tail<2>().array() += p_.unidentified_v_sd * p_.unidentified_v_sd;
     var += sm_.parameter_variance(k, sm_.field_params(), cov);
     psd = cov.diagonal().cwiseSqrt();
   }

@@ -33,8 +33,9 @@ class SmootherMap {
                 bool at_end = false);
   bool uncertainty_step(int k, bool last) const { return last || k % p_.uncertainty_every == 0; }
   /// The posterior standard deviation at step k (the map must have been solved at k): the map's
-  /// variance for the parameters used, plus (param_uncertainty) that of theta, v themselves.
-  Frame uncertainty(int k, Eigen::Vector3d* param_sd = nullptr);
+  /// variance for the parameters used, plus (param_uncertainty) that of theta, v themselves, with
+  /// unidentified_v_sd added to v's while v is unidentified (v_identified false).
+  Frame uncertainty(int k, bool v_identified, Eigen::Vector3d* param_sd = nullptr);
   bool solved_at(int k) const { return solved_at_ == k; }
   const Frame& map() const { return zhat_; }
   /// The smoother's time split, into the record.

@@ -199,6 +199,11 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "(and in param_sd)")
       ->capture_default_str()
       ->group("reconstruction");
+  app.add_option("--unidentified-v-sd", o.p.unidentified_v_sd,
+                 "smoother: while v is unidentified, an independent sd of this much per component of v is added "
+                 "to the Laplace covariance in the map's uncertainty (0: the Laplace one alone)")
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_flag("--no-model-error", o.no_model_error,
                "smoother: do not fit the model-error sd tau (added to the sensor noise) with the prior")
       ->group("reconstruction");

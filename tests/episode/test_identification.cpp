@@ -238,3 +238,36 @@ TEST_CASE("the estimate at the last step comes while v is unidentified", "[estim
   CHECK(r.identified_at == f.steps);
   CHECK((r.v_used.back() - f.params.v).norm() < 0.05);
 }
+
+TEST_CASE("while v is unidentified the map's uncertainty carries an sd of v on top", "[estimation][episode]") {
+  const FieldSeries& f = field1();
+  EpisodeParams p = smoother_marginal_params();
+  p.marginal_schedule = MarginalSchedule::off;
+  p.uncertainty_every = 100;
+  // One window that leaves v unidentified: the uncertainty maps at k = 100, 200, 300 are made at
+  // v = 0, with the Laplace covariance alone or with an sd of 0.5 per component of v added.
+  auto run = [&](double added) {
+    p.unidentified_v_sd = added;
+    OneWindowLawnmower planner;
+    return run_episode(f, p, planner, Cell{30, 30}, 5);
+  };
+  const EpisodeRecord laplace = run(0.0), added = run(0.5);
+  REQUIRE(laplace.identified_at < 0);
+  REQUIRE(added.uncertainty_k == laplace.uncertainty_k);
+  // The same path and map (the lawnmower does not read the uncertainty) ...
+  CHECK(added.e_map == laplace.e_map);
+  for (size_t i = 1; i < added.uncertainty_k.size(); ++i) {
+    INFO("k = " << added.uncertainty_k[i]);
+    const Eigen::Vector3d &a = laplace.param_sd[i], &b = added.param_sd[i];
+    // ... theta's sd as it was, v's the Laplace one and 0.5 in quadrature ...
+    CHECK(b(0) == a(0));
+    for (int c = 1; c < 3; ++c) CHECK(b(c) == Approx(std::hypot(a(c), 0.5)));
+    // ... so the map is less sure on the whole (the delta method's differences at +-1 sd are not
+    // linear: a longer step can leave a cell's mean closer, measured: 75-95 % of the cells gain),
+    // and covers the truth more often (measured: 0.76 -> 0.88, 0.92 -> 0.95, 0.86 -> 0.93).
+    const Frame gain = added.uncertainty[i] - laplace.uncertainty[i];
+    CHECK(gain.mean() > 0.3);
+    CHECK((gain > 0).cast<double>().mean() > 0.6);
+    CHECK(added.coverage2[i] > laplace.coverage2[i]);
+  }
+}

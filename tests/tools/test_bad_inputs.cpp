@@ -146,6 +146,8 @@ TEST_CASE("episode-run: the bad-input corpus", "[tools]") {
        "episode-run: --polish-measurements: must be >= 0 (got -1)"},
       {"episode-run", ok + "--marginal-schedule sometimes", 2,
        "episode-run: --marginal-schedule: unknown schedule 'sometimes' (off, unidentified, always)"},
+      {"episode-run", ok + "--unidentified-v-sd -1", 4,
+       "episode-run: --unidentified-v-sd: must be finite and >= 0 (got -1)"},
       {"episode-run", ok + "--marginal-at-end yes", 2,
        "episode-run: --marginal-at-end: unknown schedule 'yes' (off, unidentified, always)"},
       {"episode-run", ok + "--fit-degree 9", 4, "episode-run: --fit-degree: must be in 2..6 (got 9)"},

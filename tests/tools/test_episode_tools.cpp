@@ -157,9 +157,11 @@ TEST_CASE("episode-run --parameter-sd-scale widens theta, v's share of the map a
   const std::string d = fresh_dir("episode_sd_scale");
   const std::string f = d + "/field-1.h5";
   REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-1.toml --steps 150 -o " + f).status == 0);
-  // Without the estimator's starts: their first-acceptance rule reads the scaled sd (smoother_map.cpp).
-  const std::string common =
-      "-q -f " + f + " --planner lawnmower --start 30,30 --uncertainty-every 50 --no-marginal-starts ";
+  // Without the estimator's starts: their first-acceptance rule reads the scaled sd (smoother_map.cpp);
+  // without the sd added to v's while it is unidentified, which the scale does not scale.
+  const std::string common = "-q -f " + f +
+                             " --planner lawnmower --start 30,30 --uncertainty-every 50 --no-marginal-starts "
+                             "--unidentified-v-sd 0 ";
   REQUIRE(run_tool("episode-run", common + "--parameter-sd-scale 1 -o " + d + "/one.h5").status == 0);
   REQUIRE(run_tool("episode-run", common + "--parameter-sd-scale 2 -o " + d + "/two.h5").status == 0);
   io::InFile a(d + "/one.h5", kEpisodeSchema, kEpisodeSchemaVersion),
