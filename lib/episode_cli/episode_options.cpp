@@ -212,6 +212,11 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "lambda) on top of the PDE (0: never forgets; start of the fit)")
       ->capture_default_str()
       ->group("reconstruction");
+  app.add_option("--prior-amplitude-min", o.p.smoother.amplitude_min,
+                 "smoother: the fitted amplitude (the prior's sd, field units) is at least this, also where the "
+                 "measurements so far are noise: what the map does not know where it has not measured")
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_option("--prior-amplitude-data-max", o.p.smoother.amplitude_data_max,
                  "smoother: the fitted amplitude is at most this times the largest |measurement| (0: no such bound)")
       ->capture_default_str()

@@ -10,11 +10,14 @@ void SmootherParams::validate(const char* where) const {
   require_finite_positive(where, "prior-length", length);
   require_finite_positive(where, "prior-amplitude", amplitude);
   require_finite_positive(where, "smoother length_min", length_min);
-  require_finite_positive(where, "smoother amplitude_min", amplitude_min);
+  require_finite_positive(where, "prior-amplitude-min", amplitude_min);
   require_finite(where, "smoother length_max", length_max);
   require_finite(where, "smoother amplitude_max", amplitude_max);
-  if (length_max < length_min || amplitude_max < amplitude_min)
-    throw ParameterError(std::string(where) + ": smoother bounds need min <= max");
+  if (amplitude_max < amplitude_min)
+    throw ParameterError(where, "prior-amplitude-min",
+                         "must be at most the amplitude's upper search bound " + fmt_num(amplitude_max) + " (got " +
+                             fmt_num(amplitude_min) + ")");
+  if (length_max < length_min) throw ParameterError(std::string(where) + ": smoother bounds need min <= max");
   require_at_least(where, "prior-fit-measurements", fit_max_measurements, 8);
   require_at_least(where, "polish-measurements", polish_max_measurements, 0);
   require_at_least(where, "variance-stride", variance_stride, 0);
