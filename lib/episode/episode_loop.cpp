@@ -176,7 +176,7 @@ class EpisodeLoop {
     // the schedule for planners without one).
     t0_ = Clock::now();
     const int k0 = planner_.identify_window(k, p_.schedule);
-    const bool window = k0 >= 0 && k0 < k, at_end = k == T_ && marginal_at_end();
+    const bool window = k0 >= 0 && k0 < k, at_end = k == T_ && marginal_due(p_.marginal_at_end);
     if (window) identify_window(track_, k0, k, field_, p_, rec_.estimates);
     if (smap_ && (window || at_end || marginal_on_schedule(k)))
       smap_->estimate(k, marginal_start(), FieldParams{theta_used_, v_used_}, rec_.estimates, at_end);
@@ -184,7 +184,7 @@ class EpisodeLoop {
     if (rec_.estimates.size() > before) {
       const Combined cv = combine_final(rec_.estimates, p_.v_estimator);
       const Combined ct = combine_final(rec_.estimates, p_.theta_estimator);
-      const bool first = cv.has_v && rec_.identified_at < 0;
+      const bool first = cv.has_v && !v_identified();
       if (first) rec_.identified_at = k;
       if (!p_.known_params) {
         const double theta_new = ct.has_theta ? std::clamp(ct.theta, 0.0, p_.identifier.theta_max) : theta_used_;
@@ -200,18 +200,19 @@ class EpisodeLoop {
     return rerun;
   }
 
-  /// Whether the marginal estimator runs at the last step whatever its spacing
-  /// (EpisodeParams::marginal_at_end).
-  bool marginal_at_end() const {
-    return p_.marginal_at_end == MarginalSchedule::always ||
-           (p_.marginal_at_end == MarginalSchedule::unidentified && rec_.identified_at < 0);
+  bool v_identified() const { return rec_.identified_at >= 0; }
+
+  /// Whether a marginal estimate outside the planner's windows (on the schedule's steps, at the last
+  /// step) is wanted now by its setting: always, while v is unidentified, or never.
+  bool marginal_due(MarginalSchedule when) const {
+    return when == MarginalSchedule::always || (when == MarginalSchedule::unidentified && !v_identified());
   }
 
   /// The marginal likelihood starts from what the map uses once v is identified, else from the
   /// last spacetime estimate that passed its gate.
   FieldParams marginal_start() const {
     FieldParams start{theta_used_, v_used_};
-    if (rec_.identified_at < 0)
+    if (!v_identified())
       for (const auto& e : rec_.estimates)
         if (e.method == Method::spacetime && e.accepted) start = FieldParams{e.theta, e.v};
     return start;
@@ -223,8 +224,7 @@ class EpisodeLoop {
   /// before it would hold the window's fit off by --marginal-every (measured: field-3's dqn
   /// identified at k = 75 instead of 79-106 and ended at 0.074 instead of 0.059).
   bool marginal_on_schedule(int k) const {
-    if (p_.marginal_schedule == MarginalSchedule::off || planner_.mode() == Mode::identify) return false;
-    if (p_.marginal_schedule == MarginalSchedule::unidentified && rec_.identified_at >= 0) return false;
+    if (!marginal_due(p_.marginal_schedule) || planner_.mode() == Mode::identify) return false;
     return k + 1 >= p_.schedule.window && k % p_.schedule.every == 0;
   }
 
@@ -276,7 +276,7 @@ class EpisodeLoop {
       t = Clock::now();
       rec_.uncertainty_k.push_back(k);
       Eigen::Vector3d psd;
-      rec_.uncertainty.push_back(smap_->uncertainty(k, rec_.identified_at >= 0, &psd));
+      rec_.uncertainty.push_back(smap_->uncertainty(k, v_identified(), &psd));
       rec_.param_sd.push_back(psd);
       std::array<double, 3> cover{};
       double nl = NAN;
@@ -297,7 +297,7 @@ class EpisodeLoop {
       if (!smap_) return false;
       smap_->update(k, false, FieldParams{theta_used_, v_used_}, false, rec_, true);
       mean = smap_->map();
-      sd = smap_->uncertainty(k, rec_.identified_at >= 0);
+      sd = smap_->uncertainty(k, v_identified());
       return true;
     };
     const int a = planner_.act(PlannerInput{k, centre_, kf_, g_, p_.formation, &posterior});

@@ -113,6 +113,13 @@ EpisodeParams smoother_marginal_params() {
   return p;
 }
 
+// An episode of field-1 from (30, 30), seed 5, with planner P.
+template <class P>
+EpisodeRecord from_30_30(const EpisodeParams& p) {
+  P planner;
+  return run_episode(field1(), p, planner, Cell{30, 30}, 5);
+}
+
 // The steps at which the marginal estimator made its estimates.
 std::vector<int> marginal_steps(const EpisodeRecord& r) {
   std::vector<int> ks;
@@ -127,8 +134,7 @@ TEST_CASE("the marginal estimator also runs on the schedule until v is identifie
   EpisodeParams p = smoother_marginal_params();
   auto run = [&](MarginalSchedule s) {
     p.marginal_schedule = s;
-    OneWindowLawnmower planner;
-    return run_episode(f, p, planner, Cell{30, 30}, 5);
+    return from_30_30<OneWindowLawnmower>(p);
   };
   const EpisodeRecord off = run(MarginalSchedule::off), unid = run(MarginalSchedule::unidentified),
                       always = run(MarginalSchedule::always);
@@ -206,8 +212,7 @@ TEST_CASE("the marginal estimator makes an estimate at the last step whatever it
   EpisodeParams p = smoother_marginal_params();
   auto run = [&](MarginalSchedule at_end) {
     p.marginal_at_end = at_end;
-    LawnmowerPlanner planner;
-    return run_episode(f, p, planner, Cell{30, 30}, 5);
+    return from_30_30<LawnmowerPlanner>(p);
   };
   const EpisodeRecord off = run(MarginalSchedule::off);
   const std::vector<int> koff = marginal_steps(off), kon = marginal_steps(run(MarginalSchedule::always));
@@ -232,15 +237,13 @@ TEST_CASE("the estimate at the last step comes while v is unidentified", "[estim
   p.marginal_at_end = MarginalSchedule::unidentified;
   // One window that leaves v unidentified (above), then the last step's estimate identifies it
   // from every step's data.
-  OneWindowLawnmower planner;
-  const EpisodeRecord r = run_episode(f, p, planner, Cell{30, 30}, 5);
+  const EpisodeRecord r = from_30_30<OneWindowLawnmower>(p);
   CHECK(marginal_steps(r) == std::vector<int>{61, f.steps});
   CHECK(r.identified_at == f.steps);
   CHECK((r.v_used.back() - f.params.v).norm() < 0.05);
 }
 
 TEST_CASE("while v is unidentified the map's uncertainty carries an sd of v on top", "[estimation][episode]") {
-  const FieldSeries& f = field1();
   EpisodeParams p = smoother_marginal_params();
   p.marginal_schedule = MarginalSchedule::off;
   p.uncertainty_every = 100;
@@ -248,8 +251,7 @@ TEST_CASE("while v is unidentified the map's uncertainty carries an sd of v on t
   // v = 0, with the Laplace covariance alone or with an sd of 0.5 per component of v added.
   auto run = [&](double added) {
     p.unidentified_v_sd = added;
-    OneWindowLawnmower planner;
-    return run_episode(f, p, planner, Cell{30, 30}, 5);
+    return from_30_30<OneWindowLawnmower>(p);
   };
   const EpisodeRecord laplace = run(0.0), added = run(0.5);
   REQUIRE(laplace.identified_at < 0);
