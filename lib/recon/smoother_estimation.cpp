@@ -46,13 +46,15 @@ int Smoother::best_start(const std::vector<FieldParams>& candidates, double thet
   const auto t0 = Clock::now();
   compute_vectors();
   const FitSubset sub = fit_subset(p_.fit_max_measurements);
-  const SubsetProblem prob = subset_problem(sub, false);
+  // The grid's candidates share theta and one component of v in pairs: eval_reusing computes each
+  // axis's part once (the same values, bit for bit).
+  SubsetProblem prob = subset_problem(sub, false);
   int best = 0;
   double best_value = -std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < candidates.size(); ++i) {
     const FieldParams& c = candidates[i];
     if (!(c.theta > 0 && c.theta <= theta_max) || !(c.v.norm() <= v_max)) continue;
-    const double value = prob.eval(c);
+    const double value = prob.eval_reusing(c);
     if (value > best_value) best_value = value, best = static_cast<int>(i);
   }
   seconds_marginal += since(t0);
