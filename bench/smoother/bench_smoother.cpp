@@ -10,7 +10,9 @@
 //  3. 30 episodes on field-1 with episode-run's defaults for each reconstruction (smoother: the
 //     marginal estimator, and for dqn the uncertainty rule; insert: spacetime, toward), and the
 //     smoother with the spacetime estimator (its own cost without the marginal estimator's),
-//     lawnmower and, with a weights file, the full algorithm: total, split, and the ratios.
+//     lawnmower and, with a weights file, the full algorithm: total, split, and the ratios; the
+//     marginal rows also with the simplex alone re-making accepted estimates (--marginal-refit
+//     simplex, the method before), beside the default's Newton steps.
 //     Sections 0-2 run with glibc's heap defaults. Section 3 keeps freed memory, as the tools do
 //     (common/heap.hpp), and its baseline is the smoother rows again in a fresh process with the
 //     defaults (--heap-defaults), run first. Episodes run in one worker thread, as the tool's.
@@ -171,9 +173,11 @@ void time_units() {
   std::printf("  one log likelihood of the fit subset (300 measurements): %.2f ms\n", subset_eval_ms());
 }
 
-void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out) {
+void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out,
+              MarginalRefit refit = MarginalRefit::newton) {
   EpisodeParams p;
   p.recon = method;
+  p.marginal_refit = refit;
   const bool smoother = method == ReconMethod::smoother;
   p.v_estimator = p.theta_estimator = marginal ? Method::marginal : Method::spacetime;
   if (!marginal) p.marginal_every = 0;  // no marginal rows either
@@ -194,8 +198,10 @@ void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* 
   const double total = t.total, write = t.write;
   double me = 0;
   for (double e : final_err) me += e / n;
-  std::printf("  %-8s %-9s total %6.2f s; reconstruction %5.2f s", recon_method_name(method),
-              marginal ? "marginal" : "spacetime", total, recon);
+  const char* estimator = !marginal                         ? "spacetime"
+                          : refit == MarginalRefit::simplex ? "marginal, simplex refit"
+                                                            : "marginal";
+  std::printf("  %-8s %-9s total %6.2f s; reconstruction %5.2f s", recon_method_name(method), estimator, total, recon);
   if (method == ReconMethod::smoother)
     std::printf(" (factor %.2f, mean %.2f, uncertainty %.2f, prior fit %.2f)", fac, mean, var, fit);
   std::printf("; identification %.2f s", identify);
@@ -329,7 +335,8 @@ int bench_main(int argc, char** argv) {
     const Mlp* planner = planners[pi];
     std::printf("3. %d %s episodes on %s, identified parameters, one thread\n", n,
                 planner ? "dqn (full algorithm)" : "lawnmower", field.name.c_str());
-    double t_s = 0, t_i = 0, t_st = 0;
+    double t_s = 0, t_i = 0, t_st = 0, t_nm = 0;
+    episodes(field, n, ReconMethod::smoother, planner, true, t_nm, MarginalRefit::simplex);
     episodes(field, n, ReconMethod::smoother, planner, true, t_s);
     episodes(field, n, ReconMethod::smoother, planner, false, t_st);
     episodes(field, n, ReconMethod::insert, planner, false, t_i);
@@ -337,6 +344,10 @@ int bench_main(int argc, char** argv) {
       std::printf(
           "  freed memory kept (as the tools do) against glibc's heap defaults: %.2f s against %.2f s (ratio %.2f)\n",
           t_s, t_heap[pi], t_heap[pi] / t_s);
+    std::printf(
+        "  the marginal estimate re-made by Newton steps once accepted (the default) against the simplex "
+        "alone (before): %.2f s against %.2f s (ratio %.2f)\n",
+        t_s, t_nm, t_nm / t_s);
     const double scaled = t_s * 30.0 / n;
     const double target = planner ? 6.0 : 8.0;
     std::printf(

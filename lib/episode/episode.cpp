@@ -64,6 +64,14 @@ MarginalSchedule parse_marginal_schedule(const std::string& what, const std::str
   throw UsageError(what + ": unknown schedule '" + name + "' (off, unidentified, always)");
 }
 
+const char* marginal_refit_name(MarginalRefit m) { return m == MarginalRefit::simplex ? "simplex" : "newton"; }
+
+MarginalRefit parse_marginal_refit(const std::string& what, const std::string& name) {
+  if (name == "newton") return MarginalRefit::newton;
+  if (name == "simplex") return MarginalRefit::simplex;
+  throw UsageError(what + ": unknown method '" + name + "' (newton, simplex)");
+}
+
 std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t index) {
   std::uint64_t x = seed + 0x9E3779B97F4A7C15ULL * (index + 1);
   x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;

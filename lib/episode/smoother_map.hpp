@@ -52,6 +52,7 @@ class SmootherMap {
   bool accepted_ = false;  // a marginal estimate was accepted
   bool first_precise(WindowEstimate& e);
   void polish(WindowEstimate& e);
+  Smoother::ParamFit search(const FieldParams& from);
   std::vector<std::pair<int, Vec2>> candidates_;  // the first-acceptance candidates so far: step, v
   MarginalGate gate_;
 };

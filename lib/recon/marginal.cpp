@@ -80,9 +80,15 @@ ParamFit newton_polish(const LogLikelihood& loglik, int measurements, const Fiel
   ParamFit out;
   out.params = start;
   out.measurements = measurements;
+  // The point a step moved to is the next step's centre: its value is kept, not evaluated again.
+  FieldParams last{NAN, Vec2::Zero()};
+  double last_value = NAN;
   auto counted = [&](const FieldParams& fp) {
+    if (fp.theta == last.theta && fp.v == last.v) return last_value;
     ++out.evaluations;
-    return loglik(fp);
+    last = fp;
+    last_value = loglik(fp);
+    return last_value;
   };
   auto inside = [&](const Eigen::Vector3d& x) { return x(0) > 0 && x(0) <= theta_max && x.tail<2>().norm() <= v_max; };
   double f = NAN;

@@ -28,7 +28,8 @@ ParamFit fit_field_params(const LogLikelihood& loglik, int measurements, const F
 /// definite, at most 3 in its metric (3 standard deviations), within theta <= theta_max,
 /// |v| <= v_max, and kept only if the likelihood rises (else halved once); at most max_steps steps,
 /// fewer once a step's predicted gain is below 0.01. converged: it stopped for that reason.
-/// lml_start and lml per measurement; evaluations counted.
+/// lml_start and lml per measurement; evaluations counted (the point a step moved to is not
+/// evaluated again as the next stencil's centre).
 ParamFit newton_polish(const LogLikelihood& loglik, int measurements, const FieldParams& start, double theta_max,
                        double v_max, int max_steps = 2);
 

@@ -69,6 +69,11 @@ class Smoother {
   /// The first simplex spans 0.3 in log theta and 0.15 in v, times simplex_scale.
   ParamFit fit_field_params(const FieldParams& start, double theta_max, double v_max, int max_evaluations = 120,
                             double simplex_scale = 1.0);
+  /// The marginal estimator from a point near the optimum (an accepted estimate): newton_polish
+  /// (marginal.hpp) on the fit subset from start, at most max_steps steps, each step's ten points
+  /// sharing their axes' parts (SubsetProblem::eval_reusing). converged: the last step's predicted
+  /// gain was below 0.01 nats; else the caller should search (fit_field_params).
+  ParamFit newton_field_params(const FieldParams& start, double theta_max, double v_max, int max_steps);
   /// An estimate polished on a larger subset (every q-th step, at most polish_max_measurements):
   /// newton_polish (marginal.hpp) from p. Returns p unchanged (no evaluations) when polishing is
   /// off or that subset is no larger than the fit's.

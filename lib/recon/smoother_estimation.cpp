@@ -96,6 +96,20 @@ Smoother::ParamFit Smoother::fit_field_params(const FieldParams& start, double t
   return out;
 }
 
+Smoother::ParamFit Smoother::newton_field_params(const FieldParams& start, double theta_max, double v_max,
+                                                 int max_steps) {
+  ParamFit out;
+  out.params = start;
+  if (measurements() == 0) return out;
+  const auto t0 = Clock::now();
+  const FitSubset sub = fit_subset(p_.fit_max_measurements);
+  SubsetProblem prob = subset_problem(sub, false);
+  out = newton_polish([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, sub.size(), start, theta_max, v_max,
+                      max_steps);
+  seconds_marginal += since(t0);
+  return out;
+}
+
 Smoother::ParamFit Smoother::polish_field_params(const FieldParams& p, double theta_max, double v_max) {
   ParamFit out;
   out.params = p;

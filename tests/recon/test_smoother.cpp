@@ -54,6 +54,26 @@ struct Obs {
   std::vector<Vec2> pos;
   std::vector<double> y;
 };
+// A 50 x 50 two-blob field with drift (truth), swept for 150 steps by the four robots (lanes 12
+// apart), exact PDE values plus noise of sd 0.1, fed to s.
+const FieldParams kSweepTruth{1.0, Vec2(0.6, -0.8)};
+void feed_sweep(Smoother& s) {
+  const Grid g{50, 50, 0.8};
+  Frame z = gaussian_blobs(g, {{15, 30, 20.0, 5, 7}, {35, 20, 15.0, 6, 5}});
+  apply_dirichlet(z);
+  const Propagator prop(g, kSweepTruth, 0.1);
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> n01;
+  for (int k = 0; k <= 150; ++k) {
+    const Frame zk = prop.forward(z, k);
+    const int lane = k % 60, pass = k / 60;
+    const int r = 8 + 12 * pass, c = pass % 2 ? 44 - lane / 2 * 1 : 6 + lane / 2;
+    std::vector<Vec2> pos{Vec2(r - 5, c - 5), Vec2(r - 5, c + 5), Vec2(r + 5, c - 5), Vec2(r + 5, c + 5)};
+    std::vector<double> y;
+    for (const Vec2& q : pos) y.push_back(zk(static_cast<int>(q.x()), static_cast<int>(q.y())) + 0.1 * n01(rng));
+    s.add(k, pos, y);
+  }
+}
 }  // namespace
 
 TEST_CASE("the exponential propagator matches the solver's SSP-RK3 frames", "[recon][smoother]") {
@@ -328,27 +348,12 @@ TEST_CASE("the lattice variance is close to the exact one and the prior fit rais
 TEST_CASE("the marginal likelihood identifies theta and v from a sweep", "[recon][smoother]") {
   // Exact PDE data from a two-blob field; the fit starts far from the truth and must come back.
   const Grid g{50, 50, 0.8};
-  const FieldParams truth{1.0, Vec2(0.6, -0.8)};
-  Frame z = gaussian_blobs(g, {{15, 30, 20.0, 5, 7}, {35, 20, 15.0, 6, 5}});
-  apply_dirichlet(z);
-  const Propagator prop(g, truth, 0.1);
+  const FieldParams truth = kSweepTruth;
   SmootherParams sp;
   sp.length = 8.0;
   sp.polish_max_measurements = 0;  // no polish (the default's is checked at the end)
   Smoother sm(g, 0.1, 0.1, sp);
-  auto feed = [&](Smoother& s) {
-    std::mt19937_64 rng(9);
-    std::normal_distribution<double> n01;
-    for (int k = 0; k <= 150; ++k) {
-      const Frame zk = prop.forward(z, k);
-      const int lane = k % 60, pass = k / 60;
-      const int r = 8 + 12 * pass, c = pass % 2 ? 44 - lane / 2 * 1 : 6 + lane / 2;
-      std::vector<Vec2> pos{Vec2(r - 5, c - 5), Vec2(r - 5, c + 5), Vec2(r + 5, c - 5), Vec2(r + 5, c + 5)};
-      std::vector<double> y;
-      for (const Vec2& q : pos) y.push_back(zk(static_cast<int>(q.x()), static_cast<int>(q.y())) + 0.1 * n01(rng));
-      s.add(k, pos, y);
-    }
-  };
+  const auto feed = feed_sweep;
   feed(sm);
   // Alternating: the prior at the current parameters, then the parameters under that prior.
   Smoother::ParamFit fit;
@@ -511,4 +516,34 @@ TEST_CASE("the fitted amplitude stays within a multiple of the largest measureme
   INFO("amplitude " << free_a << " unbounded, " << bound_a << " bounded; largest |y| " << ymax);
   CHECK(free_a > 4.0 * ymax);
   CHECK(bound_a <= 4.0 * ymax2 * (1 + 1e-12));
+}
+
+TEST_CASE("Newton steps from a nearby estimate end where Nelder-Mead does, in fewer evaluations", "[recon][smoother]") {
+  // As the episode re-estimates from an accepted estimate: the sweep's fitted prior, and a start
+  // about one step of the data's resolution off the optimum.
+  const Grid g{50, 50, 0.8};
+  SmootherParams sp;
+  sp.length = 8.0;
+  Smoother sm(g, 0.1, 0.1, sp);
+  feed_sweep(sm);
+  sm.set_field_params(kSweepTruth);
+  sm.fit_prior();
+  const FieldParams start{1.1, kSweepTruth.v + Vec2(0.04, -0.03)};
+  const Smoother::ParamFit nm = sm.fit_field_params(start, 20.0, 5.0, 120, 0.33);
+  const Smoother::ParamFit newton = sm.newton_field_params(start, 20.0, 5.0, 6);
+  INFO("Nelder-Mead: theta " << nm.params.theta << ", v " << nm.params.v.transpose() << ", lml " << nm.lml << " in "
+                             << nm.evaluations << " evaluations; Newton: theta " << newton.params.theta << ", v "
+                             << newton.params.v.transpose() << ", lml " << newton.lml << " in " << newton.evaluations);
+  REQUIRE(nm.converged);
+  CHECK(newton.converged);
+  CHECK(newton.measurements == nm.measurements);
+  CHECK(newton.lml > newton.lml_start);
+  CHECK(newton.lml >= nm.lml - 0.01 / nm.measurements);
+  CHECK((newton.params.v - nm.params.v).norm() < 0.005);
+  CHECK(std::abs(newton.params.theta / nm.params.theta - 1.0) < 0.02);
+  CHECK(newton.evaluations < nm.evaluations);
+  // One step is not enough from there: not converged, so the episode goes on with the simplex.
+  const Smoother::ParamFit one = sm.newton_field_params(start, 20.0, 5.0, 1);
+  CHECK(!one.converged);
+  CHECK(one.lml > one.lml_start);
 }

@@ -248,14 +248,15 @@ TEST_CASE("Newton polishing reaches a quadratic's optimum, keeps to the bounds a
   const LocalQuadratic q = local_quadratic(f, FieldParams{1.1, Vec2(0.6, -0.3)});
   CHECK((q.grad - P * (mu - Eigen::Vector3d(1.1, 0.6, -0.3))).norm() < 1e-6);
   CHECK((q.hess + P).norm() < 1e-4 * P.norm());
-  // From about 1.2 sd away: one step, then a converged second stencil (21 evaluations).
+  // From about 1.2 sd away: one step, then a converged second stencil around the point stepped to,
+  // whose value is kept (20 evaluations, not 21).
   const ParamFit near = newton_polish(f, 100, FieldParams{1.1, Vec2(0.6, -0.3)}, 5.0, 2.0);
   CHECK(near.converged);
   CHECK(near.params.theta == Approx(1.3).margin(1e-6));
   CHECK(near.params.v.x() == Approx(0.5).margin(1e-6));
   CHECK(near.params.v.y() == Approx(-0.4).margin(1e-6));
   CHECK(near.lml > near.lml_start);
-  CHECK(near.evaluations == 21);
+  CHECK(near.evaluations == 20);
   // From 8 sd away the step is cut to 3 sd in the Hessian's metric: closer, not there.
   const FieldParams far{1.3 + 8 * 0.2, Vec2(0.5, -0.4)};
   const ParamFit cut = newton_polish(f, 100, far, 5.0, 2.0, 1);

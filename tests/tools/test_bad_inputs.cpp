@@ -154,6 +154,8 @@ TEST_CASE("episode-run: the bad-input corpus", "[tools]") {
        "episode-run: --unidentified-v-sd: must be finite and >= 0 (got -1)"},
       {"episode-run", ok + "--marginal-at-end yes", 2,
        "episode-run: --marginal-at-end: unknown schedule 'yes' (off, unidentified, always)"},
+      {"episode-run", ok + "--marginal-refit bfgs", 2,
+       "episode-run: --marginal-refit: unknown method 'bfgs' (newton, simplex)"},
       {"episode-run", ok + "--fit-degree 9", 4, "episode-run: --fit-degree: must be in 2..6 (got 9)"},
       {"episode-run", ok + "--fit-steps 5", 4, "episode-run: --fit-steps: must be >= 10 (got 5)"},
       {"episode-run", ok + "--gate-min-samples 2", 4, "episode-run: --gate-min-samples: must be >= 3 (got 2)"},
