@@ -11,7 +11,7 @@
 //     marginal estimator, and for dqn the uncertainty rule; insert: spacetime, toward), and the
 //     smoother with the spacetime estimator (its own cost without the marginal estimator's),
 //     lawnmower and, with a weights file, the full algorithm: total, split, and the ratios; the
-//     marginal rows also with the simplex alone re-making accepted estimates (--marginal-refit
+//     marginal rows also with the simplex alone as the marginal estimate's search (--marginal-search
 //     simplex, the method before), beside the default's Newton steps.
 //     Sections 0-2 run with glibc's heap defaults. Section 3 keeps freed memory, as the tools do
 //     (common/heap.hpp), and its baseline is the smoother rows again in a fresh process with the
@@ -174,10 +174,10 @@ void time_units() {
 }
 
 void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out,
-              MarginalRefit refit = MarginalRefit::newton) {
+              MarginalSearch search = MarginalSearch::newton) {
   EpisodeParams p;
   p.recon = method;
-  p.marginal_refit = refit;
+  p.marginal_search = search;
   const bool smoother = method == ReconMethod::smoother;
   p.v_estimator = p.theta_estimator = marginal ? Method::marginal : Method::spacetime;
   if (!marginal) p.marginal_every = 0;  // no marginal rows either
@@ -198,9 +198,9 @@ void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* 
   const double total = t.total, write = t.write;
   double me = 0;
   for (double e : final_err) me += e / n;
-  const char* estimator = !marginal                         ? "spacetime"
-                          : refit == MarginalRefit::simplex ? "marginal, simplex refit"
-                                                            : "marginal";
+  const char* estimator = !marginal                           ? "spacetime"
+                          : search == MarginalSearch::simplex ? "marginal, simplex"
+                                                              : "marginal";
   std::printf("  %-8s %-9s total %6.2f s; reconstruction %5.2f s", recon_method_name(method), estimator, total, recon);
   if (method == ReconMethod::smoother)
     std::printf(" (factor %.2f, mean %.2f, uncertainty %.2f, prior fit %.2f)", fac, mean, var, fit);
@@ -336,7 +336,7 @@ int bench_main(int argc, char** argv) {
     std::printf("3. %d %s episodes on %s, identified parameters, one thread\n", n,
                 planner ? "dqn (full algorithm)" : "lawnmower", field.name.c_str());
     double t_s = 0, t_i = 0, t_st = 0, t_nm = 0;
-    episodes(field, n, ReconMethod::smoother, planner, true, t_nm, MarginalRefit::simplex);
+    episodes(field, n, ReconMethod::smoother, planner, true, t_nm, MarginalSearch::simplex);
     episodes(field, n, ReconMethod::smoother, planner, true, t_s);
     episodes(field, n, ReconMethod::smoother, planner, false, t_st);
     episodes(field, n, ReconMethod::insert, planner, false, t_i);
@@ -345,8 +345,8 @@ int bench_main(int argc, char** argv) {
           "  freed memory kept (as the tools do) against glibc's heap defaults: %.2f s against %.2f s (ratio %.2f)\n",
           t_s, t_heap[pi], t_heap[pi] / t_s);
     std::printf(
-        "  the marginal estimate re-made by Newton steps once accepted (the default) against the simplex "
-        "alone (before): %.2f s against %.2f s (ratio %.2f)\n",
+        "  the marginal estimate's search by Newton steps (the default) against the simplex alone "
+        "(before): %.2f s against %.2f s (ratio %.2f)\n",
         t_s, t_nm, t_nm / t_s);
     const double scaled = t_s * 30.0 / n;
     const double target = planner ? 6.0 : 8.0;

@@ -64,11 +64,11 @@ MarginalSchedule parse_marginal_schedule(const std::string& what, const std::str
   throw UsageError(what + ": unknown schedule '" + name + "' (off, unidentified, always)");
 }
 
-const char* marginal_refit_name(MarginalRefit m) { return m == MarginalRefit::simplex ? "simplex" : "newton"; }
+const char* marginal_search_name(MarginalSearch m) { return m == MarginalSearch::simplex ? "simplex" : "newton"; }
 
-MarginalRefit parse_marginal_refit(const std::string& what, const std::string& name) {
-  if (name == "newton") return MarginalRefit::newton;
-  if (name == "simplex") return MarginalRefit::simplex;
+MarginalSearch parse_marginal_search(const std::string& what, const std::string& name) {
+  if (name == "newton") return MarginalSearch::newton;
+  if (name == "simplex") return MarginalSearch::simplex;
   throw UsageError(what + ": unknown method '" + name + "' (newton, simplex)");
 }
 

@@ -31,12 +31,13 @@ const char* marginal_schedule_name(MarginalSchedule m);
 /// Throws UsageError "<what>: ..." for an unknown name.
 MarginalSchedule parse_marginal_schedule(const std::string& what, const std::string& name);
 
-/// How the marginal estimate is re-made once one is accepted: Newton steps from it, the simplex
-/// where they do not converge (newton), or the simplex alone (simplex, the method before).
-enum class MarginalRefit { newton, simplex };
-const char* marginal_refit_name(MarginalRefit m);
+/// How the marginal estimate searches from its best start: Newton steps, with the simplex from where
+/// they stopped only where they do not converge (newton), or the simplex alone (simplex, the method
+/// before).
+enum class MarginalSearch { newton, simplex };
+const char* marginal_search_name(MarginalSearch m);
 /// Throws UsageError "<what>: ..." for an unknown name.
-MarginalRefit parse_marginal_refit(const std::string& what, const std::string& name);
+MarginalSearch parse_marginal_search(const std::string& what, const std::string& name);
 
 struct EpisodeParams {
   FormationParams formation;
@@ -85,9 +86,9 @@ struct EpisodeParams {
   /// never (docs/recon.md: always lowers the tune suite's final errors; it redraws borderline
   /// identifications both ways)
   MarginalSchedule marginal_at_end = MarginalSchedule::always;
-  /// smoother: once an estimate is accepted, the marginal estimate is re-made by Newton steps from
-  /// it (the simplex where they do not converge), or by the simplex alone (docs/recon.md)
-  MarginalRefit marginal_refit = MarginalRefit::newton;
+  /// smoother: the marginal estimate's search from its best start: Newton steps (the simplex where
+  /// they do not converge), or the simplex alone (docs/recon.md)
+  MarginalSearch marginal_search = MarginalSearch::newton;
   int uncertainty_every = 100;    ///< smoother: the uncertainty map at every N-th step (and the last)
   bool param_uncertainty = true;  ///< smoother: add theta, v's uncertainty to the map's (not with known_params)
   /// smoother: theta, v's Laplace standard deviations times this before they enter the map

@@ -36,8 +36,8 @@ constexpr double kFirstMaxVStd = 0.1;
 /// ... or confirmed by a candidate at least this many steps older (fits 50 apart, the default,
 /// always are; with --marginal-every-first 25 the one just before shares most of its data).
 constexpr int kConfirmGap = 50;
-// At most this many Newton steps re-estimate theta, v from an accepted estimate (search()).
-constexpr int kRefitSteps = 6;
+// At most this many Newton steps in the marginal estimate's search (search()).
+constexpr int kNewtonSteps = 6;
 
 /// Where the marginal estimator may start: the start given and every estimate the other
 /// estimators made at this step (theta from the start, or 1, when they give none); before an
@@ -173,17 +173,16 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
 
 Smoother::ParamFit SmootherMap::search(const FieldParams& from) {
   const double theta_max = p_.estimators.theta_max, v_max = p_.estimators.v_max;
-  if (!accepted_) return sm_.fit_field_params(from, theta_max, v_max, 120, 1.0);
-  // Once an estimate is accepted the optimum is near: Newton steps from it, whose points share their
-  // axes' parts, in a fraction of the simplex's evaluations; the simplex only where they do not
-  // converge (docs/recon.md).
+  // Newton steps from the best start, whose points share their axes' parts, in a fraction of the
+  // simplex's evaluations; the simplex from where they stopped only where they do not converge, a
+  // third of the first one's size once an estimate was accepted (docs/recon.md).
   Smoother::ParamFit newton;
-  if (p_.marginal_refit == MarginalRefit::newton) {
-    newton = sm_.newton_field_params(from, theta_max, v_max, kRefitSteps);
+  if (p_.marginal_search == MarginalSearch::newton) {
+    newton = sm_.newton_field_params(from, theta_max, v_max, kNewtonSteps);
     if (newton.converged) return newton;
   }
   const FieldParams nm_from = newton.evaluations > 0 ? newton.params : from;
-  Smoother::ParamFit fit = sm_.fit_field_params(nm_from, theta_max, v_max, 120, 0.33);
+  Smoother::ParamFit fit = sm_.fit_field_params(nm_from, theta_max, v_max, 120, accepted_ ? 0.33 : 1.0);
   fit.evaluations += newton.evaluations;
   return fit;
 }

@@ -170,10 +170,10 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "always, or never (off)")
       ->capture_default_str()
       ->group("estimation");
-  app.add_option("--marginal-refit", o.marginal_refit_name,
-                 "smoother: once an estimate is accepted, the marginal estimate is re-made by Newton steps from "
-                 "it, with the simplex only where they do not converge (newton), or by the simplex alone "
-                 "(simplex, the method before: about three times the evaluations)")
+  app.add_option("--marginal-search", o.marginal_search_name,
+                 "smoother: the marginal estimate searches from its best start by Newton steps, with the simplex "
+                 "from where they stopped only where they do not converge (newton), or by the simplex alone "
+                 "(simplex, the method before)")
       ->capture_default_str()
       ->group("estimation");
   app.add_option("--uncertainty-every", o.p.uncertainty_every, "smoother: uncertainty map every N steps and at the end")
@@ -258,7 +258,7 @@ void resolve_episode_options(EpisodeOptions& o) {
   o.p.marginal_starts = !o.no_marginal_starts;
   o.p.marginal_schedule = parse_marginal_schedule("--marginal-schedule", o.marginal_schedule_name);
   o.p.marginal_at_end = parse_marginal_schedule("--marginal-at-end", o.marginal_at_end_name);
-  o.p.marginal_refit = parse_marginal_refit("--marginal-refit", o.marginal_refit_name);
+  o.p.marginal_search = parse_marginal_search("--marginal-search", o.marginal_search_name);
   o.p.param_uncertainty = !o.no_param_uncertainty;
   const bool smoother = o.p.recon == ReconMethod::smoother;
   const std::string default_method = method_name(smoother ? Method::marginal : Method::spacetime);

@@ -27,7 +27,7 @@ struct EpisodeOptions {
   std::string recon_name = recon_method_name(ReconMethod::smoother);
   std::string marginal_schedule_name = adfield::marginal_schedule_name(MarginalSchedule::unidentified),
               marginal_at_end_name = adfield::marginal_schedule_name(MarginalSchedule::always),
-              marginal_refit_name = adfield::marginal_refit_name(MarginalRefit::newton);
+              marginal_search_name = adfield::marginal_search_name(MarginalSearch::newton);
   bool unmasked = false, fixed_prior = false, no_param_uncertainty = false, no_model_error = false, no_memory = false,
        no_marginal_starts = false;
   int starts = 0;

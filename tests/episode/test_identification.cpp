@@ -230,23 +230,23 @@ TEST_CASE("the marginal estimator makes an estimate at the last step whatever it
   CHECK(marginal_steps(run(MarginalSchedule::unidentified)) == koff);
 }
 
-TEST_CASE("once an estimate is accepted, Newton re-estimates end where the simplex's do", "[estimation][episode]") {
+TEST_CASE("the marginal estimate's Newton steps end where the simplex does", "[estimation][episode]") {
   EpisodeParams p = smoother_marginal_params();
-  auto run = [&](MarginalRefit refit) {
-    p.marginal_refit = refit;
+  auto run = [&](MarginalSearch search) {
+    p.marginal_search = search;
     return from_30_30<LawnmowerPlanner>(p);
   };
-  const EpisodeRecord simplex = run(MarginalRefit::simplex), newton = run(MarginalRefit::newton);
-  // The same steps, the same first acceptance (made before any re-estimate) ...
+  const EpisodeRecord simplex = run(MarginalSearch::simplex), newton = run(MarginalSearch::newton);
+  // The same steps, the same first acceptance ...
   REQUIRE(marginal_steps(newton) == marginal_steps(simplex));
   REQUIRE(simplex.identified_at > 0);
   CHECK(newton.identified_at == simplex.identified_at);
-  // ... and every later estimate within 0.005 of the simplex's in v and 2 % in theta, as likely
-  // (the residual is minus the log likelihood per measurement) to 0.01 nats.
+  // ... and every estimate from there on within 0.005 of the simplex's in v and 2 % in theta, as
+  // likely (the residual is minus the log likelihood per measurement) to 0.01 nats.
   int later = 0;
   for (size_t i = 0; i < simplex.estimates.size(); ++i) {
     const WindowEstimate &a = simplex.estimates[i], &b = newton.estimates[i];
-    if (a.method != Method::marginal || a.made_at <= simplex.identified_at) continue;
+    if (a.method != Method::marginal || a.made_at < simplex.identified_at) continue;
     ++later;
     INFO("k = " << a.made_at << ": simplex theta " << a.theta << ", v " << a.v.transpose() << "; Newton theta "
                 << b.theta << ", v " << b.v.transpose());
