@@ -308,7 +308,10 @@ $(SUITE_DRAWS_SUMMARY): $(foreach m,$(SUITE_DRAWS),$(SUITE_DATA)/$(m)/summary-$(
 # The main job on built-in defaults, a slice of the graph: the five fields, field-1's model,
 # every planner from 30 starts of field-1 with the smoother and dqn with insert, their table and
 # figures, and one high-fidelity episode. `make thesis` afterwards reuses all of it.
-DEMO_CELLS := $(foreach p,$(PLANNERS),$(call cell,smoother,field-1,$(p))) $(call cell,insert,field-1,dqn)
+# The longest cells first (measured 2026-12-18, 30 field-1 starts on one thread: lawnmower 30 s,
+# random 28 s, gradient 23 s, dqn-only 23 s, dqn 19 s, insert 1 s), so that two at a time end together.
+DEMO_ORDER := lawnmower random gradient dqn-only dqn
+DEMO_CELLS := $(foreach p,$(DEMO_ORDER),$(call cell,smoother,field-1,$(p))) $(call cell,insert,field-1,dqn)
 DEMO_FIGS  := $(FIG)/episode-field-1-000.png $(FIG)/recon-field-1.png $(FIG)/band-field-1.png \
               $(FIG)/planners-field-1.png $(FIG)/training-field-1.png
 # A plain `make demo` runs the independent targets of a stage (fields, cells, figures; each

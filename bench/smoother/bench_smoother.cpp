@@ -308,6 +308,10 @@ int bench_main(int argc, char** argv) {
     return 2;
   }
   const int n = argc > 2 ? std::atoi(argv[2]) : 30;
+  // Read first: a wrong path fails now, not after sections 0-2.
+  const io::FieldFile field = io::read_field_file(argv[1]);
+  std::optional<Mlp> net;
+  if (argc > 3) net = read_weights_file(argv[3]);
   time_units();
   std::printf("1. one solve from scratch, 300 steps on 100 x 100 (median of 7)\n");
   const SolveTimes a = time_solve(Grid{100, 100, 0.8}, 300, true);
@@ -321,9 +325,6 @@ int bench_main(int argc, char** argv) {
     std::printf("  %d x %d, %d steps, m = %d: solve %.3f s, uncertainty %.3f s, fit %.3f s, factor %.1f MiB\n", g.rows,
                 g.cols, steps, s.m, s.solve, s.variance, s.fit, s.factor_mib);
   }
-  const io::FieldFile field = io::read_field_file(argv[1]);
-  std::optional<Mlp> net;
-  if (argc > 3) net = read_weights_file(argv[3]);
   std::vector<const Mlp*> planners{nullptr};
   if (net) planners.push_back(&*net);
   // The baseline for the heap (common/heap.hpp): the same episodes (byte for byte) in a fresh
