@@ -2,7 +2,8 @@
 # scripts/compare-sweeps.py on two tables made up here: the same table holds (exit 0); a cell whose
 # error rises by 0.02, one whose v share drops 4 points and one whose coverage falls are each
 # named (exit 6), while rises within the rule (0.009, 2 points) hold; insert rows are not read; a
-# missing cell fails; a file that is no table is exit 2 with one line.
+# missing cell fails; a file that is no table is exit 2 with one line; worse mid-episode figures are
+# noted without failing.
 set -uo pipefail
 cd "$(dirname "$0")/../.."
 py=${PYTHON:-/usr/bin/python3}
@@ -34,4 +35,18 @@ head -3 "$d/new.csv" > "$d/short.csv"
 echo "not a table" > "$d/bad.csv"
 "$py" scripts/compare-sweeps.py "$d/bad.csv" "$d/ref.csv" > "$d/o.txt" 2> "$d/e.txt"; rc=$?
 [ "$rc" = 2 ] && [ "$(wc -l < "$d/e.txt")" = 1 ] || fail "not a table: exit $rc, stderr $(cat "$d/e.txt")"
+# Mid-episode figures are noted beside the rule: a rise up by 0.1 and one episode in 30 more above
+# the empty map are named, the cell still holds; within 0.02 and 0.03 nothing is noted.
+mhead="field,planner,recon,n,final_mean,v_within,theta_within,coverage,above_empty,rise"
+{ echo "$mhead"
+  echo "f1,dqn,smoother,30,0.100,1.00,0.90,0.900,0.10,0.050"
+  echo "f2,dqn,smoother,30,0.100,1.00,0.90,0.900,0.10,0.050"; } > "$d/mref.csv"
+{ echo "$mhead"
+  echo "f1,dqn,smoother,30,0.100,1.00,0.90,0.900,0.1333,0.150"
+  echo "f2,dqn,smoother,30,0.100,1.00,0.90,0.900,0.12,0.065"; } > "$d/mnew.csv"
+out=$("$py" scripts/compare-sweeps.py "$d/mref.csv" "$d/mnew.csv") || fail "mid-episode only: exit $?, want 0"
+grep -E "^f1 +dqn .*holds; mid-episode worse: above the empty map 0.10 -> 0.13, rise 0.050 -> 0.150$" <<< "$out" \
+  > /dev/null || fail "f1's mid-episode figures not noted: $out"
+grep -E "^f2 +dqn .*holds$" <<< "$out" > /dev/null || fail "f2 within the margins was noted: $out"
+grep -q "1 of 2 cells worse mid-episode" <<< "$out" || fail "mid-episode count: $out"
 echo "compare-sweeps: all checks passed"
