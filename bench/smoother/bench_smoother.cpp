@@ -241,9 +241,11 @@ std::vector<double> heap_baseline(const char* self, const char* field, int n, co
 // widths, dx = 0.8, the same theta, v), against steps (300, 600, 1200 on 100 x 100) and grid
 // (100, 200, 400 cells a side, 300 steps): the wall time and its split.
 void scaling() {
-  std::printf("4. scaling of one lawnmower episode (smoother defaults, marginal estimator), one thread\n");
-  std::printf("  %-9s %5s %5s %8s %9s %8s %8s %8s %8s %8s %8s\n", "grid", "steps", "m", "factor", "total", "factor",
-              "mean", "uncert", "priorfit", "marginal", "other");
+  std::printf(
+      "4. scaling of one lawnmower episode (smoother defaults, marginal estimator), one thread; then the same "
+      "episode with the simplex alone (--marginal-search simplex, the method before)\n");
+  std::printf("  %-9s %5s %5s %8s %9s %8s %8s %8s %8s %8s %8s %18s\n", "grid", "steps", "m", "factor", "total",
+              "factor", "mean", "uncert", "priorfit", "marginal", "other", "simplex: total, marginal");
   for (const auto& [side, steps] :
        std::vector<std::pair<int, int>>{{100, 300}, {100, 600}, {100, 1200}, {200, 300}, {400, 300}}) {
     FieldSeries f;
@@ -264,17 +266,24 @@ void scaling() {
     EpisodeParams p;  // episode-run's smoother defaults
     p.recon = ReconMethod::smoother;
     p.v_estimator = p.theta_estimator = Method::marginal;
-    LawnmowerPlanner planner;
     const Cell start{side / 2, side / 2};
-    const auto t0 = Clock::now();
-    const EpisodeRecord r = run_episode(f, p, planner, start, derive_seed(1, 0));
-    const double total = since(t0);
+    auto run = [&](MarginalSearch search, double& seconds) {
+      p.marginal_search = search;
+      LawnmowerPlanner planner;
+      const auto t0 = Clock::now();
+      EpisodeRecord r = run_episode(f, p, planner, start, derive_seed(1, 0));
+      seconds = since(t0);
+      return r;
+    };
+    double total = 0, simplex_total = 0;
+    const EpisodeRecord r = run(MarginalSearch::newton, total);
+    const double simplex_marg = run(MarginalSearch::simplex, simplex_total).seconds_smoother_marginal;
     const int m = 4 * static_cast<int>(r.e_map.size());
     const double fac = r.seconds_smoother_factor, mean = r.seconds_smoother_mean, var = r.seconds_smoother_variance,
                  fit = r.seconds_smoother_fit, marg = r.seconds_smoother_marginal;
-    std::printf("  %4d^2    %5d %5d %6.0fMiB %8.2fs %7.2fs %7.2fs %7.2fs %7.2fs %7.2fs %7.2fs\n", side, steps, m,
-                8.0 * m * m / (1024.0 * 1024.0), total, fac, mean, var, fit, marg,
-                total - fac - mean - var - fit - marg);
+    std::printf("  %4d^2    %5d %5d %6.0fMiB %8.2fs %7.2fs %7.2fs %7.2fs %7.2fs %7.2fs %7.2fs %8.2fs, %7.2fs\n", side,
+                steps, m, 8.0 * m * m / (1024.0 * 1024.0), total, fac, mean, var, fit, marg,
+                total - fac - mean - var - fit - marg, simplex_total, simplex_marg);
   }
 }
 
