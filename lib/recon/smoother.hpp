@@ -69,10 +69,10 @@ class Smoother {
   /// The first simplex spans 0.3 in log theta and 0.15 in v, times simplex_scale.
   ParamFit fit_field_params(const FieldParams& start, double theta_max, double v_max, int max_evaluations = 120,
                             double simplex_scale = 1.0);
-  /// The marginal estimator from a point near the optimum (an accepted estimate): newton_polish
-  /// (marginal.hpp) on the fit subset from start, at most max_steps steps, each step's ten points
-  /// sharing their axes' parts (SubsetProblem::eval_reusing). converged: the last step's predicted
-  /// gain was below 0.01 nats; else the caller should search (fit_field_params).
+  /// The marginal estimator by Newton steps: newton_polish (marginal.hpp) on the fit subset from
+  /// start, at most max_steps steps, each step's ten points sharing their axes' parts
+  /// (SubsetProblem::eval_reusing). converged: the last step's predicted gain was below 0.01 nats;
+  /// else the caller should go on with the simplex (fit_field_params).
   ParamFit newton_field_params(const FieldParams& start, double theta_max, double v_max, int max_steps);
   /// An estimate polished on a larger subset (every q-th step, at most polish_max_measurements):
   /// newton_polish (marginal.hpp) from p. Returns p unchanged (no evaluations) when polishing is
@@ -136,6 +136,10 @@ class Smoother {
   void lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var);
   FitSubset fit_subset(int max_measurements) const;
   SubsetProblem subset_problem(const FitSubset& s, bool memory) const;
+  // newton_polish on every q-th step's measurements (at most max_measurements), timed as the
+  // marginal estimator's.
+  ParamFit newton_on_subset(int max_measurements, const FieldParams& start, double theta_max, double v_max,
+                            int max_steps);
 
   Grid grid_;
   double ts_, sigma_;

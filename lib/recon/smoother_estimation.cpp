@@ -98,14 +98,21 @@ Smoother::ParamFit Smoother::fit_field_params(const FieldParams& start, double t
 
 Smoother::ParamFit Smoother::newton_field_params(const FieldParams& start, double theta_max, double v_max,
                                                  int max_steps) {
-  ParamFit out;
-  out.params = start;
-  if (measurements() == 0) return out;
+  if (measurements() == 0) {
+    ParamFit out;
+    out.params = start;
+    return out;
+  }
+  return newton_on_subset(p_.fit_max_measurements, start, theta_max, v_max, max_steps);
+}
+
+Smoother::ParamFit Smoother::newton_on_subset(int max_measurements, const FieldParams& start, double theta_max,
+                                              double v_max, int max_steps) {
   const auto t0 = Clock::now();
-  const FitSubset sub = fit_subset(p_.fit_max_measurements);
+  const FitSubset sub = fit_subset(max_measurements);
   SubsetProblem prob = subset_problem(sub, false);
-  out = newton_polish([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, sub.size(), start, theta_max, v_max,
-                      max_steps);
+  const ParamFit out = newton_polish([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, sub.size(), start,
+                                     theta_max, v_max, max_steps);
   seconds_marginal += since(t0);
   return out;
 }
@@ -117,14 +124,9 @@ Smoother::ParamFit Smoother::polish_field_params(const FieldParams& p, double th
   if (p_.polish_max_measurements <= 0 || m == 0) return out;
   // The larger subset is a different one only when its stride is smaller.
   if (subset_stride(m, p_.polish_max_measurements) >= subset_stride(m, p_.fit_max_measurements)) return out;
-  const auto t0 = Clock::now();
-  const FitSubset sub = fit_subset(p_.polish_max_measurements);
-  SubsetProblem prob = subset_problem(sub, false);
   // One step: from the fit's optimum (within about a standard error of the polish subset's) a
   // second moved v by less than 0.005 on the tune suite and cost 10 more evaluations (docs/recon.md).
-  out = newton_polish([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, sub.size(), p, theta_max, v_max, 1);
-  seconds_marginal += since(t0);
-  return out;
+  return newton_on_subset(p_.polish_max_measurements, p, theta_max, v_max, 1);
 }
 
 double Smoother::fit_prior() {
