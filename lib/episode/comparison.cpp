@@ -92,6 +92,11 @@ Estimate trimmed_of(const std::vector<double>& x) {
   return {trimmed_mean(x, 0.1), mean_of(trimmed(x, 0.1)).se};
 }
 
+// A map is worse than the empty one when its error exceeds sum|z| by more than round-off: the
+// empty map's own error, sum |z - 0|, is summed in another order than sum |z| and can come out
+// 1 + 3e-15 of it.
+constexpr double kEmptyRoundoff = 1e-9;
+
 ComparisonRow row_of(const std::vector<const EpisodeSummary*>& eps, const std::vector<IdentScore>& ident) {
   std::vector<double> fin, auc, firsts, cover, cover100, cover200, nl, rets;
   std::vector<bool> above, vin, thin;
@@ -101,7 +106,7 @@ ComparisonRow row_of(const std::vector<const EpisodeSummary*>& eps, const std::v
     double s = 0;
     for (double v : e.e_map_norm) s += v;
     auc.push_back(s / static_cast<double>(e.e_map_norm.size()));
-    above.push_back(*std::max_element(e.e_map_norm.begin(), e.e_map_norm.end()) > 1.0);
+    above.push_back(*std::max_element(e.e_map_norm.begin(), e.e_map_norm.end()) > 1.0 + kEmptyRoundoff);
     vin.push_back(ident[i].v_err <= 0.05);
     thin.push_back(ident[i].theta_err <= 0.10);
     if (ident[i].first_k >= 0) firsts.push_back(ident[i].first_k);

@@ -89,6 +89,11 @@ struct EpisodeParams {
   /// smoother: the marginal estimate's search from its best start: Newton steps (the simplex where
   /// they do not converge), or the simplex alone (docs/recon.md)
   MarginalSearch marginal_search = MarginalSearch::newton;
+  /// smoother: where the measurements are better explained by no field at all (sensor noise
+  /// alone) than by the prior's marginal likelihood, the map is the empty one; its uncertainty
+  /// stays the smoother's (docs/recon.md: the posterior mean of four noise readings put a trace of
+  /// noise where the field is 0, a map worse than the empty one). false: the mean always.
+  bool empty_test = true;
   int uncertainty_every = 100;    ///< smoother: the uncertainty map at every N-th step (and the last)
   bool param_uncertainty = true;  ///< smoother: add theta, v's uncertainty to the map's (not with known_params)
   /// smoother: theta, v's Laplace standard deviations times this before they enter the map
@@ -142,6 +147,9 @@ struct EpisodeRecord {
     double memory;  ///< lambda, steps (0: never forgets)
   };
   std::vector<PriorFit> prior_fits;  ///< smoother: the marginal-likelihood fits of the prior
+  /// smoother: the solves whose measurements favoured no field at all (EpisodeParams::empty_test),
+  /// so that the map from them on (until the next solve) is the empty one
+  std::vector<int> empty_map_k;
   double seconds_smoother_factor = 0, seconds_smoother_mean = 0, seconds_smoother_variance = 0,
          seconds_smoother_fit = 0, seconds_smoother_marginal = 0;  // marginal: within seconds_identify
   PlannerLog planner_log;               ///< detections and destinations (planners that make them)

@@ -106,6 +106,8 @@ void write_uncertainty(H5::Group& root, const EpisodeRecord& rec, const Grid& g)
   io::write_doubles(root, "prior_fit_lml", lml.data(), {f}, "nats per measurement (of the fitted subset)");
   io::write_ints(root, "prior_fit_measurements", fm.data(), {f}, "measurements so far");
   io::write_doubles(root, "prior_fit_memory", memory.data(), {f}, "steps (lambda; 0: never forgets)");
+  std::vector<long long> ek(rec.empty_map_k.begin(), rec.empty_map_k.end());
+  io::write_ints(root, "empty_map_k", ek.data(), {ek.size()}, "step");
 }
 /// High fidelity: the robots' true, odometry and localised poses per step (group robots).
 void write_robot_poses(H5::Group& root, const std::vector<RobotPoses>& poses, const EpisodeMeta& meta) {

@@ -110,10 +110,17 @@ const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, b
   }
   // Between solves the map is propagated by the field's solver (SSP-RK3; the smoother's own
   // propagator is exact in time, the two differ by about 1e-4 of the peak per 100 steps).
-  if (solve)
+  if (solve) {
     zhat_ = sm_.mean(k);
-  else
+    // Measurements that no field explains better than the prior does say nothing is there yet:
+    // the empty map, not the mean's trace of their noise.
+    if (p_.empty_test && sm_.favours_empty()) {
+      zhat_.setZero();
+      rec.empty_map_k.push_back(k);
+    }
+  } else {
     solver_.step(zhat_);
+  }
   solved_at_ = solve ? k : -1;
   return zhat_;
 }

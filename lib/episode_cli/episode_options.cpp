@@ -197,6 +197,10 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "step so that at most this many measurements enter (0: not refined)")
       ->capture_default_str()
       ->group("reconstruction");
+  app.add_flag("--no-empty-test", o.no_empty_test,
+               "smoother: the map is always the posterior mean; by default it is the empty map wherever the "
+               "measurements are better explained by sensor noise alone than by the prior (docs/recon.md)")
+      ->group("reconstruction");
   app.add_flag("--no-parameter-uncertainty", o.no_param_uncertainty,
                "smoother: the uncertainty map leaves out that of theta_hat, v_hat (Laplace, delta method)")
       ->group("reconstruction");
@@ -260,6 +264,7 @@ void resolve_episode_options(EpisodeOptions& o) {
   o.p.marginal_at_end = parse_marginal_schedule("--marginal-at-end", o.marginal_at_end_name);
   o.p.marginal_search = parse_marginal_search("--marginal-search", o.marginal_search_name);
   o.p.param_uncertainty = !o.no_param_uncertainty;
+  o.p.empty_test = !o.no_empty_test;
   const bool smoother = o.p.recon == ReconMethod::smoother;
   const std::string default_method = method_name(smoother ? Method::marginal : Method::spacetime);
   o.p.v_estimator = parse_method("--estimator", o.v_estimator.empty() ? default_method : o.v_estimator);

@@ -103,6 +103,13 @@ class Smoother {
   Frame variance_exact(int k);
   /// log p(y | theta, v, l, a) of all measurements. Calls solve().
   double log_marginal_likelihood();
+  /// log p(y | z = 0) of all measurements: each one the sensor's noise alone, N(0, sigma^2), no
+  /// field anywhere (0 with no measurements; -inf with sigma = 0 and a measurement not 0).
+  double log_likelihood_empty() const;
+  /// Whether the measurements are better explained by no field at all than by the prior: the
+  /// empty map's likelihood above the marginal likelihood (a Bayes factor above 1 for the empty
+  /// field, equal prior odds). Calls solve(); false with no measurements.
+  bool favours_empty();
 
   int measurements() const { return static_cast<int>(meas_.size()); }
   /// The largest |measurement| so far (0 before any).

@@ -22,6 +22,17 @@ double Smoother::log_marginal_likelihood() {
   return -0.5 * b_.squaredNorm() - 0.5 * logdet_ - 0.5 * m * kLog2Pi;
 }
 
+double Smoother::log_likelihood_empty() const {
+  const int m = measurements();
+  if (m == 0) return 0.0;
+  if (!(sigma_ > 0)) return max_abs_y_ == 0 ? 0.0 : -std::numeric_limits<double>::infinity();
+  double ss = 0;
+  for (const Measurement& x : meas_) ss += x.y * x.y;
+  return -0.5 * ss / (sigma_ * sigma_) - m * std::log(sigma_) - 0.5 * m * kLog2Pi;
+}
+
+bool Smoother::favours_empty() { return measurements() > 0 && log_marginal_likelihood() < log_likelihood_empty(); }
+
 FitSubset Smoother::fit_subset(int max_measurements) const {
   return make_fit_subset(meas_, row_f_, col_f_, max_measurements);
 }

@@ -267,3 +267,15 @@ TEST_CASE("the comparison table round-trips through CSV and HDF5", "[episode]") 
   CHECK_THROWS_AS(read_comparison(dir + "/missing.csv"), InputError);
   std::system(("rm -rf " + dir).c_str());
 }
+
+TEST_CASE("a map at the empty map's error up to round-off is not worse than it", "[episode]") {
+  // The empty map's own e_M / sum|z| comes out 1 + 3e-15 when the two sums run in different
+  // orders; a map 0.1 % worse than the empty one is counted.
+  std::vector<EpisodeSummary> eps{episode("field-1", "dqn", "smoother", {1.0 + 3e-15, 0.5}, 0.9),
+                                  episode("field-1", "dqn", "smoother", {1.001, 0.5}, 0.9),
+                                  episode("field-1", "dqn", "smoother", {1.0, 0.4}, 0.9)};
+  std::vector<IdentScore> id{ident(0.01, 0.01, 50), ident(0.01, 0.01, 50), ident(0.01, 0.01, 50)};
+  const auto rows = compare_episodes(eps, id);
+  REQUIRE(rows.size() == 1);
+  CHECK(rows[0].m[col("above_empty")].value == Approx(1.0 / 3.0));
+}

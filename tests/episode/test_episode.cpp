@@ -1,5 +1,7 @@
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+
 #include "common/errors.hpp"
 #include "episode/episode.hpp"
 #include "fixtures.hpp"
@@ -76,4 +78,39 @@ TEST_CASE("random starts are reproducible and fit the formation", "[episode]") {
   }
   CHECK(same);
   CHECK(differ);
+}
+
+TEST_CASE("the smoother's map is the empty one while its measurements favour no field", "[episode]") {
+  // Held where field-1 is 0 (rows 46-56, cols 1-11: sensor noise only) the smoother's mean
+  // would be a trace of the noise, a map worse than the empty one; moved onto the plume at
+  // once, the data favour a field from the start.
+  const FieldSeries& f = field1();
+  EpisodeParams p;
+  p.recon = ReconMethod::smoother;
+  p.steps = 30;
+  auto run = [&](Cell at, bool empty_test) {
+    EpisodeParams q = p;
+    q.empty_test = empty_test;
+    ScriptedPlanner hold([&](int) { return at; });
+    return run_episode(f, q, hold, at, 5);
+  };
+  const EpisodeRecord with = run(Cell{51, 6}, true), without = run(Cell{51, 6}, false);
+  REQUIRE_FALSE(with.empty_map_k.empty());
+  CHECK(with.empty_map_k.front() == 0);
+  CHECK(without.empty_map_k.empty());
+  // Until the first solve that finds evidence of a field (the smoother solves every 10 steps).
+  int empty_until = 0;
+  while (empty_until <= p.steps &&
+         std::find(with.empty_map_k.begin(), with.empty_map_k.end(), empty_until) != with.empty_map_k.end())
+    empty_until += p.smoother_every;
+  INFO("the map is empty until k = " << empty_until);
+  REQUIRE(empty_until >= 10);
+  for (int k = 0; k < 10; ++k) {
+    INFO("k = " << k);
+    CHECK(with.e_map[static_cast<size_t>(k)] == Approx(with.field_mass[static_cast<size_t>(k)]).epsilon(1e-12));
+    CHECK(without.e_map[static_cast<size_t>(k)] > without.field_mass[static_cast<size_t>(k)]);
+  }
+  const EpisodeRecord plume = run(Cell{17, 41}, true);
+  CHECK(plume.empty_map_k.empty());
+  CHECK(plume.e_map.back() < plume.field_mass.back());
 }
