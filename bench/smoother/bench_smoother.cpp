@@ -12,7 +12,8 @@
 //     smoother with the spacetime estimator (its own cost without the marginal estimator's),
 //     lawnmower and, with a weights file, the full algorithm: total, split, and the ratios; the
 //     marginal rows also with the simplex alone as the marginal estimate's search (--marginal-search
-//     simplex, the method before), beside the default's Newton steps.
+//     simplex, the method before), beside the default's Newton steps, and with the prior fitted
+//     again only when the measurements have doubled (--prior-refit-data-growth 2, before).
 //     Sections 0-2 run with glibc's heap defaults. Section 3 keeps freed memory, as the tools do
 //     (common/heap.hpp), and its baseline is the smoother rows again in a fresh process with the
 //     defaults (--heap-defaults), run first. Episodes run in one worker thread, as the tool's.
@@ -31,6 +32,7 @@
 #include "../common/episodes.hpp"
 #include "../common/guard.hpp"
 #include "common/clock.hpp"
+#include "common/errors.hpp"
 #include "common/heap.hpp"
 #include "field/initial.hpp"
 #include "field/solver.hpp"
@@ -173,11 +175,16 @@ void time_units() {
   std::printf("  one log likelihood of the fit subset (300 measurements): %.2f ms\n", subset_eval_ms());
 }
 
+// The prior was fitted again on doubling of the measurements before it was every 1.5-fold (docs/recon.md).
+constexpr double kRefitBefore = 2.0;
+
 void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out,
-              MarginalSearch search = MarginalSearch::newton) {
+              MarginalSearch search = MarginalSearch::newton,
+              double refit_data_growth = EpisodeParams{}.prior_refit_data_growth) {
   EpisodeParams p;
   p.recon = method;
   p.marginal_search = search;
+  p.prior_refit_data_growth = refit_data_growth;
   const bool smoother = method == ReconMethod::smoother;
   p.v_estimator = p.theta_estimator = marginal ? Method::marginal : Method::spacetime;
   if (!marginal) p.marginal_every = 0;  // no marginal rows either
@@ -198,10 +205,14 @@ void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* 
   const double total = t.total, write = t.write;
   double me = 0;
   for (double e : final_err) me += e / n;
-  const char* estimator = !marginal                           ? "spacetime"
-                          : search == MarginalSearch::simplex ? "marginal, simplex"
-                                                              : "marginal";
-  std::printf("  %-8s %-9s total %6.2f s; reconstruction %5.2f s", recon_method_name(method), estimator, total, recon);
+  const std::string estimator = !marginal                           ? "spacetime"
+                                : search == MarginalSearch::simplex ? "marginal, simplex"
+                                                                    : "marginal";
+  const std::string refit = refit_data_growth == EpisodeParams{}.prior_refit_data_growth
+                                ? ""
+                                : ", prior refit x" + fmt_num(refit_data_growth);
+  std::printf("  %-8s %-9s total %6.2f s; reconstruction %5.2f s", recon_method_name(method),
+              (estimator + refit).c_str(), total, recon);
   if (method == ReconMethod::smoother)
     std::printf(" (factor %.2f, mean %.2f, uncertainty %.2f, prior fit %.2f)", fac, mean, var, fit);
   std::printf("; identification %.2f s", identify);
@@ -345,8 +356,9 @@ int bench_main(int argc, char** argv) {
     const Mlp* planner = planners[pi];
     std::printf("3. %d %s episodes on %s, identified parameters, one thread\n", n,
                 planner ? "dqn (full algorithm)" : "lawnmower", field.name.c_str());
-    double t_s = 0, t_i = 0, t_st = 0, t_nm = 0;
+    double t_s = 0, t_i = 0, t_st = 0, t_nm = 0, t_rb = 0;
     episodes(field, n, ReconMethod::smoother, planner, true, t_nm, MarginalSearch::simplex);
+    episodes(field, n, ReconMethod::smoother, planner, true, t_rb, MarginalSearch::newton, kRefitBefore);
     episodes(field, n, ReconMethod::smoother, planner, true, t_s);
     episodes(field, n, ReconMethod::smoother, planner, false, t_st);
     episodes(field, n, ReconMethod::insert, planner, false, t_i);
@@ -358,6 +370,10 @@ int bench_main(int argc, char** argv) {
         "  the marginal estimate's search by Newton steps (the default) against the simplex alone "
         "(before): %.2f s against %.2f s (ratio %.2f)\n",
         t_s, t_nm, t_nm / t_s);
+    std::printf(
+        "  the prior fitted again every %sx of measurements (the default) against on doubling (before): %.2f s "
+        "against %.2f s (ratio %.2f)\n",
+        fmt_num(EpisodeParams{}.prior_refit_data_growth).c_str(), t_s, t_rb, t_rb / t_s);
     const double scaled = t_s * 30.0 / n;
     const double target = planner ? 6.0 : 8.0;
     std::printf(

@@ -23,6 +23,9 @@ void EpisodeParams::validate(const char* where) const {
   smoother.validate(where);
   require_at_least(where, "smoother-every", smoother_every, 1);
   require_finite_nonnegative(where, "prior-refit-growth", prior_refit_growth);
+  if (!(prior_refit_data_growth > 1) || !std::isfinite(prior_refit_data_growth))
+    throw ParameterError(where, "prior-refit-data-growth",
+                         "must be a finite number > 1 (got " + fmt_num(prior_refit_data_growth) + ")");
   if (prior_refit_growth > 0 && prior_refit_growth <= 1)
     throw ParameterError(where, "prior-refit-growth",
                          "must be 0 (off) or > 1 (got " + fmt_num(prior_refit_growth) + ")");

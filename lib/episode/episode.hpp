@@ -65,8 +65,12 @@ struct EpisodeParams {
   /// smoother: the prior is also fitted again when the largest |measurement| so far has grown this
   /// many-fold since the last fit and is at least 5 sigma: a plume met after the fit, whose
   /// amplitude the fit could not know (docs/recon.md). 0: only at re-runs, whenever the
-  /// measurements have doubled, and at the end.
+  /// measurements have grown prior_refit_data_growth-fold, and at the end.
   double prior_refit_growth = 4.0;
+  /// smoother: the prior is fitted again whenever the number of measurements has grown this
+  /// many-fold since the last fit (> 1; docs/recon.md: 1.5 chosen on the tune suite against 2, the doubling before,
+  /// and 1.2)
+  double prior_refit_data_growth = 1.5;
   int marginal_every = 50;  ///< smoother: the marginal-likelihood estimate of theta, v at most every N steps (0: never)
   /// smoother: the same, before the first marginal estimate is accepted (0: marginal_every)
   int marginal_every_first = 0;

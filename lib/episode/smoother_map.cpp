@@ -85,7 +85,7 @@ void SmootherMap::measure(int k, const std::array<Vec2, 4>& positions, const std
 
 bool SmootherMap::prior_fit_due(int m, bool rerun, bool last) const {
   if (!p_.smoother.fit || m < 100) return false;
-  if (rerun || last || m >= 2 * fitted_m_) return true;
+  if (rerun || last || m >= p_.prior_refit_data_growth * fitted_m_) return true;
   const double g = p_.prior_refit_growth, y = sm_.max_abs_measurement();
   return g > 0 && y >= 5 * p_.sigma && y >= g * fitted_max_abs_y_;
 }

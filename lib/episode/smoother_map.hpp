@@ -2,8 +2,8 @@
 // The smoother's map over an episode (docs/recon.md), driven by the episode loop (episode.cpp):
 // measurements added every step, a solve every smoother_every steps, at re-runs, prior fits and
 // uncertainty steps, and the map propagated in between; the prior refitted at re-runs, whenever
-// the measurements have doubled or their largest magnitude has grown (prior_refit_growth), and at
-// the end; the marginal-likelihood estimate of theta, v; the uncertainty map.
+// the measurements have grown 1.5-fold (prior_refit_data_growth) or their largest magnitude has grown
+// (prior_refit_growth), and at the end; the marginal-likelihood estimate of theta, v; the uncertainty map.
 #include <array>
 #include <utility>
 #include <vector>

@@ -231,10 +231,15 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "smoother: the fitted amplitude is at most this times the largest |measurement| (0: no such bound)")
       ->capture_default_str()
       ->group("reconstruction");
+  app.add_option("--prior-refit-data-growth", o.p.prior_refit_data_growth,
+                 "smoother: fit the prior again whenever the number of measurements has grown this many-fold "
+                 "since the last fit (> 1)")
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_option("--prior-refit-growth", o.p.prior_refit_growth,
                  "smoother: fit the prior again when the largest |measurement| so far has grown this many-fold "
                  "since the last fit and is at least 5 sigma (0: only at re-runs, when the measurements have "
-                 "doubled, and at the end)")
+                 "grown --prior-refit-data-growth-fold, and at the end)")
       ->capture_default_str()
       ->group("reconstruction");
   app.add_flag("--no-memory", o.no_memory, "smoother: do not fit the memory lambda (keep --prior-memory)")

@@ -114,3 +114,38 @@ TEST_CASE("the smoother's map is the empty one while its measurements favour no 
   CHECK(plume.empty_map_k.empty());
   CHECK(plume.e_map.back() < plume.field_mass.back());
 }
+
+TEST_CASE("the smoother's prior is fitted again each time its measurements grow by the stated factor", "[episode]") {
+  // Known parameters (no re-runs) and no refit on the largest measurement's growth: the fits come
+  // from the count alone, the first at 100 measurements, then whenever it has grown g-fold (four
+  // measurements a step), and at the last step.
+  const FieldSeries& f = field1();
+  EpisodeParams p;
+  p.recon = ReconMethod::smoother;
+  p.known_params = true;
+  p.prior_refit_growth = 0;
+  p.steps = 150;
+  auto fits = [&](double g) {
+    EpisodeParams q = p;
+    q.prior_refit_data_growth = g;
+    LawnmowerPlanner lm;
+    return run_episode(f, q, lm, Cell{20, 20}, 2).prior_fits;
+  };
+  for (double g : {2.0, 1.2}) {
+    INFO("growth " << g);
+    const auto pf = fits(g);
+    REQUIRE(pf.size() >= 2);
+    CHECK(pf.front().measurements == 100);
+    CHECK(pf.back().k == p.steps);
+    for (size_t i = 1; i + 1 < pf.size(); ++i) {
+      INFO("fit " << i << " at k = " << pf[i].k);
+      CHECK(pf[i].measurements >= g * pf[i - 1].measurements);
+      CHECK(pf[i].measurements < g * pf[i - 1].measurements + 4);
+    }
+  }
+  CHECK(fits(1.2).size() > fits(2.0).size() + 2);
+  EpisodeParams bad = p;
+  bad.prior_refit_data_growth = 1.0;
+  LawnmowerPlanner lm;
+  CHECK_THROWS_AS(run_episode(f, bad, lm, Cell{20, 20}, 2), ParameterError);
+}

@@ -171,6 +171,7 @@ TEST_CASE("the prior is fitted again when a plume is met after the fit", "[episo
   p.known_params = true;
   p.uncertainty_every = 300;
   p.save_every = 0;
+  p.prior_refit_data_growth = 2.0;  // by count alone: at 100, 200, 400, 800 measurements
   auto run = [&](double growth) {
     p.prior_refit_growth = growth;
     ScriptedPlanner late([](int k) { return k < 150 ? Cell{8, 92} : blob1_centre(k); });

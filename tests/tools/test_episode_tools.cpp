@@ -65,7 +65,10 @@ std::string tune18_lawnmower(const std::string& d, int steps) {
                    "-q -c " + kConfigs + "suite/tune/tune-18.toml --steps " + std::to_string(steps) + " -o " + f)
               .status == 0);
   // Without the last step's estimate: these episodes are cut short to hold the windows' estimates.
-  return "-q -f " + f + " --planner lawnmower --starts 10 --seed 1 --only 4-4 --marginal-at-end off ";
+  // The prior refitted on doubling, as when these cases were found (with 1.5-fold refits the fit
+  // at k = 75 does not converge instead of falling short of the margin).
+  return "-q -f " + f +
+         " --planner lawnmower --starts 10 --seed 1 --only 4-4 --marginal-at-end off --prior-refit-data-growth 2 ";
 }
 }  // namespace
 
