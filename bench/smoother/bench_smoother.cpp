@@ -175,7 +175,7 @@ void time_units() {
   std::printf("  one log likelihood of the fit subset (300 measurements): %.2f ms\n", subset_eval_ms());
 }
 
-// The prior was fitted again on doubling of the measurements before it was every 1.5-fold (docs/recon.md).
+// Before the default of 1.5 (docs/recon.md) the prior was fitted again when the measurements doubled.
 constexpr double kRefitBefore = 2.0;
 
 void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out,

@@ -1,7 +1,5 @@
 #include <catch2/catch.hpp>
 
-#include <algorithm>
-
 #include "common/errors.hpp"
 #include "episode/episode.hpp"
 #include "fixtures.hpp"
@@ -95,17 +93,11 @@ TEST_CASE("the smoother's map is the empty one while its measurements favour no 
     return run_episode(f, q, hold, at, 5);
   };
   const EpisodeRecord with = run(Cell{51, 6}, true), without = run(Cell{51, 6}, false);
+  // The solve at k = 0 favours no field, so the map is empty until the next solve at k = 10.
   REQUIRE_FALSE(with.empty_map_k.empty());
-  CHECK(with.empty_map_k.front() == 0);
+  REQUIRE(with.empty_map_k.front() == 0);
   CHECK(without.empty_map_k.empty());
-  // Until the first solve that finds evidence of a field (the smoother solves every 10 steps).
-  int empty_until = 0;
-  while (empty_until <= p.steps &&
-         std::find(with.empty_map_k.begin(), with.empty_map_k.end(), empty_until) != with.empty_map_k.end())
-    empty_until += p.smoother_every;
-  INFO("the map is empty until k = " << empty_until);
-  REQUIRE(empty_until >= 10);
-  for (int k = 0; k < 10; ++k) {
+  for (int k = 0; k < p.smoother_every; ++k) {
     INFO("k = " << k);
     CHECK(with.e_map[static_cast<size_t>(k)] == Approx(with.field_mass[static_cast<size_t>(k)]).epsilon(1e-12));
     CHECK(without.e_map[static_cast<size_t>(k)] > without.field_mass[static_cast<size_t>(k)]);
