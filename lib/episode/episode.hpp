@@ -148,7 +148,8 @@ struct EpisodeRecord {
     int k;
     double length, amplitude, model_sd, lml_per_measurement;
     int measurements;
-    double memory;  ///< lambda, steps (0: never forgets)
+    double memory;      ///< lambda, steps (0: never forgets)
+    double length_col;  ///< the columns' length, cells (length where the fit is isotropic)
   };
   std::vector<PriorFit> prior_fits;  ///< smoother: the marginal-likelihood fits of the prior
   /// smoother: the solves whose measurements favoured no field at all (EpisodeParams::empty_test),

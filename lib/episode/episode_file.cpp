@@ -90,7 +90,7 @@ void write_uncertainty(H5::Group& root, const EpisodeRecord& rec, const Grid& g)
   io::set_attr(ps, "columns", "theta,vx,vy");
   const hsize_t f = rec.prior_fits.size();
   std::vector<long long> fk(f), fm(f);
-  std::vector<double> prior(3 * f), lml(f), memory(f);
+  std::vector<double> prior(3 * f), lml(f), memory(f), length_col(f);
   for (hsize_t i = 0; i < f; ++i) {
     fk[i] = rec.prior_fits[i].k;
     fm[i] = rec.prior_fits[i].measurements;
@@ -99,6 +99,7 @@ void write_uncertainty(H5::Group& root, const EpisodeRecord& rec, const Grid& g)
     prior[3 * i + 2] = rec.prior_fits[i].model_sd;
     lml[i] = rec.prior_fits[i].lml_per_measurement;
     memory[i] = rec.prior_fits[i].memory;
+    length_col[i] = rec.prior_fits[i].length_col;
   }
   io::write_ints(root, "prior_fit_k", fk.data(), {f}, "step");
   H5::DataSet pd = io::write_doubles(root, "prior_fit", prior.data(), {f, 3}, "cells, concentration, concentration");
@@ -106,6 +107,8 @@ void write_uncertainty(H5::Group& root, const EpisodeRecord& rec, const Grid& g)
   io::write_doubles(root, "prior_fit_lml", lml.data(), {f}, "nats per measurement (of the fitted subset)");
   io::write_ints(root, "prior_fit_measurements", fm.data(), {f}, "measurements so far");
   io::write_doubles(root, "prior_fit_memory", memory.data(), {f}, "steps (lambda; 0: never forgets)");
+  io::write_doubles(root, "prior_fit_length_col", length_col.data(), {f},
+                    "cells (the columns' length; the rows' is prior_fit's first column)");
   std::vector<long long> ek(rec.empty_map_k.begin(), rec.empty_map_k.end());
   io::write_ints(root, "empty_map_k", ek.data(), {ek.size()}, "step");
 }

@@ -103,7 +103,7 @@ const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, b
   if (!force && prior_fit_due(m, rerun, last)) {
     const double lml = sm_.fit_prior();
     const SmootherPrior& pr = sm_.prior();
-    rec.prior_fits.push_back({k, pr.length, pr.amplitude, pr.model_sd, lml, m, pr.memory});
+    rec.prior_fits.push_back({k, pr.length, pr.amplitude, pr.model_sd, lml, m, pr.memory, pr.col_length()});
     fitted_m_ = m;
     fitted_max_abs_y_ = sm_.max_abs_measurement();
     solve = true;

@@ -242,6 +242,8 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "grown --prior-refit-data-growth-fold, and at the end)")
       ->capture_default_str()
       ->group("reconstruction");
+  app.add_flag("--prior-anisotropic", o.anisotropic,
+               "smoother: fit the prior's column length apart from its row length");
   app.add_flag("--no-memory", o.no_memory, "smoother: do not fit the memory lambda (keep --prior-memory)")
       ->group("reconstruction");
   app.add_option("--variance-stride", o.p.smoother.variance_stride,
@@ -264,6 +266,7 @@ void resolve_episode_options(EpisodeOptions& o) {
   o.p.smoother.fit = !o.fixed_prior;
   o.p.smoother.fit_model_error = !o.no_model_error;
   o.p.smoother.fit_memory = !o.no_memory;
+  o.p.smoother.fit_anisotropic = o.anisotropic;
   o.p.marginal_starts = !o.no_marginal_starts;
   o.p.marginal_schedule = parse_marginal_schedule("--marginal-schedule", o.marginal_schedule_name);
   o.p.marginal_at_end = parse_marginal_schedule("--marginal-at-end", o.marginal_at_end_name);

@@ -38,7 +38,7 @@ Smoother::Smoother(const Grid& grid, double ts, double sigma, const SmootherPara
   nc_ = grid.cols - 2;
   prior_ = SmootherPrior{p_.length, p_.amplitude, p_.model_sd, p_.memory};
   kr_ = se_kernel(nr_, prior_.length);
-  kc_ = se_kernel(nc_, prior_.length);
+  kc_ = se_kernel(nc_, prior_.col_length());
   set_field_params(FieldParams{0.0, Vec2::Zero()});  // ar_ is empty: computes the exponentials
 }
 
@@ -48,7 +48,7 @@ double Smoother::noise_var() const {
 
 int Smoother::variance_stride() const {
   if (p_.variance_stride > 0) return p_.variance_stride;
-  return std::max(1, static_cast<int>(std::lround(prior_.length / 4.0)));
+  return std::max(1, static_cast<int>(std::lround(std::min(prior_.length, prior_.col_length()) / 4.0)));
 }
 
 void Smoother::set_field_params(const FieldParams& p) {
@@ -78,10 +78,15 @@ void Smoother::reserve(int m) {
 void Smoother::set_prior(const SmootherPrior& prior) {
   require_finite_positive("smoother", "length", prior.length);
   require_finite_positive("smoother", "amplitude", prior.amplitude);
+  require_finite_nonnegative("smoother", "length_col", prior.length_col);
   if (prior.length != prior_.length) {
     kr_ = se_kernel(nr_, prior.length);
-    kc_ = se_kernel(nc_, prior.length);
-    prod_r_ = prod_c_ = 0;
+    prod_r_ = 0;
+    m_fact_ = 0;
+  }
+  if (prior.col_length() != prior_.col_length()) {
+    kc_ = se_kernel(nc_, prior.col_length());
+    prod_c_ = 0;
     m_fact_ = 0;
   }
   require_finite_nonnegative("smoother", "model_sd", prior.model_sd);

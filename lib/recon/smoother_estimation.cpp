@@ -159,7 +159,8 @@ double Smoother::fit_prior() {
   // A memory that changes between never (0) and a finite one has moved.
   const bool memory_moved =
       (next.memory > 0) != (prior_.memory > 0) || (next.memory > 0 && moved(next.memory, prior_.memory));
-  if (moved(next.length, prior_.length) || moved(next.amplitude, prior_.amplitude) ||
+  if (moved(next.length, prior_.length) || moved(next.col_length(), prior_.col_length()) ||
+      moved(next.amplitude, prior_.amplitude) ||
       (p_.fit_model_error && (prior_.model_sd <= 0 || moved(next.model_sd, prior_.model_sd))) ||
       (p_.fit_memory && memory_moved))
     set_prior(next);

@@ -26,7 +26,9 @@ struct SmootherParams {
   /// the field's departure from the PDE with theta_hat, v_hat forgotten over lambda steps (docs/recon.md).
   /// 0: never (the PDE alone). The map's until the first prior fit, and that fit's start.
   double memory = 30.0;
-  bool fit_memory = true;   ///< fit lambda with l, a, tau
+  bool fit_memory = true;  ///< fit lambda with l, a, tau
+  /// Fit the columns' length apart from the rows' (an anisotropic kernel, Kc with l_c); false: one l.
+  bool fit_anisotropic = false;
   double memory_min = 2.0;  ///< search bound, steps
   double memory_max = 1e4;  ///< search bound, steps; a fit at this bound means never (0)
 
@@ -37,8 +39,10 @@ struct SmootherParams {
 struct SmootherPrior {
   double length = 14.0;
   double amplitude = 10.0;
-  double model_sd = 0.0;  ///< tau, added to the sensor noise
-  double memory = 0.0;    ///< lambda, steps (0: never forgets)
+  double model_sd = 0.0;    ///< tau, added to the sensor noise
+  double memory = 0.0;      ///< lambda, steps (0: never forgets)
+  double length_col = 0.0;  ///< l_c, the columns' length, cells (0: length, isotropic)
+  double col_length() const { return length_col > 0 ? length_col : length; }
 };
 
 }  // namespace adfield

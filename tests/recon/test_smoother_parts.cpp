@@ -214,6 +214,50 @@ TEST_CASE("the prior fit climbs the likelihood and keeps to its bounds", "[recon
   CHECK(pinned.prior.length <= 25.0 + 1e-9);
 }
 
+TEST_CASE("the anisotropic prior fit finds the rows' and the columns' lengths apart", "[recon][smoother]") {
+  // A field that varies over ~2 cells down the rows and ~8 across the columns, measured at one
+  // step on a 30 x 30 lattice: fitted apart, the columns' length comes out well above the rows',
+  // the fit is at least as likely as the isotropic one from the same start, and its likelihood
+  // is the direct one under the two kernels. Fitted isotropic, length_col stays 0 (= length).
+  const int n = 30;
+  std::vector<SmootherMeasurement> meas;
+  std::vector<FactorKey> rows, cols;
+  for (int i = 1; i <= n; i += 2)
+    for (int c = 1; c <= n; c += 2) {
+      rows.push_back({0, double(i)});
+      cols.push_back({0, double(c)});
+      meas.push_back({0, int(rows.size()) - 1, int(cols.size()) - 1, 3.0 * std::sin(i / 2.0) * std::cos(c / 8.0)});
+    }
+  const FitSubset s = make_fit_subset(meas, rows, cols, 300);
+  const Mat U = Mat::Identity(n, n);
+  Mat Ur(n, static_cast<Eigen::Index>(rows.size())), Wc(n, static_cast<Eigen::Index>(cols.size()));
+  for (size_t f = 0; f < rows.size(); ++f) Ur.col(long(f)) = U.col(long(rows[f].pos) - 1);
+  for (size_t f = 0; f < cols.size(); ++f) Wc.col(long(f)) = U.col(long(cols[f].pos) - 1);
+  SmootherParams sp;
+  sp.fit_memory = false;
+  const SmootherPrior start{5.0, 3.0, 0.1};
+  sp.fit_anisotropic = false;
+  const PriorSearch iso = fit_prior(s, Ur, Wc, 0.1, sp, start, true);
+  CHECK(iso.prior.length_col == 0.0);
+  CHECK(iso.prior.col_length() == iso.prior.length);
+  sp.fit_anisotropic = true;
+  const PriorSearch an = fit_prior(s, Ur, Wc, 0.1, sp, start, true);
+  INFO("isotropic l " << iso.prior.length << " (lml " << iso.lml << "); anisotropic l_r " << an.prior.length << ", l_c "
+                      << an.prior.length_col << " (lml " << an.lml << ")");
+  CHECK(an.prior.length_col > 2.5 * an.prior.length);
+  CHECK(an.prior.length < iso.prior.length);
+  CHECK(an.prior.length_col > iso.prior.length);
+  CHECK(an.lml > iso.lml + 0.05);
+  Mat KV, Pr, Pc, sr(n, long(s.rf.size())), sc(n, long(s.cf.size()));
+  for (size_t i = 0; i < s.rf.size(); ++i) sr.col(long(i)) = Ur.col(s.rf[i]);
+  for (size_t i = 0; i < s.cf.size(); ++i) sc.col(long(i)) = Wc.col(s.cf[i]);
+  gram(se_kernel(n, an.prior.length), sr, KV, Pr);
+  gram(se_kernel(n, an.prior.length_col), sc, KV, Pc);
+  const double a2 = an.prior.amplitude * an.prior.amplitude;
+  const double nv = 0.01 + an.prior.model_sd * an.prior.model_sd + sp.nugget * a2;
+  CHECK(an.lml == Approx(subset_likelihood(s, Pr, Pc, a2, nv, 0.0, nullptr) / s.size()).epsilon(1e-12));
+}
+
 TEST_CASE("Nelder-Mead finds a known optimum, respects the bounds and reports the cap", "[recon][smoother]") {
   // A concave quadratic in (log theta, vx, vy) with its maximum at theta = 0.7, v = (0.4, -0.2).
   const Eigen::Vector3d opt(std::log(0.7), 0.4, -0.2);

@@ -204,6 +204,33 @@ TEST_CASE("episode-run --parameter-sd-scale widens theta, v's share of the map a
   CHECK_FALSE(file_exists(d + "/bad.h5"));
 }
 
+TEST_CASE("episode-run --prior-anisotropic fits the columns' length apart and records it", "[tools]") {
+  // field-1's blobs are 10 cells in the rows and 14 in the columns: fitted apart, every fit's
+  // columns' length is the longer one; fitted isotropic (the default), the two are the same.
+  const std::string d = fresh_dir("episode_anisotropic");
+  const std::string f = d + "/field-1.h5";
+  REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-1.toml --steps 150 -o " + f).status == 0);
+  const std::string common = "-q -f " + f + " --planner lawnmower --start 30,30 ";
+  REQUIRE(run_tool("episode-run", common + "-o " + d + "/iso.h5").status == 0);
+  REQUIRE(run_tool("episode-run", common + "--prior-anisotropic -o " + d + "/an.h5").status == 0);
+  for (const char* name : {"iso", "an"}) {
+    INFO(name);
+    io::InFile in(d + "/" + name + ".h5", kEpisodeSchema, kEpisodeSchemaVersion);
+    std::vector<hsize_t> dims;
+    const auto prior = in.read_doubles("prior_fit", dims, 2);
+    const auto length_col = in.read_doubles("prior_fit_length_col", dims, 1);
+    REQUIRE(length_col.size() >= 4);  // k = 24, 37, 56, 85, ... and the last step
+    REQUIRE(prior.size() == 3 * length_col.size());
+    for (size_t i = 0; i < length_col.size(); ++i) {
+      INFO("fit " << i << ": rows " << prior[3 * i] << ", columns " << length_col[i]);
+      if (std::string(name) == "iso")
+        CHECK(length_col[i] == prior[3 * i]);
+      else
+        CHECK(length_col[i] > 1.3 * prior[3 * i]);  // measured: 1.5-2.3
+    }
+  }
+}
+
 TEST_CASE("the first marginal estimate must gain 2 nats on the parameters in use and be precise", "[tools]") {
   // tune-18's lawnmower from its fifth start (seed 1): at k = 75 the best start's fit gains only
   // 1.79 nats on theta = 0, v = 0 (the plume is barely seen) and is refused for it; at k = 125 the
