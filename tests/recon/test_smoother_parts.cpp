@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <functional>
 #include <random>
 
 #include <Eigen/Dense>
@@ -52,6 +53,40 @@ struct GaussianLoglik {
     return -0.5 * d.dot(P * d);
   }
 };
+// Measurements of f(row, col) at one step (k = 0: the factor vectors are unit vectors) on the
+// lattice of every dr-th row and dc-th column of an n x n interior, and the subset's likelihood
+// per measurement under a prior computed directly (the kernels of l_r and l_c).
+struct Lattice {
+  int n;
+  FitSubset s;
+  Mat Ur, Wc;
+  double lml(const SmootherPrior& pr, double sigma2, double nugget) const {
+    Mat KV, Pr, Pc, sr(n, long(s.rf.size())), sc(n, long(s.cf.size()));
+    for (size_t i = 0; i < s.rf.size(); ++i) sr.col(long(i)) = Ur.col(s.rf[i]);
+    for (size_t i = 0; i < s.cf.size(); ++i) sc.col(long(i)) = Wc.col(s.cf[i]);
+    gram(se_kernel(n, pr.length), sr, KV, Pr);
+    gram(se_kernel(n, pr.col_length()), sc, KV, Pc);
+    const double a2 = pr.amplitude * pr.amplitude;
+    return subset_likelihood(s, Pr, Pc, a2, sigma2 + pr.model_sd * pr.model_sd + nugget * a2, 0.0, nullptr) / s.size();
+  }
+};
+Lattice lattice(int n, int dr, int dc, const std::function<double(int, int)>& f) {
+  std::vector<SmootherMeasurement> meas;
+  std::vector<FactorKey> rows, cols;
+  for (int i = 1; i <= n; i += dr)
+    for (int c = 1; c <= n; c += dc) {
+      rows.push_back({0, double(i)});
+      cols.push_back({0, double(c)});
+      meas.push_back({0, int(rows.size()) - 1, int(cols.size()) - 1, f(i, c)});
+    }
+  Lattice out{n, make_fit_subset(meas, rows, cols, 300), Mat(), Mat()};
+  const Mat U = Mat::Identity(n, n);
+  out.Ur.resize(n, static_cast<Eigen::Index>(rows.size()));
+  out.Wc.resize(n, static_cast<Eigen::Index>(cols.size()));
+  for (size_t i = 0; i < rows.size(); ++i) out.Ur.col(long(i)) = U.col(long(rows[i].pos) - 1);
+  for (size_t i = 0; i < cols.size(); ++i) out.Wc.col(long(i)) = U.col(long(cols[i].pos) - 1);
+  return out;
+}
 }  // namespace
 
 TEST_CASE("the SE kernel and its Gram products match their definitions", "[recon][smoother]") {
@@ -177,39 +212,17 @@ TEST_CASE("the subset likelihood reusing an axis's Gram matrix is eval's, bit fo
 TEST_CASE("the prior fit climbs the likelihood and keeps to its bounds", "[recon][smoother]") {
   // Measurements of a smooth field (length ~4 cells, amplitude ~2) at one step: the fit must end
   // above where it started and inside the bounds, also when a bound pins it.
-  const int n = 20;
-  std::vector<SmootherMeasurement> meas;
-  std::vector<FactorKey> rows, cols;
-  for (int i = 1; i <= n; i += 2)
-    for (int c = 1; c <= n; c += 3) {
-      rows.push_back({0, double(i)});
-      cols.push_back({0, double(c)});
-      meas.push_back({0, int(rows.size()) - 1, int(cols.size()) - 1, 2.0 * std::sin(i / 4.0) * std::cos(c / 4.0)});
-    }
-  const FitSubset s = make_fit_subset(meas, rows, cols, 300);
-  const Mat U = Mat::Identity(n, n);  // k = 0: the factor vectors are unit vectors
-  Mat Ur(n, static_cast<Eigen::Index>(rows.size())), Wc(n, static_cast<Eigen::Index>(cols.size()));
-  for (size_t f = 0; f < rows.size(); ++f) Ur.col(long(f)) = U.col(long(rows[f].pos) - 1);
-  for (size_t f = 0; f < cols.size(); ++f) Wc.col(long(f)) = U.col(long(cols[f].pos) - 1);
+  const Lattice l = lattice(20, 2, 3, [](int i, int c) { return 2.0 * std::sin(i / 4.0) * std::cos(c / 4.0); });
   SmootherParams sp;
   const SmootherPrior start{30.0, 50.0, 0.5};
-  auto lml_at = [&](const SmootherPrior& pr) {
-    Mat KV, Pr, Pc, sr(n, long(s.rf.size())), sc(n, long(s.cf.size()));
-    for (size_t i = 0; i < s.rf.size(); ++i) sr.col(long(i)) = Ur.col(s.rf[i]);
-    for (size_t i = 0; i < s.cf.size(); ++i) sc.col(long(i)) = Wc.col(s.cf[i]);
-    gram(se_kernel(n, pr.length), sr, KV, Pr);
-    gram(se_kernel(n, pr.length), sc, KV, Pc);
-    const double a2 = pr.amplitude * pr.amplitude;
-    return subset_likelihood(s, Pr, Pc, a2, 0.01 + pr.model_sd * pr.model_sd + sp.nugget * a2, 0.0, nullptr) / s.size();
-  };
-  const PriorSearch fit = fit_prior(s, Ur, Wc, 0.1, sp, start, true);
+  const PriorSearch fit = fit_prior(l.s, l.Ur, l.Wc, 0.1, sp, start, true);
   CHECK(fit.evaluations > 5);
-  CHECK(fit.lml > lml_at(start) + 0.1);
-  CHECK(fit.lml == Approx(lml_at(fit.prior)).epsilon(1e-12));
+  CHECK(fit.lml > l.lml(start, 0.01, sp.nugget) + 0.1);
+  CHECK(fit.lml == Approx(l.lml(fit.prior, 0.01, sp.nugget)).epsilon(1e-12));
   CHECK(fit.prior.length < 15.0);
   sp.length_max = 25.0;
   sp.length_min = 20.0;
-  const PriorSearch pinned = fit_prior(s, Ur, Wc, 0.1, sp, start, true);
+  const PriorSearch pinned = fit_prior(l.s, l.Ur, l.Wc, 0.1, sp, start, true);
   CHECK(pinned.prior.length >= 20.0 - 1e-9);
   CHECK(pinned.prior.length <= 25.0 + 1e-9);
 }
@@ -219,43 +232,23 @@ TEST_CASE("the anisotropic prior fit finds the rows' and the columns' lengths ap
   // step on a 30 x 30 lattice: fitted apart, the columns' length comes out well above the rows',
   // the fit is at least as likely as the isotropic one from the same start, and its likelihood
   // is the direct one under the two kernels. Fitted isotropic, length_col stays 0 (= length).
-  const int n = 30;
-  std::vector<SmootherMeasurement> meas;
-  std::vector<FactorKey> rows, cols;
-  for (int i = 1; i <= n; i += 2)
-    for (int c = 1; c <= n; c += 2) {
-      rows.push_back({0, double(i)});
-      cols.push_back({0, double(c)});
-      meas.push_back({0, int(rows.size()) - 1, int(cols.size()) - 1, 3.0 * std::sin(i / 2.0) * std::cos(c / 8.0)});
-    }
-  const FitSubset s = make_fit_subset(meas, rows, cols, 300);
-  const Mat U = Mat::Identity(n, n);
-  Mat Ur(n, static_cast<Eigen::Index>(rows.size())), Wc(n, static_cast<Eigen::Index>(cols.size()));
-  for (size_t f = 0; f < rows.size(); ++f) Ur.col(long(f)) = U.col(long(rows[f].pos) - 1);
-  for (size_t f = 0; f < cols.size(); ++f) Wc.col(long(f)) = U.col(long(cols[f].pos) - 1);
+  const Lattice l = lattice(30, 2, 2, [](int i, int c) { return 3.0 * std::sin(i / 2.0) * std::cos(c / 8.0); });
   SmootherParams sp;
   sp.fit_memory = false;
   const SmootherPrior start{5.0, 3.0, 0.1};
   sp.fit_anisotropic = false;
-  const PriorSearch iso = fit_prior(s, Ur, Wc, 0.1, sp, start, true);
+  const PriorSearch iso = fit_prior(l.s, l.Ur, l.Wc, 0.1, sp, start, true);
   CHECK(iso.prior.length_col == 0.0);
   CHECK(iso.prior.col_length() == iso.prior.length);
   sp.fit_anisotropic = true;
-  const PriorSearch an = fit_prior(s, Ur, Wc, 0.1, sp, start, true);
+  const PriorSearch an = fit_prior(l.s, l.Ur, l.Wc, 0.1, sp, start, true);
   INFO("isotropic l " << iso.prior.length << " (lml " << iso.lml << "); anisotropic l_r " << an.prior.length << ", l_c "
                       << an.prior.length_col << " (lml " << an.lml << ")");
   CHECK(an.prior.length_col > 2.5 * an.prior.length);
   CHECK(an.prior.length < iso.prior.length);
   CHECK(an.prior.length_col > iso.prior.length);
   CHECK(an.lml > iso.lml + 0.05);
-  Mat KV, Pr, Pc, sr(n, long(s.rf.size())), sc(n, long(s.cf.size()));
-  for (size_t i = 0; i < s.rf.size(); ++i) sr.col(long(i)) = Ur.col(s.rf[i]);
-  for (size_t i = 0; i < s.cf.size(); ++i) sc.col(long(i)) = Wc.col(s.cf[i]);
-  gram(se_kernel(n, an.prior.length), sr, KV, Pr);
-  gram(se_kernel(n, an.prior.length_col), sc, KV, Pc);
-  const double a2 = an.prior.amplitude * an.prior.amplitude;
-  const double nv = 0.01 + an.prior.model_sd * an.prior.model_sd + sp.nugget * a2;
-  CHECK(an.lml == Approx(subset_likelihood(s, Pr, Pc, a2, nv, 0.0, nullptr) / s.size()).epsilon(1e-12));
+  CHECK(an.lml == Approx(l.lml(an.prior, 0.01, sp.nugget)).epsilon(1e-12));
 }
 
 TEST_CASE("Nelder-Mead finds a known optimum, respects the bounds and reports the cap", "[recon][smoother]") {
