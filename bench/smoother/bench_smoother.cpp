@@ -190,6 +190,7 @@ void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* 
   if (!marginal) p.marginal_every = 0;  // no marginal rows either
   FullPlannerParams fp;
   fp.destination.rule = smoother ? DestinationRule::uncertainty : DestinationRule::toward;
+  fp.destination.distance_cells = default_destination_distance(fp.destination.rule);
   double recon = 0, fac = 0, mean = 0, var = 0, fit = 0, marg = 0, identify = 0;
   std::vector<double> final_err;
   const auto make = [&](std::uint64_t seed) -> std::unique_ptr<Planner> {

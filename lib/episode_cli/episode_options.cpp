@@ -116,9 +116,11 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "as the source)")
       ->capture_default_str()
       ->group("dqn planner");
-  app.add_option("--destination-distance", o.fp.destination.distance_cells, "dqn: d, candidates' distance, cells")
-      ->capture_default_str()
-      ->group("dqn planner");
+  o.o_destination_distance =
+      app.add_option("--destination-distance", o.fp.destination.distance_cells,
+                     "dqn: d, candidates' distance, cells (default: 55 with the uncertainty rule, chosen on the tune "
+                     "suite; 35, the source's, with source and toward)")
+          ->group("dqn planner");
   app.add_option("--destination-candidates", o.fp.destination.candidates, "dqn: directions tried")
       ->capture_default_str()
       ->group("dqn planner");
@@ -284,6 +286,8 @@ void resolve_episode_options(EpisodeOptions& o) {
     throw UsageError("--theta-estimator: eq21 estimates v only (the source takes theta from rls-source)");
   if (o.destination_rule.empty()) o.destination_rule = smoother ? "uncertainty" : "toward";
   o.fp.destination.rule = parse_destination_rule("--destination-rule", o.destination_rule);
+  if (!o.o_destination_distance->count())
+    o.fp.destination.distance_cells = default_destination_distance(o.fp.destination.rule);
   if (o.fp.destination.rule == DestinationRule::uncertainty && o.p.recon != ReconMethod::smoother)
     throw UsageError("--destination-rule uncertainty needs --recon smoother (it plans on the smoother's uncertainty)");
   if (o.planner.empty()) o.planner = o.weights_path.empty() ? "lawnmower" : "dqn";
@@ -331,9 +335,10 @@ std::vector<Cell> episode_starts(const EpisodeOptions& o, const io::FieldFile& f
                            std::to_string(t_max));
     const int reach = std::max(field.grid.rows, field.grid.cols);
     if (o.fp.destination.distance_cells >= reach)
-      throw ParameterError("--destination-distance " + std::to_string(o.fp.destination.distance_cells) +
-                           " cells does not fit the " + std::to_string(field.grid.rows) + "x" +
-                           std::to_string(field.grid.cols) + " grid");
+      throw ParameterError(
+          "--destination-distance " + std::to_string(o.fp.destination.distance_cells) + " cells does not fit the " +
+          std::to_string(field.grid.rows) + "x" + std::to_string(field.grid.cols) + " grid" +
+          (o.o_destination_distance->count() ? "" : " (the default with this rule): give a smaller one"));
   }
   return cells;
 }

@@ -37,6 +37,7 @@ struct EpisodeOptions {
   std::string only_text;  ///< --only FIRST-LAST: the part of the --starts run this process writes
   CLI::Option* o_start = nullptr;
   CLI::Option* o_starts = nullptr;
+  CLI::Option* o_destination_distance = nullptr;
   CLI::Option* o_only = nullptr;
   // Filled by resolve_episode_options:
   Mlp net;

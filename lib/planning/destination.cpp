@@ -15,6 +15,8 @@ void DestinationParams::validate(const char* where) const {
   require_finite_positive(where, "destination uncertainty_temperature", uncertainty_temperature);
 }
 
+int default_destination_distance(DestinationRule r) { return r == DestinationRule::uncertainty ? 55 : 35; }
+
 const char* destination_rule_name(DestinationRule r) {
   switch (r) {
     case DestinationRule::source:

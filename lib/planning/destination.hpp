@@ -21,6 +21,11 @@ namespace adfield {
 /// divided by the largest, drawn with exp(w / uncertainty_temperature). Needs the smoother.
 enum class DestinationRule { source, toward, uncertainty };
 
+/// The candidates' distance d a rule uses by default, cells: the source's 35 for source and toward;
+/// 55 for uncertainty, chosen on the tune suite (docs/experiments.md): farther destinations find the
+/// blobs a nearer one leaves unseen.
+int default_destination_distance(DestinationRule r);
+
 struct DestinationParams {
   int distance_cells = 35;   ///< d
   int candidates = 72;       ///< directions tried, evenly spaced over the circle

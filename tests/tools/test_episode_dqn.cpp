@@ -76,6 +76,20 @@ TEST_CASE("episode-run --planner dqn runs the full loop and records it", "[tools
     io::InFile a(d + "/first.h5", kEpisodeSchema, kEpisodeSchemaVersion),
         b(d + "/ep.h5", kEpisodeSchema, kEpisodeSchemaVersion);
     CHECK(a.read_ints("destination_cells", dims) != b.read_ints("destination_cells", dims));
+    // Each rule's default distance d from the centre where the destination was chosen: 55 cells
+    // with the uncertainty rule, the source's 35 with its own.
+    for (auto [file, want] : {std::pair<io::InFile*, double>{&a, 55.0}, {&b, 35.0}}) {
+      const auto dk = file->read_ints("destination_k", dims, 1);
+      const auto dc = file->read_ints("destination_cells", dims, 2);
+      const auto centre = file->read_ints("centre_cells", dims, 2);
+      REQUIRE(!dk.empty());
+      for (size_t i = 0; i < dk.size(); ++i) {
+        const size_t k = static_cast<size_t>(dk[i]);
+        const double dist = std::hypot(double(dc[2 * i] - centre[2 * k]), double(dc[2 * i + 1] - centre[2 * k + 1]));
+        INFO("destination " << i << " at k = " << k << ", " << dist << " cells away");
+        CHECK(std::abs(dist - want) < 1.0);
+      }
+    }
   }
   REQUIRE(run_tool("episode-run", cmd).status == 0);
   // recon-eval: identification table, per-estimator table, and the forecast against a longer truth.
