@@ -108,6 +108,10 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "dqn: when the mean z over W states stays below this, search elsewhere (a destination)")
       ->capture_default_str()
       ->group("dqn planner");
+  app.add_flag("--no-settled-search", o.no_settled_search,
+               "dqn: stay where the controller settles at a plume below --detector-zmin (the source's); by default "
+               "a destination is chosen there, as when lost")
+      ->group("dqn planner");
   app.add_option("--identify-steps", o.fp.identify_steps, "dqn: M, DQN steps after a detection before identifying")
       ->capture_default_str()
       ->group("dqn planner");
@@ -269,6 +273,7 @@ void resolve_episode_options(EpisodeOptions& o) {
   o.p.smoother.fit_model_error = !o.no_model_error;
   o.p.smoother.fit_memory = !o.no_memory;
   o.p.smoother.fit_anisotropic = o.anisotropic;
+  o.fp.detector.search_when_settled = !o.no_settled_search;
   o.p.marginal_starts = !o.no_marginal_starts;
   o.p.marginal_schedule = parse_marginal_schedule("--marginal-schedule", o.marginal_schedule_name);
   o.p.marginal_at_end = parse_marginal_schedule("--marginal-at-end", o.marginal_at_end_name);

@@ -29,7 +29,8 @@ struct EpisodeOptions {
               marginal_at_end_name = adfield::marginal_schedule_name(MarginalSchedule::always),
               marginal_search_name = adfield::marginal_search_name(MarginalSearch::newton);
   bool unmasked = false, fixed_prior = false, no_param_uncertainty = false, no_empty_test = false,
-       no_model_error = false, no_memory = false, no_marginal_starts = false, anisotropic = false;
+       no_model_error = false, no_memory = false, no_marginal_starts = false, anisotropic = false,
+       no_settled_search = false;
   int starts = 0;
   std::uint64_t seed = 1;
   int threads = 2;        ///< episodes run in parallel

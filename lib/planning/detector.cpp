@@ -33,6 +33,13 @@ bool StationaryDetector::lost() const {
   return static_cast<int>(buf_.size()) == p_.window && sum_(0) / p_.window < p_.z_lost;
 }
 
+bool StationaryDetector::settled() const {
+  if (static_cast<int>(buf_.size()) != p_.window) return false;
+  const Eigen::Vector3d mean = sum_ / p_.window;
+  return mean(0) >= p_.z_lost && mean(0) < p_.z_min && std::abs(mean(1)) <= p_.epsilon &&
+         std::abs(mean(2)) <= p_.epsilon;
+}
+
 void StationaryDetector::reset() {
   buf_.clear();
   sum_.setZero();

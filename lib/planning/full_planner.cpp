@@ -38,8 +38,10 @@ int FullPlanner::control(const PlannerInput& in) {
     } else {
       choose_next_ = true;  // identified already: on to the next destination
     }
-  } else if (mode_ == Mode::control && detector_.lost()) {
-    choose_next_ = true;  // nothing in view to climb: search elsewhere from the next step
+  } else if (mode_ == Mode::control && (detector_.lost() || (p_.detector.search_when_settled && detector_.settled()))) {
+    // Nothing in view to climb, or stopped at a plume too weak to detect: search elsewhere from
+    // the next step.
+    choose_next_ = true;
   }
   return controller_->act(in);
 }

@@ -22,6 +22,26 @@ TEST_CASE("the detector fires after W stationary states and not before", "[plann
   CHECK_THROWS_AS(StationaryDetector(DetectorParams{0, 13.0, 0.3}), ParameterError);
 }
 
+TEST_CASE("the detector tells a plume too weak to detect from a detection and from nothing", "[planning]") {
+  StationaryDetector d(DetectorParams{30, 13.0, 0.3});  // z_lost 1
+  for (int i = 0; i < 29; ++i) {
+    d.add(8.0, Vec2(0.1, -0.1));
+    CHECK_FALSE(d.settled());  // the window is not full yet
+  }
+  CHECK_FALSE(d.add(8.0, Vec2(0.1, -0.1)));  // below z_min: no detection ...
+  CHECK(d.settled());                        // ... but stationary
+  CHECK_FALSE(d.lost());
+  CHECK_FALSE(d.add(8.0, Vec2(12.0, 0.0)));  // a large gradient: still climbing
+  CHECK_FALSE(d.settled());
+  d.reset();
+  for (int i = 0; i < 30; ++i) d.add(15.0, Vec2::Zero());
+  CHECK_FALSE(d.settled());  // a detection, not a weak plume
+  d.reset();
+  for (int i = 0; i < 30; ++i) d.add(0.5, Vec2::Zero());
+  CHECK_FALSE(d.settled());  // nothing in view: lost
+  CHECK(d.lost());
+}
+
 TEST_CASE("destination candidates are at distance d, inside and unvisited", "[planning]") {
   const Grid g{100, 100, 0.8};
   const FormationParams f{5};
@@ -119,6 +139,39 @@ class ClimbTo : public Planner {
   Cell goal_;
 };
 }  // namespace
+
+TEST_CASE("the full planner leaves a plume too weak to detect unless told to stay", "[planning]") {
+  const Grid g{100, 100, 0.8};
+  const FormationParams f{5};
+  FilterParams fp;
+  CooperativeKF kf(fp, f, g.dx);
+  kf.init({8.0, 8.0, 8.0, 8.0});  // a flat z of 8 everywhere: stationary, below z_min = 13
+  for (bool search : {true, false}) {
+    FullPlannerParams p;
+    p.detector = DetectorParams{10, 13.0, 0.3};
+    p.detector.search_when_settled = search;
+    FullPlanner planner(std::make_unique<ClimbTo>(Cell{50, 50}), p, 7, "full");
+    Cell c{50, 50};
+    int transit = 0;
+    for (int k = 0; k < 60; ++k) {
+      const int a = planner.act(PlannerInput{k, c, kf, g, f});
+      transit += planner.mode() == Mode::transit;
+      const Cell d = action_delta(a);
+      c = Cell{c.row + d.row, c.col + d.col};
+    }
+    const PlannerLog& log = *planner.log();
+    INFO("search " << search);
+    CHECK(log.detections.empty());
+    if (search) {
+      REQUIRE(!log.destinations.empty());
+      CHECK(log.destinations.front().k == 10);  // settled after W = 10 states, chosen at the next step
+      CHECK(transit > 0);
+    } else {
+      CHECK(log.destinations.empty());
+      CHECK(transit == 0);
+    }
+  }
+}
 
 TEST_CASE("the full planner cycles control, identification and transit", "[planning]") {
   const Grid g{100, 100, 0.8};
