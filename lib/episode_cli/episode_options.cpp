@@ -249,7 +249,8 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
       ->capture_default_str()
       ->group("reconstruction");
   app.add_flag("--prior-anisotropic", o.anisotropic,
-               "smoother: fit the prior's column length apart from its row length");
+               "smoother: fit the prior's column length apart from its row length")
+      ->group("reconstruction");
   app.add_flag("--no-memory", o.no_memory, "smoother: do not fit the memory lambda (keep --prior-memory)")
       ->group("reconstruction");
   app.add_option("--variance-stride", o.p.smoother.variance_stride,

@@ -79,7 +79,8 @@ PriorSearch fit_prior(const FitSubset& s, const Mat& U, const Mat& W, double sig
   for (size_t d = 0; d < 5; ++d) x[d] = std::clamp(x[d], lo[d], hi[d]);
   double best = eval(x);
   std::array<double, 5> step{std::log(first ? 1.5 : 1.2), std::log(first ? 2.0 : 1.3), std::log(first ? 3.0 : 1.5),
-                             std::log(first ? 3.0 : 1.5), std::log(first ? 1.5 : 1.2)};
+                             std::log(first ? 3.0 : 1.5), 0.0};
+  step[4] = step[0];  // the columns' length steps as the rows' does
   for (int iter = 0; iter < 30 && step[0] > std::log(1.04); ++iter) {
     std::array<double, 5> bx = x;
     double bv = best;
