@@ -76,6 +76,9 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
   app.add_option("--gate-v-max", o.p.estimators.v_max, "gate: largest |v| accepted")
       ->capture_default_str()
       ->group("estimation");
+  app.add_option("--gate-theta-min", o.p.estimators.theta_min, "gate: smallest theta accepted")
+      ->capture_default_str()
+      ->group("estimation");
   app.add_option("--gate-theta-max", o.p.estimators.theta_max, "gate: largest theta accepted")
       ->capture_default_str()
       ->group("estimation");

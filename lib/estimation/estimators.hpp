@@ -35,8 +35,11 @@ struct EstimatorParams {
   int degree = 5;             ///< spacetime: degree of F (2..6)
   double length_scale = 8.0;  ///< spacetime: coordinates are divided by this (conditioning), length
   // The gate (every estimator; each applies the checks its evidence allows).
-  int min_samples = 30;     ///< usable steps in the window
-  double theta_min = 0.02;  ///< bounds of an accepted theta, length^2 / time
+  int min_samples = 30;  ///< usable steps in the window
+  /// Bounds of an accepted theta, length^2 / time. Below 0.1 a plume spreads by sqrt(2 theta t) <= 2.4
+  /// length over a 300-step episode (ts 0.1), a tenth of a blob's width: estimates there were a
+  /// search run down its lower wall, not a diffusion (docs/estimation.md; 0.02 before).
+  double theta_min = 0.1;
   double theta_max = 20.0;
   double v_max = 5.0;                ///< bound of an accepted |v|, length / time
   double max_v_std = 0.05;           ///< peak, spacetime: standard error of each v component at most this,

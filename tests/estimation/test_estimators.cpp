@@ -182,6 +182,14 @@ TEST_CASE("the gate refuses what the evidence does not support", "[estimation]")
   fast.v = Vec2(9, 0);
   CHECK_FALSE(within_bounds(fast, p));
   CHECK(fast.reason.find("v_max") != std::string::npos);
+  // A theta below 0.1 (a search run down its lower wall, docs/recon.md) is refused; 0.1 is not.
+  WindowEstimate still;
+  still.v = Vec2(0.5, 0.1);
+  still.theta = 0.03;
+  CHECK_FALSE(within_bounds(still, p));
+  CHECK(still.reason.find("outside [0.1, 20]") != std::string::npos);
+  still.theta = 0.1;
+  CHECK(within_bounds(still, p));
   CHECK_THROWS_AS(estimate_peak(t, 50, 200, kTs, p), ParameterError);
   EstimatorParams bad;
   bad.degree = 9;
