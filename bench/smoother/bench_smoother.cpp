@@ -186,6 +186,8 @@ void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* 
   p.marginal_search = search;
   p.prior_refit_data_growth = refit_data_growth;
   const bool smoother = method == ReconMethod::smoother;
+  const RerunThresholds rerun = default_rerun(method);
+  p.rerun_dv = rerun.dv, p.rerun_dtheta = rerun.dtheta;
   p.v_estimator = p.theta_estimator = marginal ? Method::marginal : Method::spacetime;
   if (!marginal) p.marginal_every = 0;  // no marginal rows either
   FullPlannerParams fp;
@@ -278,6 +280,7 @@ void scaling() {
     EpisodeParams p;  // episode-run's smoother defaults
     p.recon = ReconMethod::smoother;
     p.v_estimator = p.theta_estimator = Method::marginal;
+    p.rerun_dv = p.rerun_dtheta = 0;  // default_rerun(smoother)
     const Cell start{side / 2, side / 2};
     auto run = [&](MarginalSearch search, double& seconds) {
       p.marginal_search = search;

@@ -7,6 +7,11 @@
 
 namespace adfield {
 
+RerunThresholds default_rerun(ReconMethod recon) {
+  if (recon == ReconMethod::smoother) return RerunThresholds{0.0, 0.0};
+  return RerunThresholds{};
+}
+
 void EpisodeParams::validate(const char* where) const {
   formation.validate(where);
   filter.validate(where);

@@ -39,6 +39,17 @@ const char* marginal_search_name(MarginalSearch m);
 /// Throws UsageError "<what>: ..." for an unknown name.
 MarginalSearch parse_marginal_search(const std::string& what, const std::string& name);
 
+/// When a change of theta_used, v_used re-runs the reconstruction from k = 0.
+struct RerunThresholds {
+  double dv = 0.05;      ///< |v_new - v_used| above this, length / time
+  double dtheta = 0.05;  ///< |theta_new - theta_used| above this fraction of theta_used
+};
+
+/// insert: the source's 0.05 and 5 % (a re-run propagates every frame again). The smoother: every
+/// change (0, 0), as a re-run costs one factorisation; a map kept on a v 0.036 off the estimate in
+/// use ended at e_M/sum|z| 0.67 where the estimate's gave 0.10 (docs/recon.md).
+RerunThresholds default_rerun(ReconMethod recon);
+
 struct EpisodeParams {
   FormationParams formation;
   FilterParams filter;

@@ -39,6 +39,8 @@ struct EpisodeOptions {
   CLI::Option* o_start = nullptr;
   CLI::Option* o_starts = nullptr;
   CLI::Option* o_destination_distance = nullptr;
+  CLI::Option* o_rerun_dv = nullptr;
+  CLI::Option* o_rerun_dtheta = nullptr;
   CLI::Option* o_only = nullptr;
   // Filled by resolve_episode_options:
   Mlp net;

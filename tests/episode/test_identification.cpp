@@ -161,6 +161,38 @@ TEST_CASE("the marginal estimator also runs on the schedule until v is identifie
   CHECK(always.identified_at == unid.identified_at);
 }
 
+TEST_CASE("the smoother's map is re-run at every change of the estimate in use", "[estimation][episode]") {
+  CHECK(default_rerun(ReconMethod::smoother).dv == 0.0);
+  CHECK(default_rerun(ReconMethod::smoother).dtheta == 0.0);
+  CHECK(default_rerun(ReconMethod::insert).dv == 0.05);
+  CHECK(default_rerun(ReconMethod::insert).dtheta == 0.05);
+  EpisodeParams p = smoother_marginal_params();
+  p.marginal_schedule = MarginalSchedule::always;
+  // The steps where theta_used or v_used changed, and those where they moved by more than dv, dtheta.
+  auto changes = [](const EpisodeRecord& r, double dv, double dtheta) {
+    std::vector<int> ks;
+    for (size_t k = 1; k < r.v_used.size(); ++k)
+      if ((r.v_used[k] - r.v_used[k - 1]).norm() > dv ||
+          std::abs(r.theta_used[k] - r.theta_used[k - 1]) > dtheta * std::max(r.theta_used[k - 1], 1e-9))
+        ks.push_back(static_cast<int>(k));
+    return ks;
+  };
+  const RerunThresholds every = default_rerun(ReconMethod::smoother);
+  p.rerun_dv = every.dv, p.rerun_dtheta = every.dtheta;
+  const EpisodeRecord r = from_30_30<LawnmowerPlanner>(p);
+  INFO("re-runs at " << r.reruns.size() << " steps");
+  REQUIRE(changes(r, 0.0, 0.0).size() >= 3);  // the first acceptance and later refinements
+  CHECK(r.reruns == changes(r, 0.0, 0.0));
+  // The source's thresholds: only the changes above them, fewer than all here.
+  const RerunThresholds source = default_rerun(ReconMethod::insert);
+  p.rerun_dv = source.dv, p.rerun_dtheta = source.dtheta;
+  const EpisodeRecord q = from_30_30<LawnmowerPlanner>(p);
+  const std::vector<int> all = changes(q, 0.0, 0.0), big = changes(q, source.dv, source.dtheta);
+  CHECK(big.size() < all.size());
+  CHECK(std::includes(big.begin(), big.end(), q.reruns.begin(), q.reruns.end()));
+  CHECK(q.reruns.front() == big.front());
+}
+
 TEST_CASE("the prior is fitted again when a plume is met after the fit", "[episode]") {
   // Noise only at (8, 92) until k = 150, then towards blob 1: the prior fitted on the noise knows
   // nothing of a plume that peaks at 20. Known parameters: no re-runs, so the fits follow the
