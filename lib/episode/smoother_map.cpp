@@ -173,7 +173,7 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
       });
     }
   }
-  if (e.accepted) polish(e);
+  if (e.accepted) polish(e, at_end);
   accepted_ = accepted_ || e.accepted;
   out.push_back(e);
 }
@@ -194,12 +194,13 @@ Smoother::ParamFit SmootherMap::search(const FieldParams& from) {
   return fit;
 }
 
-void SmootherMap::polish(WindowEstimate& e) {
+void SmootherMap::polish(WindowEstimate& e, bool final_step) {
   // The search and the gate run on the fit subset (fit_max_measurements); the accepted estimate
   // is then refined on the larger polish subset, which pins v down where every q-th step leaves
-  // it 0.05-0.1 off (docs/recon.md). A polished point outside the bounds is not used.
+  // it 0.05-0.1 off (docs/recon.md); the last step's, which the final map uses, on a larger one
+  // still. A polished point outside the bounds is not used.
   const Smoother::ParamFit pol =
-      sm_.polish_field_params(FieldParams{e.theta, e.v}, p_.estimators.theta_max, p_.estimators.v_max);
+      sm_.polish_field_params(FieldParams{e.theta, e.v}, p_.estimators.theta_max, p_.estimators.v_max, final_step);
   if (pol.evaluations == 0) return;
   WindowEstimate polished = e;
   polished.theta = pol.params.theta;

@@ -51,7 +51,7 @@ class SmootherMap {
   bool prior_fit_due(int m, bool rerun, bool last) const;
   bool accepted_ = false;  // a marginal estimate was accepted
   bool first_precise(WindowEstimate& e);
-  void polish(WindowEstimate& e);
+  void polish(WindowEstimate& e, bool final_step);
   Smoother::ParamFit search(const FieldParams& from);
   std::vector<std::pair<int, Vec2>> candidates_;  // the first-acceptance candidates so far: step, v
   MarginalGate gate_;

@@ -208,6 +208,11 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "step so that at most this many measurements enter (0: not refined)")
       ->capture_default_str()
       ->group("reconstruction");
+  app.add_option("--final-polish-measurements", o.p.smoother.final_polish_max_measurements,
+                 "smoother: ... at most this many for the estimate at the last step, which the final map uses "
+                 "(0: as --polish-measurements)")
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_flag("--no-empty-test", o.no_empty_test,
                "smoother: the map is always the posterior mean; by default it is the empty map wherever the "
                "measurements are better explained by sensor noise alone than by the prior (docs/recon.md)")

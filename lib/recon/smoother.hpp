@@ -74,10 +74,11 @@ class Smoother {
   /// (SubsetProblem::eval_reusing). converged: the last step's predicted gain was below 0.01 nats;
   /// else the caller should go on with the simplex (fit_field_params).
   ParamFit newton_field_params(const FieldParams& start, double theta_max, double v_max, int max_steps);
-  /// An estimate polished on a larger subset (every q-th step, at most polish_max_measurements):
-  /// newton_polish (marginal.hpp) from p. Returns p unchanged (no evaluations) when polishing is
-  /// off or that subset is no larger than the fit's.
-  ParamFit polish_field_params(const FieldParams& p, double theta_max, double v_max);
+  /// An estimate polished on a larger subset (every q-th step, at most polish_max_measurements, or
+  /// final_polish_max_measurements when final_step and that is > 0): newton_polish (marginal.hpp)
+  /// from p. Returns p unchanged (no evaluations) when polishing is off or that subset is no larger
+  /// than the fit's.
+  ParamFit polish_field_params(const FieldParams& p, double theta_max, double v_max, bool final_step = false);
   /// The candidate with the largest subset_log_likelihood among those within theta_max, v_max
   /// (the first when none is): where fit_field_params should start. Index into candidates.
   int best_start(const std::vector<FieldParams>& candidates, double theta_max, double v_max);

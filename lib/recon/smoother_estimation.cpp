@@ -128,16 +128,20 @@ Smoother::ParamFit Smoother::newton_on_subset(int max_measurements, const FieldP
   return out;
 }
 
-Smoother::ParamFit Smoother::polish_field_params(const FieldParams& p, double theta_max, double v_max) {
+Smoother::ParamFit Smoother::polish_field_params(const FieldParams& p, double theta_max, double v_max,
+                                                 bool final_step) {
   ParamFit out;
   out.params = p;
   const int m = measurements();
-  if (p_.polish_max_measurements <= 0 || m == 0) return out;
+  const int pm = p_.polish_max_measurements > 0 && final_step && p_.final_polish_max_measurements > 0
+                     ? p_.final_polish_max_measurements
+                     : p_.polish_max_measurements;
+  if (pm <= 0 || m == 0) return out;
   // The larger subset is a different one only when its stride is smaller.
-  if (subset_stride(m, p_.polish_max_measurements) >= subset_stride(m, p_.fit_max_measurements)) return out;
+  if (subset_stride(m, pm) >= subset_stride(m, p_.fit_max_measurements)) return out;
   // One step: from the fit's optimum (within about a standard error of the polish subset's) a
   // second moved v by less than 0.005 on the tune suite and cost 10 more evaluations (docs/recon.md).
-  return newton_on_subset(p_.polish_max_measurements, p, theta_max, v_max, 1);
+  return newton_on_subset(pm, p, theta_max, v_max, 1);
 }
 
 double Smoother::fit_prior() {

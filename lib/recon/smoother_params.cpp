@@ -20,6 +20,7 @@ void SmootherParams::validate(const char* where) const {
   if (length_max < length_min) throw ParameterError(std::string(where) + ": smoother bounds need min <= max");
   require_at_least(where, "prior-fit-measurements", fit_max_measurements, 8);
   require_at_least(where, "polish-measurements", polish_max_measurements, 0);
+  require_at_least(where, "final-polish-measurements", final_polish_max_measurements, 0);
   require_at_least(where, "variance-stride", variance_stride, 0);
   require_finite_nonnegative(where, "smoother nugget", nugget);
   require_finite_nonnegative(where, "smoother fit_tolerance", fit_tolerance);

@@ -11,6 +11,11 @@ struct SmootherParams {
   /// An accepted marginal estimate of theta, v is polished by a Newton step on every q-th step's
   /// measurements, at most this many (0: never; no polish when the fit's subset holds them all).
   int polish_max_measurements = 600;
+  /// ... at most this many for the estimate at the episode's last step, which the final map uses
+  /// (every 2nd step of a 300-step episode; 0: polish_max_measurements). On the tune suite the
+  /// lawnmower's v within 0.05 went 0.895 -> 0.91 and theta within 10 % 0.815 -> 0.85 at 4 % more
+  /// time; every step (1300) gave 0.93 / 0.85 at 30 % more (docs/recon.md).
+  int final_polish_max_measurements = 900;
   double fit_tolerance = 0.05;  ///< a fitted prior within this fraction of the current one is not applied
   double length_min = 2.0, length_max = 60.0;        ///< search bounds, cells
   double amplitude_min = 1e-3, amplitude_max = 1e4;  ///< search bounds

@@ -437,6 +437,13 @@ TEST_CASE("the marginal likelihood identifies theta and v from a sweep", "[recon
   CHECK((pol.params.v - nm_fit.params.v).norm() < 0.01);
   CHECK(std::abs(pol.params.theta / nm_fit.params.theta - 1.0) < 0.02);
   CHECK((pol.params.v - truth.v).norm() < 0.05);
+  // The last step's polish: at most final_polish_max_measurements (900), every step of these 604;
+  // none where polishing is off.
+  const Smoother::ParamFit fin = polisher.polish_field_params(fit.params, 20.0, 5.0, true);
+  CHECK(fin.measurements == 604);
+  CHECK(fin.lml > fin.lml_start);
+  CHECK((fin.params.v - truth.v).norm() < 0.05);
+  CHECK(sm.polish_field_params(fit.params, 20.0, 5.0, true).evaluations == 0);
 }
 
 TEST_CASE("the prior's memory forgets what a wrong drift cannot explain and keeps what the right one can",
