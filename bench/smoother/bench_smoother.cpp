@@ -257,9 +257,11 @@ std::vector<double> heap_baseline(const char* self, const char* field, int n, co
 void scaling() {
   std::printf(
       "4. scaling of one lawnmower episode (smoother defaults, marginal estimator), one thread; then the same "
-      "episode with the simplex alone (--marginal-search simplex, the method before)\n");
-  std::printf("  %-9s %5s %5s %8s %9s %8s %8s %8s %8s %8s %8s %18s\n", "grid", "steps", "m", "factor", "total",
-              "factor", "mean", "uncert", "priorfit", "marginal", "other", "simplex: total, marginal");
+      "episode with the simplex alone (--marginal-search simplex, the method before), and on 100^2 with insert's "
+      "re-run thresholds (0.05, 5 %%: the smoother's before 2026-12-24)\n");
+  std::printf("  %-9s %5s %5s %8s %9s %8s %8s %8s %8s %8s %8s %18s %22s\n", "grid", "steps", "m", "factor", "total",
+              "factor", "mean", "uncert", "priorfit", "marginal", "other", "simplex: total, marginal",
+              "thresholds: total, factor");
   for (const auto& [side, steps] :
        std::vector<std::pair<int, int>>{{100, 300}, {100, 600}, {100, 1200}, {200, 300}, {400, 300}}) {
     FieldSeries f;
@@ -280,10 +282,11 @@ void scaling() {
     EpisodeParams p;  // episode-run's smoother defaults
     p.recon = ReconMethod::smoother;
     p.v_estimator = p.theta_estimator = Method::marginal;
-    p.rerun_dv = p.rerun_dtheta = 0;  // default_rerun(smoother)
     const Cell start{side / 2, side / 2};
-    auto run = [&](MarginalSearch search, double& seconds) {
+    auto run = [&](MarginalSearch search, double& seconds,
+                   RerunThresholds rerun = default_rerun(ReconMethod::smoother)) {
       p.marginal_search = search;
+      p.rerun_dv = rerun.dv, p.rerun_dtheta = rerun.dtheta;
       LawnmowerPlanner planner;
       const auto t0 = Clock::now();
       EpisodeRecord r = run_episode(f, p, planner, start, derive_seed(1, 0));
@@ -293,12 +296,19 @@ void scaling() {
     double total = 0, simplex_total = 0;
     const EpisodeRecord r = run(MarginalSearch::newton, total);
     const double simplex_marg = run(MarginalSearch::simplex, simplex_total).seconds_smoother_marginal;
+    double thresholds_total = NAN, thresholds_factor = NAN;
+    if (side == 100)
+      thresholds_factor =
+          run(MarginalSearch::newton, thresholds_total, default_rerun(ReconMethod::insert)).seconds_smoother_factor;
     const int m = 4 * static_cast<int>(r.e_map.size());
     const double fac = r.seconds_smoother_factor, mean = r.seconds_smoother_mean, var = r.seconds_smoother_variance,
                  fit = r.seconds_smoother_fit, marg = r.seconds_smoother_marginal;
-    std::printf("  %4d^2    %5d %5d %6.0fMiB %8.2fs %7.2fs %7.2fs %7.2fs %7.2fs %7.2fs %7.2fs %8.2fs, %7.2fs\n", side,
-                steps, m, 8.0 * m * m / (1024.0 * 1024.0), total, fac, mean, var, fit, marg,
-                total - fac - mean - var - fit - marg, simplex_total, simplex_marg);
+    std::printf(
+        "  %4d^2    %5d %5d %6.0fMiB %8.2fs %7.2fs %7.2fs %7.2fs %7.2fs %7.2fs %7.2fs %8.2fs, %7.2fs %12.2fs, %7.2fs "
+        "(x%.2f)\n",
+        side, steps, m, 8.0 * m * m / (1024.0 * 1024.0), total, fac, mean, var, fit, marg,
+        total - fac - mean - var - fit - marg, simplex_total, simplex_marg, thresholds_total, thresholds_factor,
+        total / thresholds_total);
   }
 }
 
