@@ -303,12 +303,13 @@ void scaling() {
     const int m = 4 * static_cast<int>(r.e_map.size());
     const double fac = r.seconds_smoother_factor, mean = r.seconds_smoother_mean, var = r.seconds_smoother_variance,
                  fit = r.seconds_smoother_fit, marg = r.seconds_smoother_marginal;
-    std::printf(
-        "  %4d^2    %5d %5d %6.0fMiB %8.2fs %7.2fs %7.2fs %7.2fs %7.2fs %7.2fs %7.2fs %8.2fs, %7.2fs %12.2fs, %7.2fs "
-        "(x%.2f)\n",
-        side, steps, m, 8.0 * m * m / (1024.0 * 1024.0), total, fac, mean, var, fit, marg,
-        total - fac - mean - var - fit - marg, simplex_total, simplex_marg, thresholds_total, thresholds_factor,
-        total / thresholds_total);
+    std::printf("  %4d^2    %5d %5d %6.0fMiB %8.2fs %7.2fs %7.2fs %7.2fs %7.2fs %7.2fs %7.2fs %8.2fs, %7.2fs", side,
+                steps, m, 8.0 * m * m / (1024.0 * 1024.0), total, fac, mean, var, fit, marg,
+                total - fac - mean - var - fit - marg, simplex_total, simplex_marg);
+    if (std::isnan(thresholds_total))
+      std::printf("   (not run)\n");
+    else
+      std::printf(" %12.2fs, %7.2fs (x%.2f)\n", thresholds_total, thresholds_factor, total / thresholds_total);
   }
 }
 
