@@ -38,7 +38,7 @@ struct EstimatorParams {
   int min_samples = 30;  ///< usable steps in the window
   /// Bounds of an accepted theta, length^2 / time. Below 0.1 a plume spreads by sqrt(2 theta t) <= 2.4
   /// length over a 300-step episode (ts 0.1), a tenth of a blob's width: estimates there were a
-  /// search run down its lower wall, not a diffusion (docs/estimation.md; 0.02 before).
+  /// search run down its lower wall, not a diffusion (docs/recon.md; 0.02 before).
   double theta_min = 0.1;
   double theta_max = 20.0;
   double v_max = 5.0;                ///< bound of an accepted |v|, length / time
