@@ -90,8 +90,7 @@ int bench_main(int argc, char** argv) {
   smoother.save_every = 0;
   smoother.recon = ReconMethod::smoother;
   smoother.v_estimator = smoother.theta_estimator = Method::marginal;
-  const RerunThresholds rerun = default_rerun(ReconMethod::smoother);
-  smoother.rerun_dv = rerun.dv, smoother.rerun_dtheta = rerun.dtheta;
+  smoother.rerun = default_rerun(ReconMethod::smoother);
 
   std::vector<double> t_ins, t_solver, t_smo, t_chol;
   for (int r = 0; r < rounds; ++r) {

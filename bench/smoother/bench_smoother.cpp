@@ -186,8 +186,7 @@ void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* 
   p.marginal_search = search;
   p.prior_refit_data_growth = refit_data_growth;
   const bool smoother = method == ReconMethod::smoother;
-  const RerunThresholds rerun = default_rerun(method);
-  p.rerun_dv = rerun.dv, p.rerun_dtheta = rerun.dtheta;
+  p.rerun = default_rerun(method);
   p.v_estimator = p.theta_estimator = marginal ? Method::marginal : Method::spacetime;
   if (!marginal) p.marginal_every = 0;  // no marginal rows either
   FullPlannerParams fp;
@@ -286,7 +285,7 @@ void scaling() {
     auto run = [&](MarginalSearch search, double& seconds,
                    RerunThresholds rerun = default_rerun(ReconMethod::smoother)) {
       p.marginal_search = search;
-      p.rerun_dv = rerun.dv, p.rerun_dtheta = rerun.dtheta;
+      p.rerun = rerun;
       LawnmowerPlanner planner;
       const auto t0 = Clock::now();
       EpisodeRecord r = run_episode(f, p, planner, start, derive_seed(1, 0));

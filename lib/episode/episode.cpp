@@ -23,8 +23,8 @@ void EpisodeParams::validate(const char* where) const {
   estimators.validate(where);
   require_at_least(where, "identify-every", schedule.every, 1);
   require_at_least(where, "identify-window", schedule.window, 2);
-  require_finite_nonnegative(where, "rerun-dv", rerun_dv);
-  require_finite_nonnegative(where, "rerun-dtheta", rerun_dtheta);
+  require_finite_nonnegative(where, "rerun-dv", rerun.dv);
+  require_finite_nonnegative(where, "rerun-dtheta", rerun.dtheta);
   smoother.validate(where);
   require_at_least(where, "smoother-every", smoother_every, 1);
   require_finite_nonnegative(where, "prior-refit-growth", prior_refit_growth);

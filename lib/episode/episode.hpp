@@ -64,12 +64,11 @@ struct EpisodeParams {
   /// Use the field file's true theta and v for prediction and reconstruction (an upper bound on
   /// what identification can give); the estimates are still computed and recorded.
   bool known_params = false;
-  int identify_after = 60;     ///< rls-joint: samples (steps at rest) before its v passes the gate
-  int refine_every = 25;       ///< steps between RLS refreshes
-  double rerun_dv = 0.05;      ///< re-run the reconstruction from k = 0 when v_used moves by more (length/time)
-  double rerun_dtheta = 0.05;  ///< ... or theta_used by more than this fraction
-  int steps = -1;              ///< T_max; -1: the field file's steps
-  int save_every = 10;         ///< keep every N-th reconstructed frame (0: none)
+  int identify_after = 60;  ///< rls-joint: samples (steps at rest) before its v passes the gate
+  int refine_every = 25;    ///< steps between RLS refreshes
+  RerunThresholds rerun;    ///< re-run the reconstruction from k = 0 when theta_used, v_used move by more
+  int steps = -1;           ///< T_max; -1: the field file's steps
+  int save_every = 10;      ///< keep every N-th reconstructed frame (0: none)
   ReconMethod recon = ReconMethod::insert;
   SmootherParams smoother;
   int smoother_every = 10;  ///< smoother: solve every N steps; in between its map is propagated

@@ -190,8 +190,8 @@ class EpisodeLoop {
         const double theta_new = ct.has_theta ? std::clamp(ct.theta, 0.0, p_.identifier.theta_max) : theta_used_;
         const Vec2 v_new = cv.has_v ? cv.v : v_used_;
         // Re-run from k = 0 at the first identification and whenever the parameters move materially.
-        rerun = first || (v_new - v_used_).norm() > p_.rerun_dv ||
-                std::abs(theta_new - theta_used_) > p_.rerun_dtheta * std::max(theta_used_, 1e-9);
+        rerun = first || (v_new - v_used_).norm() > p_.rerun.dv ||
+                std::abs(theta_new - theta_used_) > p_.rerun.dtheta * std::max(theta_used_, 1e-9);
         theta_used_ = theta_new;
         v_used_ = v_new;
       }

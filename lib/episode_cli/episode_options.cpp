@@ -92,12 +92,12 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
   app.add_option("--identify-after", o.p.identify_after, "rls-joint: samples at rest before its v passes the gate")
       ->capture_default_str()
       ->group("estimation");
-  o.o_rerun_dv = app.add_option("--rerun-dv", o.p.rerun_dv,
+  o.o_rerun_dv = app.add_option("--rerun-dv", o.p.rerun.dv,
                                 "re-run the reconstruction when v_used moves by more than this (default: 0, at "
                                 "every change, with the smoother; 0.05, the source's, with insert)")
                      ->group("estimation");
   o.o_rerun_dtheta =
-      app.add_option("--rerun-dtheta", o.p.rerun_dtheta,
+      app.add_option("--rerun-dtheta", o.p.rerun.dtheta,
                      "... or theta_used by more than this fraction (default: 0 with the smoother; 0.05 with insert)")
           ->group("estimation");
   app.add_option("--detector-window", o.fp.detector.window, "dqn: W, states in the detector's moving means")
@@ -301,8 +301,8 @@ void resolve_episode_options(EpisodeOptions& o) {
   if (o.p.theta_estimator == Method::eq21)
     throw UsageError("--theta-estimator: eq21 estimates v only (the source takes theta from rls-source)");
   const RerunThresholds rerun = default_rerun(o.p.recon);
-  if (!o.o_rerun_dv->count()) o.p.rerun_dv = rerun.dv;
-  if (!o.o_rerun_dtheta->count()) o.p.rerun_dtheta = rerun.dtheta;
+  if (!o.o_rerun_dv->count()) o.p.rerun.dv = rerun.dv;
+  if (!o.o_rerun_dtheta->count()) o.p.rerun.dtheta = rerun.dtheta;
   if (o.destination_rule.empty()) o.destination_rule = smoother ? "uncertainty" : "toward";
   o.fp.destination.rule = parse_destination_rule("--destination-rule", o.destination_rule);
   if (!o.o_destination_distance->count())

@@ -178,14 +178,14 @@ TEST_CASE("the smoother's map is re-run at every change of the estimate in use",
     return ks;
   };
   const RerunThresholds every = default_rerun(ReconMethod::smoother);
-  p.rerun_dv = every.dv, p.rerun_dtheta = every.dtheta;
+  p.rerun = every;
   const EpisodeRecord r = from_30_30<LawnmowerPlanner>(p);
   INFO("re-runs at " << r.reruns.size() << " steps");
   REQUIRE(changes(r, 0.0, 0.0).size() >= 3);  // the first acceptance and later refinements
   CHECK(r.reruns == changes(r, 0.0, 0.0));
   // The source's thresholds: only the changes above them, fewer than all here.
   const RerunThresholds source = default_rerun(ReconMethod::insert);
-  p.rerun_dv = source.dv, p.rerun_dtheta = source.dtheta;
+  p.rerun = source;
   const EpisodeRecord q = from_30_30<LawnmowerPlanner>(p);
   const std::vector<int> all = changes(q, 0.0, 0.0), big = changes(q, source.dv, source.dtheta);
   CHECK(big.size() < all.size());
