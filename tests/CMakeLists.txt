@@ -22,7 +22,7 @@ adfield_test(test_estimation SOURCES estimation/test_kalman.cpp estimation/test_
              LIBS adfield::estimation)
 adfield_test(test_planning SOURCES planning/test_planning.cpp LIBS adfield::planning)
 adfield_test(test_recon SOURCES recon/test_reconstruction.cpp recon/test_smoother.cpp recon/test_smoother_parts.cpp
-             recon/test_smoother_evidence.cpp
+             recon/test_smoother_evidence.cpp recon/test_smoother_search.cpp
              LIBS adfield::recon)
 adfield_test(test_episode SOURCES episode/test_identification.cpp episode/test_episode.cpp episode/test_marginal_gate.cpp
              episode/test_comparison.cpp LIBS adfield::episode)

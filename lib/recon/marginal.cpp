@@ -93,7 +93,7 @@ ParamFit newton_polish(const LogLikelihood& loglik, int measurements, const Fiel
   auto inside = [&](const Eigen::Vector3d& x) { return x(0) > 0 && x(0) <= theta_max && x.tail<2>().norm() <= v_max; };
   double f = NAN;
   for (int step = 0; step < max_steps; ++step) {
-    const LocalQuadratic q = local_quadratic(counted, out.params);
+    const LocalQuadratic& q = out.last = local_quadratic(counted, out.params);
     if (step == 0) out.lml_start = q.f0 / measurements;
     f = q.f0;
     if (!std::isfinite(q.f0) || !q.grad.allFinite() || !q.hess.allFinite()) break;

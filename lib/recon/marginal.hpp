@@ -5,6 +5,7 @@
 #include <functional>
 
 #include "field/types.hpp"
+#include "recon/param_uncertainty.hpp"
 
 namespace adfield {
 
@@ -13,6 +14,9 @@ struct ParamFit {
   double lml_start = NAN, lml = NAN;  ///< per measurement of the subset, at start and at the optimum
   int evaluations = 0, measurements = 0;
   bool converged = false;  ///< the simplex shrank below the tolerance (not the evaluation cap)
+  /// newton_polish: the last local quadratic it made (its .at the point; NaN theta: none). When
+  /// .at is params (a converged search), its Hessian is the Laplace covariance's there.
+  LocalQuadratic last;
 };
 
 using LogLikelihood = std::function<double(const FieldParams&)>;
@@ -29,7 +33,7 @@ ParamFit fit_field_params(const LogLikelihood& loglik, int measurements, const F
 /// |v| <= v_max, and kept only if the likelihood rises (else halved once); at most max_steps steps,
 /// fewer once a step's predicted gain is below 0.01. converged: it stopped for that reason.
 /// lml_start and lml per measurement; evaluations counted (the point a step moved to is not
-/// evaluated again as the next stencil's centre).
+/// evaluated again as the next stencil's centre). last: the last stencil's quadratic.
 ParamFit newton_polish(const LogLikelihood& loglik, int measurements, const FieldParams& start, double theta_max,
                        double v_max, int max_steps = 2);
 

@@ -13,6 +13,7 @@ LocalQuadratic local_quadratic(const std::function<double(const FieldParams&)>& 
   auto f = [&](const Eigen::Vector3d& x) { return loglik(FieldParams{std::max(x(0), 1e-6), Vec2(x(1), x(2))}); };
   // Forward differences: f(x0), f(x0 + h_i e_i), f(x0 - h_i e_i), f(x0 + h_i e_i + h_j e_j): 10 evaluations.
   LocalQuadratic q;
+  q.at = p;
   const double f0 = f(x0);
   q.f0 = f0;
   Eigen::Vector3d fp, fm;
@@ -37,7 +38,10 @@ LocalQuadratic local_quadratic(const std::function<double(const FieldParams&)>& 
 }
 
 Eigen::Matrix3d laplace_covariance(const std::function<double(const FieldParams&)>& loglik, const FieldParams& p) {
-  const Eigen::Matrix3d H = local_quadratic(loglik, p).hess;
+  return laplace_covariance(local_quadratic(loglik, p).hess, p);
+}
+
+Eigen::Matrix3d laplace_covariance(const Eigen::Matrix3d& H, const FieldParams& p) {
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(-H);
   Eigen::Vector3d lam = es.eigenvalues();
   // Information floor: at most a standard deviation of theta (or 1 in v) along any direction.

@@ -94,6 +94,7 @@ void Smoother::set_prior(const SmootherPrior& prior) {
   if (prior.amplitude != prior_.amplitude || prior.model_sd != prior_.model_sd || prior.memory != prior_.memory)
     m_fact_ = 0;
   prior_ = prior;
+  ++prior_version_;
 }
 
 int Smoother::factor(std::vector<Factor>& table, int k, double pos) {

@@ -87,7 +87,8 @@ class Smoother {
   double subset_log_likelihood(const FieldParams& p);
   /// The uncertainty of theta, v (Laplace): the inverse of minus the Hessian of the fit subset's
   /// log likelihood in (theta, vx, vy) at p, by finite differences, each direction's standard
-  /// deviation capped at max(theta, 1).
+  /// deviation capped at max(theta, 1). At a point where newton_field_params (or this) already
+  /// made that Hessian, with the same measurements and prior, it is reused (hessians_reused).
   Eigen::Matrix3d parameter_covariance(const FieldParams& p);
   /// The map's variance from theta, v's (delta method along cov's principal axes: the mean at k of
   /// the fit subset at p +- one standard deviation); added to variance(k) by the episode loop.
@@ -118,6 +119,8 @@ class Smoother {
   int variance_stride() const;
   int rebuilds() const { return rebuilds_; }
   int fit_evaluations() const { return fit_evals_; }
+  /// parameter_covariance calls answered from a Hessian already made (the search's last stencil).
+  int hessians_reused() const { return hessians_reused_; }
   /// Wall time spent, for the split reports.
   double seconds_factor = 0, seconds_mean = 0, seconds_variance = 0, seconds_fit = 0, seconds_marginal = 0;
 
@@ -177,6 +180,20 @@ class Smoother {
   int prod_r_ = 0, prod_c_ = 0;  // factors whose products are in UK_/Pr_ (WK_/Pc_)
   int m_fact_ = 0;               // measurements in the factor
   int rebuilds_ = 0, fit_evals_ = 0, fits_ = 0;
+  // Hessians of a subset's log likelihood already made at a point: a converged Newton search's
+  // last stencil and parameter_covariance's own. The first-estimate test and the gate ask for the
+  // covariance at the search's optimum again; a memo holds while the measurements and the prior
+  // (prior_version_, counted by set_prior) are those it was made with. The same values, bit for
+  // bit, as making it again.
+  struct HessianMemo {
+    FieldParams at;
+    int m, max_measurements, prior_version;
+    Eigen::Matrix3d hess;
+  };
+  std::vector<HessianMemo> hessians_;
+  int prior_version_ = 0, hessians_reused_ = 0;
+  const Eigen::Matrix3d* memo_hessian(const FieldParams& at, int max_measurements) const;
+  void remember_hessian(const LocalQuadratic& q, int max_measurements);
 };
 
 }  // namespace adfield

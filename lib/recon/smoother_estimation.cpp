@@ -42,14 +42,39 @@ SubsetProblem Smoother::subset_problem(const FitSubset& s, bool memory) const {
                        memory ? prior_.memory : 0.0);
 }
 
+const Eigen::Matrix3d* Smoother::memo_hessian(const FieldParams& at, int max_measurements) const {
+  for (const HessianMemo& h : hessians_)
+    if (h.at.theta == at.theta && h.at.v == at.v && h.m == measurements() && h.max_measurements == max_measurements &&
+        h.prior_version == prior_version_)
+      return &h.hess;
+  return nullptr;
+}
+
+void Smoother::remember_hessian(const LocalQuadratic& q, int max_measurements) {
+  if (!std::isfinite(q.at.theta)) return;
+  // Memos of fewer measurements or another prior are stale: at most a few current ones are kept.
+  hessians_.erase(
+      std::remove_if(hessians_.begin(), hessians_.end(),
+                     [&](const HessianMemo& h) { return h.m != measurements() || h.prior_version != prior_version_; }),
+      hessians_.end());
+  if (hessians_.size() >= 4) hessians_.erase(hessians_.begin());
+  hessians_.push_back(HessianMemo{q.at, measurements(), max_measurements, prior_version_, q.hess});
+}
+
 Eigen::Matrix3d Smoother::parameter_covariance(const FieldParams& p) {
   const auto t0 = Clock::now();
+  if (const Eigen::Matrix3d* h = memo_hessian(p, p_.fit_max_measurements)) {
+    ++hessians_reused_;
+    seconds_variance += since(t0);
+    return laplace_covariance(*h, p);
+  }
   compute_vectors();
   const FitSubset sub = fit_subset(p_.fit_max_measurements);
   SubsetProblem prob = subset_problem(sub, false);
-  const Eigen::Matrix3d cov = laplace_covariance([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, p);
+  const LocalQuadratic q = local_quadratic([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, p);
+  remember_hessian(q, p_.fit_max_measurements);
   seconds_variance += since(t0);
-  return cov;
+  return laplace_covariance(q.hess, p);
 }
 
 int Smoother::best_start(const std::vector<FieldParams>& candidates, double theta_max, double v_max) {
@@ -124,6 +149,7 @@ Smoother::ParamFit Smoother::newton_on_subset(int max_measurements, const FieldP
   SubsetProblem prob = subset_problem(sub, false);
   const ParamFit out = newton_polish([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, sub.size(), start,
                                      theta_max, v_max, max_steps);
+  remember_hessian(out.last, max_measurements);
   seconds_marginal += since(t0);
   return out;
 }
