@@ -25,9 +25,10 @@ build: setup $(BUILD)/CMakeCache.txt
 	cmake --build $(BUILD) -j $(JOBS)
 
 # Only the six tools (the experiments need no tests or benches built).
-TOOLS := adfield-gen dqn-train episode-run recon-eval diffdrive-sim icp-localize
+# (adfield-tools, tools/CMakeLists.txt: the six as one target, so that an up-to-date build is
+# checked in 1 s, not 3.)
 tools: setup $(BUILD)/CMakeCache.txt
-	cmake --build $(BUILD) -j $(JOBS) --target $(TOOLS)
+	cmake --build $(BUILD) -j $(JOBS) --target adfield-tools
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
@@ -308,10 +309,13 @@ $(SUITE_DRAWS_SUMMARY): $(foreach m,$(SUITE_DRAWS),$(SUITE_DATA)/$(m)/summary-$(
 # The main job on built-in defaults, a slice of the graph: the five fields, field-1's model,
 # every planner from 30 starts of field-1 with the smoother and dqn with insert, their table and
 # figures, and one high-fidelity episode. `make thesis` afterwards reuses all of it.
-# The longest cells first (measured 2026-12-18, 30 field-1 starts on one thread: lawnmower 30 s,
-# random 28 s, gradient 23 s, dqn-only 23 s, dqn 19 s, insert 1 s), so that two at a time end together.
-DEMO_ORDER := lawnmower random gradient dqn-only dqn
+# The high-fidelity episode (one thread, 8 s) runs in the episodes stage beside the cells, in an
+# order that lets two at a time end together (measured 2026-12-24, 30 field-1 starts on one
+# thread: lawnmower 26 s, gradient 21 s, dqn-only 22 s, random 24 s, dqn 17 s, insert 1 s; with the
+# high fidelity after the cells, as before, the demo took 97 s).
+DEMO_ORDER := lawnmower gradient dqn-only random dqn
 DEMO_CELLS := $(foreach p,$(DEMO_ORDER),$(call cell,smoother,field-1,$(p))) $(call cell,insert,field-1,dqn)
+DEMO_RUNS  := $(filter-out $(lastword $(DEMO_CELLS)),$(DEMO_CELLS)) $(DATA)/hifi/summary.txt $(lastword $(DEMO_CELLS))
 DEMO_FIGS  := $(FIG)/episode-field-1-000.png $(FIG)/recon-field-1.png $(FIG)/band-field-1.png \
               $(FIG)/planners-field-1.png $(FIG)/training-field-1.png
 # A plain `make demo` runs the independent targets of a stage (fields, cells, figures; each
@@ -322,10 +326,9 @@ PAR = $(if $(filter -j% j%,$(MAKEFLAGS)),,-j$(JOBS))
 demo: tools
 	+@$(STAGE) fields $(SUBMAKE) $(PAR) graph-fields
 	+@$(STAGE) model $(SUBMAKE) $(DATA)/models/fast-field-1.h5 $(DATA)/models/fast-field-1-training.png
-	+@$(STAGE) episodes $(SUBMAKE) $(PAR) $(DEMO_CELLS)
+	+@$(STAGE) episodes $(SUBMAKE) $(PAR) $(DEMO_RUNS)
 	+@$(STAGE) eval $(SUBMAKE) $(DATA)/eval/demo.md
 	+@$(STAGE) figures $(SUBMAKE) $(PAR) $(DEMO_FIGS)
-	+@$(STAGE) hifi $(SUBMAKE) hifi-graph
 	@echo "demo: $(DATA)/eval/demo.md, figures in $(FIG)/, high fidelity in $(DATA)/hifi/"
 $(DATA)/eval/demo.md: $(DEMO_CELLS)
 	@mkdir -p $(@D)
