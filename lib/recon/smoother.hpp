@@ -191,6 +191,8 @@ class Smoother {
     Eigen::Matrix3d hess;
   };
   std::vector<HessianMemo> hessians_;
+  // The fit subsets' axis propagators and binary powers (axis_powers.hpp), kept across problems.
+  mutable AxisPowersCache powers_;
   int prior_version_ = 0, hessians_reused_ = 0;
   const Eigen::Matrix3d* memo_hessian(const FieldParams& at, int max_measurements) const;
   void remember_hessian(const LocalQuadratic& q, int max_measurements);

@@ -74,16 +74,22 @@ double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Ei
 }
 
 SubsetProblem::SubsetProblem(const Grid& grid, double ts, const FitSubset& s, const Eigen::MatrixXd& kr,
-                             const Eigen::MatrixXd& kc, double a2, double noise_var, double memory)
-    : grid_(grid), ts_(ts), s_(s), kr_(kr), kc_(kc), a2_(a2), nv_(noise_var), memory_(memory) {}
+                             const Eigen::MatrixXd& kc, double a2, double noise_var, double memory,
+                             AxisPowersCache* powers)
+    : grid_(grid), ts_(ts), s_(s), kr_(kr), kc_(kc), a2_(a2), nv_(noise_var), memory_(memory), powers_(powers) {}
 
 SubsetProblem::Axis SubsetProblem::axis(bool rows, const FieldParams& fp) const {
   Axis a;
   const int n = rows ? grid_.rows - 2 : grid_.cols - 2;
   const std::vector<FactorKey>& keys = rows ? s_.rkeys : s_.ckeys;
-  a.step = rows ? Propagator::row_step(grid_, fp, ts_) : Propagator::col_step(grid_, fp, ts_);
+  if (powers_) {
+    a.powers = powers_->get(grid_, ts_, rows, fp);
+  } else {
+    a.powers = std::make_shared<AxisPowers>();
+    a.powers->step = rows ? Propagator::row_step(grid_, fp, ts_) : Propagator::col_step(grid_, fp, ts_);
+  }
   Eigen::MatrixXd V(n, static_cast<Eigen::Index>(keys.size()));
-  fill_factors(a.bins, a.step, keys, n, V);
+  fill_factors(a.powers->bins, a.powers->step, keys, n, V);
   gram(rows ? kr_ : kc_, V, a.KV, a.gram);
   return a;
 }
@@ -110,8 +116,8 @@ double SubsetProblem::eval(const FieldParams& fp, int k, Frame* mean) const {
     dense::gemm(false, false, a2_, r.KV, Y, 0.0, z0);
     // A^k from the binary powers the factor vectors made (as Propagator::row_power(k) would, byte
     // for byte).
-    dense::gemm(false, false, 1.0, power_from_bins(r.bins, r.step, k), z0, 0.0, tmp);
-    dense::gemm(false, true, 1.0, tmp, power_from_bins(c.bins, c.step, k), 0.0, zk);
+    dense::gemm(false, false, 1.0, power_from_bins(r.powers->bins, r.powers->step, k), z0, 0.0, tmp);
+    dense::gemm(false, true, 1.0, tmp, power_from_bins(c.powers->bins, c.powers->step, k), 0.0, zk);
     *mean = Frame::Zero(grid_.rows, grid_.cols);
     mean->block(1, 1, nr, nc) = zk.array();
   }

@@ -3,11 +3,13 @@
 // most a given number, and the log marginal likelihood of that subset. The prior fit, the
 // marginal estimator and the parameter uncertainty all work on it, so their cost does not grow
 // with the episode.
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "field/types.hpp"
+#include "recon/axis_powers.hpp"
 #include "recon/factor_vectors.hpp"
 
 namespace adfield {
@@ -46,10 +48,11 @@ double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Ei
 class SubsetProblem {
  public:
   /// kr, kc: the prior's kernels (interior rows, columns); a2 its variance; noise_var the
-  /// measurement variance; memory its lambda (0: none). Holds references: the subset and kernels
-  /// must outlive it.
+  /// measurement variance; memory its lambda (0: none); powers, when given, where each axis's
+  /// propagator and binary powers are kept across problems (the same values, bit for bit). Holds
+  /// references: the subset, kernels and powers must outlive it.
   SubsetProblem(const Grid& grid, double ts, const FitSubset& s, const Eigen::MatrixXd& kr, const Eigen::MatrixXd& kc,
-                double a2, double noise_var, double memory);
+                double a2, double noise_var, double memory, AxisPowersCache* powers = nullptr);
   /// log p(y_s | theta, v = fp): factor vectors from fp's propagator, S and its Cholesky factor;
   /// with mean, also the posterior mean at step k from the subset.
   double eval(const FieldParams& fp, int k = -1, Frame* mean = nullptr) const;
@@ -61,11 +64,11 @@ class SubsetProblem {
   int measurements() const { return s_.size(); }
 
  private:
-  // One axis's part of a likelihood at fp: its one-step propagator, binary powers, K V and Gram
-  // matrix V^T K V of the subset's factor vectors V.
+  // One axis's part of a likelihood at fp: its one-step propagator and binary powers, K V and
+  // Gram matrix V^T K V of the subset's factor vectors V.
   struct Axis {
-    Eigen::MatrixXd step, KV, gram;
-    std::vector<Eigen::MatrixXd> bins;
+    std::shared_ptr<AxisPowers> powers;
+    Eigen::MatrixXd KV, gram;
   };
   Axis axis(bool rows, const FieldParams& fp) const;
   struct AxisGram {
@@ -79,6 +82,7 @@ class SubsetProblem {
   const FitSubset& s_;
   const Eigen::MatrixXd &kr_, &kc_;
   double a2_, nv_, memory_;
+  AxisPowersCache* powers_;
   std::vector<AxisGram> row_grams_, col_grams_;
 };
 

@@ -9,6 +9,7 @@
 
 #include <Eigen/Dense>
 
+#include "recon/axis_powers.hpp"
 #include "recon/factor_vectors.hpp"
 #include "recon/kernel.hpp"
 #include "recon/marginal.hpp"
@@ -207,6 +208,45 @@ TEST_CASE("the subset likelihood reusing an axis's Gram matrix is eval's, bit fo
   // The row part and the column part really differ in what they depend on: a change of v_y
   // alone moves the likelihood (so the column part is not taken from the cache by mistake).
   CHECK(reusing.eval_reusing(FieldParams{x0.theta, x0.v + Vec2(0, 0.3)}) != fresh.eval(x0));
+}
+
+TEST_CASE("axis powers kept across subsets give each subset's likelihood bit for bit", "[recon][smoother]") {
+  const Grid g{12, 14, 0.8};
+  const Problem p = random_problem(40, 3, 10, 12);
+  // Two subsets of different steps (the fit's and a polish's), the larger one's steps reaching
+  // further, so that the kept binary powers are extended after they were made.
+  const FitSubset small = make_fit_subset(p.meas, p.rows, p.cols, 30),
+                  large = make_fit_subset(p.meas, p.rows, p.cols, 120);
+  const Mat kr = se_kernel(g.rows - 2, 3.0), kc = se_kernel(g.cols - 2, 3.0);
+  AxisPowersCache cache;
+  const FieldParams x0{0.9, Vec2(0.4, -0.3)}, x1{1.3, Vec2(0.4, 0.2)};  // x1 shares x0's v_x only
+  for (const FitSubset* s : {&small, &large, &small}) {
+    const SubsetProblem fresh(g, 0.1, *s, kr, kc, 4.0, 0.05, 0.0);
+    const SubsetProblem kept(g, 0.1, *s, kr, kc, 4.0, 0.05, 0.0, &cache);
+    for (const FieldParams& fp : {x0, x1}) {
+      Frame mean_fresh, mean_kept;
+      const double a = fresh.eval(fp, 35, &mean_fresh), b = kept.eval(fp, 35, &mean_kept);
+      CHECK(std::isfinite(a));
+      CHECK(a == b);
+      CHECK((mean_fresh == mean_kept).all());
+    }
+  }
+  // Each axis's powers made once per (theta, v component): x0 and x1 differ in theta, so all four
+  // are made at the first subset, and every later problem finds them.
+  CHECK(cache.misses() == 4);
+  CHECK(cache.hits() == 8);
+  const std::shared_ptr<AxisPowers> row = cache.get(g, 0.1, true, x0);
+  CHECK(cache.hits() == 9);
+  CHECK(row->step == Propagator::row_step(g, x0, 0.1));
+  CHECK(row->bins.size() >= 6);  // extended to step 39 by the larger subset
+  // Within a budget, checked before each new entry: one smaller than an entry with its powers
+  // drops it when the next is made.
+  AxisPowersCache tight(row->bytes() - 1);
+  tight.get(g, 0.1, true, x0)->bins = row->bins;
+  tight.get(g, 0.1, true, x1);
+  tight.get(g, 0.1, true, x0);
+  CHECK(tight.misses() == 3);
+  CHECK(tight.hits() == 0);
 }
 
 TEST_CASE("the prior fit climbs the likelihood and keeps to its bounds", "[recon][smoother]") {
