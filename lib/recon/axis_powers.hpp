@@ -16,9 +16,9 @@
 namespace adfield {
 
 struct AxisPowers {
-  double theta, v;                     ///< the parameters they are for
-  Eigen::MatrixXd step;                ///< exp(ts L) of the axis (Propagator::row_step / col_step)
-  std::vector<Eigen::MatrixXd> bins;   ///< step^(2^j), extended as far as a caller needs
+  double theta, v;                    ///< the parameters they are for
+  Eigen::MatrixXd step;               ///< exp(ts L) of the axis (Propagator::row_step / col_step)
+  std::vector<Eigen::MatrixXd> bins;  ///< step^(2^j), extended as far as a caller needs
   std::size_t bytes() const;
 };
 
