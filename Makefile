@@ -131,9 +131,14 @@ $(DATA)/fields/%.h5: configs/%.toml $(BIN)/adfield-gen
 $(DATA)/fields/%.png: $(DATA)/fields/%.h5 scripts/plot-field.py
 	@$(PYTHON) scripts/plot-field.py $< -o $@
 
+# Trainings take turns (TRAIN_LOCK): dqn-train runs two learner lanes that wait on each other,
+# and two trainings at once on two cores took the three fast models 123-348 s under make -j2
+# against 49 s one after another. Inside a Slurm job (SLURM_JOB_ID set) each training has its
+# own cores and no lock is taken.
+TRAIN_LOCK ?= $(if $(SLURM_JOB_ID),,flock $(DATA)/.training.lock)
 $(DATA)/models/fast-%.h5: $(DATA)/fields/%.h5 $(BIN)/dqn-train
 	@mkdir -p $(@D)
-	$(BIN)/dqn-train -q -f $< --preset fast -o $@
+	$(TRAIN_LOCK) $(BIN)/dqn-train -q -f $< --preset fast -o $@
 $(DATA)/models/%-training.png: $(DATA)/models/%.h5 scripts/plot-training.py
 	@$(PYTHON) scripts/plot-training.py $(DATA)/models/$*-log.h5 -o $@
 
@@ -280,10 +285,10 @@ $(SUITE_DATA)/fields/%.h5: configs/suite/tune/%.toml $(BIN)/adfield-gen
 # field per episode).
 $(DATA)/models/fast-tune.h5: $(foreach f,$(TUNE_FIELDS),$(SUITE_DATA)/fields/$(f).h5) $(BIN)/dqn-train
 	@mkdir -p $(@D)
-	$(BIN)/dqn-train -q $(foreach f,$(filter %.h5,$^),-f $(f)) --preset fast -o $@
+	$(TRAIN_LOCK) $(BIN)/dqn-train -q $(foreach f,$(filter %.h5,$^),-f $(f)) --preset fast -o $@
 $(DATA)/models/fast-tune-s%.h5: $(foreach f,$(TUNE_FIELDS),$(SUITE_DATA)/fields/$(f).h5) $(BIN)/dqn-train
 	@mkdir -p $(@D)
-	$(BIN)/dqn-train -q $(foreach f,$(filter %.h5,$^),-f $(f)) --preset fast --seed $* -o $@
+	$(TRAIN_LOCK) $(BIN)/dqn-train -q $(foreach f,$(filter %.h5,$^),-f $(f)) --preset fast --seed $* -o $@
 
 # A suite cell: $(SUITE_DATA)/MODEL-or-baselines/episodes/smoother/FIELD/PLANNER/metrics.h5.
 scell_root    = $(word 1,$(subst /, ,$(1)))
