@@ -133,9 +133,10 @@ $(DATA)/fields/%.png: $(DATA)/fields/%.h5 scripts/plot-field.py
 
 # Trainings take turns (TRAIN_LOCK): dqn-train runs two learner lanes that wait on each other,
 # and two trainings at once on two cores took the three fast models 123-348 s under make -j2
-# against 49 s one after another. Inside a Slurm job (SLURM_JOB_ID set) each training has its
+# against 49 s one after another. The lock is the models directory itself (flock on a directory
+# leaves no file among the results). Inside a Slurm job (SLURM_JOB_ID set) each training has its
 # own cores and no lock is taken.
-TRAIN_LOCK ?= $(if $(SLURM_JOB_ID),,flock $(DATA)/.training.lock)
+TRAIN_LOCK ?= $(if $(SLURM_JOB_ID),,flock $(@D))
 $(DATA)/models/fast-%.h5: $(DATA)/fields/%.h5 $(BIN)/dqn-train
 	@mkdir -p $(@D)
 	$(TRAIN_LOCK) $(BIN)/dqn-train -q -f $< --preset fast -o $@
