@@ -320,8 +320,10 @@ $(SUITE_DRAWS_SUMMARY): $(foreach m,$(SUITE_DRAWS),$(SUITE_DATA)/$(m)/summary-$(
 # thread: lawnmower 26 s, gradient 21 s, dqn-only 22 s, random 24 s, dqn 17 s, insert 1 s; with the
 # high fidelity after the cells, as before, the demo took 97 s).
 DEMO_ORDER := lawnmower gradient dqn-only random dqn
-DEMO_CELLS := $(foreach p,$(DEMO_ORDER),$(call cell,smoother,field-1,$(p))) $(call cell,insert,field-1,dqn)
-DEMO_RUNS  := $(filter-out $(lastword $(DEMO_CELLS)),$(DEMO_CELLS)) $(DATA)/hifi/summary.txt $(lastword $(DEMO_CELLS))
+DEMO_SMOOTHER := $(foreach p,$(DEMO_ORDER),$(call cell,smoother,field-1,$(p)))
+DEMO_INSERT   := $(call cell,insert,field-1,dqn)
+DEMO_CELLS := $(DEMO_SMOOTHER) $(DEMO_INSERT)
+DEMO_RUNS  := $(DEMO_SMOOTHER) $(DATA)/hifi/summary.txt $(DEMO_INSERT)
 DEMO_FIGS  := $(FIG)/episode-field-1-000.png $(FIG)/recon-field-1.png $(FIG)/band-field-1.png \
               $(FIG)/planners-field-1.png $(FIG)/training-field-1.png
 # A plain `make demo` runs the independent targets of a stage (fields, cells, figures; each

@@ -15,8 +15,7 @@ adfield_tool(diffdrive-sim adfield::episode_cli adfield::hifi adfield::cli_icp)
 adfield_tool(icp-localize adfield::hifi adfield::cli_icp)
 
 # The six tools as one target: `make tools` checks the libraries they share once, not once a tool
-# (on an up-to-date build
-# 1.0 s against 3.2 s for the six named one by one, medians of three).
+# (on an up-to-date build 1.0 s against 3.2 s for the six named one by one, medians of three).
 add_custom_target(adfield-tools)
 add_dependencies(adfield-tools adfield-gen episode-run recon-eval diffdrive-sim icp-localize)
 if(ADFIELD_WITH_TORCH)

@@ -180,22 +180,22 @@ class Smoother {
   int prod_r_ = 0, prod_c_ = 0;  // factors whose products are in UK_/Pr_ (WK_/Pc_)
   int m_fact_ = 0;               // measurements in the factor
   int rebuilds_ = 0, fit_evals_ = 0, fits_ = 0;
-  // Hessians of a subset's log likelihood already made at a point: a converged Newton search's
-  // last stencil and parameter_covariance's own. The first-estimate test and the gate ask for the
-  // covariance at the search's optimum again; a memo holds while the measurements and the prior
-  // (prior_version_, counted by set_prior) are those it was made with. The same values, bit for
-  // bit, as making it again.
+  // Hessians of the fit subset's log likelihood already made at a point: a converged Newton
+  // search's last stencil and parameter_covariance's own. The first-estimate test and the gate ask
+  // for the covariance at the search's optimum again; a memo holds while the measurements and the
+  // prior (prior_version_, counted by set_prior) are those it was made with. The same values, bit
+  // for bit, as making it again.
   struct HessianMemo {
     FieldParams at;
-    int m, max_measurements, prior_version;
+    int m, prior_version;
     Eigen::Matrix3d hess;
   };
   std::vector<HessianMemo> hessians_;
   // The fit subsets' axis propagators and binary powers (axis_powers.hpp), kept across problems.
   mutable AxisPowersCache powers_;
   int prior_version_ = 0, hessians_reused_ = 0;
-  const Eigen::Matrix3d* memo_hessian(const FieldParams& at, int max_measurements) const;
-  void remember_hessian(const LocalQuadratic& q, int max_measurements);
+  const Eigen::Matrix3d* memo_hessian(const FieldParams& at) const;
+  void remember_hessian(const LocalQuadratic& q);
 };
 
 }  // namespace adfield

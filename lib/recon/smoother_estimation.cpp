@@ -42,15 +42,14 @@ SubsetProblem Smoother::subset_problem(const FitSubset& s, bool memory) const {
                        memory ? prior_.memory : 0.0, &powers_);
 }
 
-const Eigen::Matrix3d* Smoother::memo_hessian(const FieldParams& at, int max_measurements) const {
+const Eigen::Matrix3d* Smoother::memo_hessian(const FieldParams& at) const {
   for (const HessianMemo& h : hessians_)
-    if (h.at.theta == at.theta && h.at.v == at.v && h.m == measurements() && h.max_measurements == max_measurements &&
-        h.prior_version == prior_version_)
+    if (h.at.theta == at.theta && h.at.v == at.v && h.m == measurements() && h.prior_version == prior_version_)
       return &h.hess;
   return nullptr;
 }
 
-void Smoother::remember_hessian(const LocalQuadratic& q, int max_measurements) {
+void Smoother::remember_hessian(const LocalQuadratic& q) {
   if (!std::isfinite(q.at.theta)) return;
   // Memos of fewer measurements or another prior are stale: at most a few current ones are kept.
   hessians_.erase(
@@ -58,12 +57,12 @@ void Smoother::remember_hessian(const LocalQuadratic& q, int max_measurements) {
                      [&](const HessianMemo& h) { return h.m != measurements() || h.prior_version != prior_version_; }),
       hessians_.end());
   if (hessians_.size() >= 4) hessians_.erase(hessians_.begin());
-  hessians_.push_back(HessianMemo{q.at, measurements(), max_measurements, prior_version_, q.hess});
+  hessians_.push_back(HessianMemo{q.at, measurements(), prior_version_, q.hess});
 }
 
 Eigen::Matrix3d Smoother::parameter_covariance(const FieldParams& p) {
   const auto t0 = Clock::now();
-  if (const Eigen::Matrix3d* h = memo_hessian(p, p_.fit_max_measurements)) {
+  if (const Eigen::Matrix3d* h = memo_hessian(p)) {
     ++hessians_reused_;
     seconds_variance += since(t0);
     return laplace_covariance(*h, p);
@@ -72,7 +71,7 @@ Eigen::Matrix3d Smoother::parameter_covariance(const FieldParams& p) {
   const FitSubset sub = fit_subset(p_.fit_max_measurements);
   SubsetProblem prob = subset_problem(sub, false);
   const LocalQuadratic q = local_quadratic([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, p);
-  remember_hessian(q, p_.fit_max_measurements);
+  remember_hessian(q);
   seconds_variance += since(t0);
   return laplace_covariance(q.hess, p);
 }
@@ -149,7 +148,8 @@ Smoother::ParamFit Smoother::newton_on_subset(int max_measurements, const FieldP
   SubsetProblem prob = subset_problem(sub, false);
   const ParamFit out = newton_polish([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, sub.size(), start,
                                      theta_max, v_max, max_steps);
-  remember_hessian(out.last, max_measurements);
+  // Only the fit subset's: parameter_covariance asks for no other (the polish's is not read).
+  if (max_measurements == p_.fit_max_measurements) remember_hessian(out.last);
   seconds_marginal += since(t0);
   return out;
 }
