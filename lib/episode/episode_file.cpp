@@ -75,7 +75,7 @@ void write_uncertainty(H5::Group& root, const EpisodeRecord& rec, const Grid& g)
   std::vector<long long> uk(rec.uncertainty_k.begin(), rec.uncertainty_k.end());
   io::write_ints(root, "uncertainty_k", uk.data(), {n}, "step");
   H5::DataSet uf = io::create_frames(root, "uncertainty", n, static_cast<hsize_t>(g.rows), static_cast<hsize_t>(g.cols),
-                                     "concentration (posterior standard deviation)");
+                                     "concentration (posterior standard deviation)", io::FrameStorage::f32_plain);
   for (hsize_t i = 0; i < n; ++i)
     io::write_frame(uf, i, rec.uncertainty[i].data(), static_cast<hsize_t>(g.rows), static_cast<hsize_t>(g.cols));
   io::write_doubles(root, "coverage2", rec.coverage2.data(), {n}, "share of interior cells with |z - z_hat| <= 2 sd");
@@ -231,8 +231,9 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   const hsize_t n = rec.saved_k.size();
   std::vector<long long> rk(rec.saved_k.begin(), rec.saved_k.end());
   io::write_ints(root, "recon_k", rk.data(), {n}, "step");
-  H5::DataSet rf = io::create_frames(root, "recon", n, static_cast<hsize_t>(meta.grid.rows),
-                                     static_cast<hsize_t>(meta.grid.cols), "concentration");
+  H5::DataSet rf =
+      io::create_frames(root, "recon", n, static_cast<hsize_t>(meta.grid.rows), static_cast<hsize_t>(meta.grid.cols),
+                        "concentration", io::FrameStorage::f32_plain);
   for (hsize_t i = 0; i < n; ++i)
     io::write_frame(rf, i, rec.saved_frames[i].data(), static_cast<hsize_t>(meta.grid.rows),
                     static_cast<hsize_t>(meta.grid.cols));

@@ -151,3 +151,47 @@ TEST_CASE("integers are read at their stored width and checked before they are n
   CHECK_THROWS_AS(io::whole_number(NAN, "x"), InputError);
   CHECK_THROWS_AS(io::whole_number(2.5, "x"), InputError);
 }
+
+TEST_CASE("a true field's frames are float64 and deflated, an estimate's float32 and plain", "[io]") {
+  const std::string path = "/tmp/adfield_test_frames_" + std::to_string(getpid()) + ".h5";
+  const hsize_t R = 100, C = 100;  // a grid's frames: above the size under which nothing is compressed
+  std::vector<double> frame(R * C);
+  for (size_t i = 0; i < frame.size(); ++i) frame[i] = std::sin(0.37 * static_cast<double>(i)) * 1e3 / 3.0;
+  frame[5] = NAN;    // an uncertainty may hold NaN
+  frame[6] = 1e300;  // beyond float32's range: infinite, not its largest finite value
+  frame[7] = -1e300;
+  {
+    io::OutFile out(path, "adfield.test", 1, "test");
+    H5::DataSet t = io::create_frames(out.root(), "truth", 2, R, C, "concentration");
+    H5::DataSet e = io::create_frames(out.root(), "estimate", 2, R, C, "concentration", io::FrameStorage::f32_plain);
+    for (hsize_t k = 0; k < 2; ++k)
+      io::write_frame(t, k, frame.data(), R, C), io::write_frame(e, k, frame.data(), R, C);
+    out.commit();
+  }
+  H5::H5File f(path, H5F_ACC_RDONLY);
+  H5::DataSet t = f.openDataSet("truth"), e = f.openDataSet("estimate");
+  CHECK(t.getDataType().getSize() == 8);
+  CHECK(t.getCreatePlist().getNfilters() == 2);  // shuffle, deflate
+  CHECK(e.getDataType().getSize() == 4);
+  CHECK(e.getDataType().getClass() == H5T_FLOAT);
+  CHECK(e.getCreatePlist().getNfilters() == 0);
+  CHECK(e.getCreatePlist().getLayout() == H5D_CONTIGUOUS);
+  f.close();
+  io::InFile in(path, "adfield.test", 1);
+  std::vector<double> a, b;
+  in.read_frame("truth", 1, a);
+  in.read_frame("estimate", 1, b);
+  REQUIRE(b.size() == frame.size());
+  double worst = 0;
+  for (size_t i = 0; i < frame.size(); ++i) {
+    if (i >= 5 && i <= 7) continue;
+    CHECK(a[i] == frame[i]);
+    CHECK(b[i] == static_cast<double>(static_cast<float>(frame[i])));
+    worst = std::max(worst, std::abs(b[i] - frame[i]) / std::abs(frame[i]));
+  }
+  CHECK(worst <= 6e-8);
+  CHECK(std::isnan(b[5]));
+  CHECK(b[6] == INFINITY);
+  CHECK(b[7] == -INFINITY);
+  std::remove(path.c_str());
+}
