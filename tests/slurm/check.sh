@@ -73,6 +73,17 @@ wait_running() {  # the id (JOB_INDEX) of a running task of job name $1
   fail "no task of $1 started running"
 }
 
+# A task cancelled while Slurm is still launching it can miss the signal and run to its end (seen
+# once: cancelled at 0.0 s, its first line and both episodes written after): until the task's
+# script has printed its first line ($1 = JOB_INDEX, as squeue's %i and the log's name give it).
+wait_started() {
+  for _ in $(seq 300); do
+    grep -qs '^task ' "$DATA"/slurm/*/logs/*-"$1".out && return 0
+    sleep 0.1
+  done
+  fail "task $1 never began its script"
+}
+
 # 1. The local engine.
 make --no-print-directory sweep "${graph[@]}" > "$tmp/local.log" 2>&1 || { cat "$tmp/local.log"; fail "local sweep"; }
 mv "$DATA" "$tmp/local"
@@ -91,6 +102,7 @@ rm -rf "$DATA"/episodes/smoother/field-{1,3}/lawnmower
 submit SLURM_FLAGS=--no-wait > "$tmp/submit-2.log" 2>&1 || { cat "$tmp/submit-2.log"; fail "submission 2"; }
 grep -q "0 fields, 0 models, 4 blocks of 2 starts in 2 of 6 cells" "$tmp/submit-2.log" || { cat "$tmp/submit-2.log"; fail "plan 2"; }
 victim=$(wait_running adfield-episodes-no-model)
+wait_started "$victim"
 scancel "$victim"
 echo "test-slurm: cancelled task $victim" >&2
 report_expect_failure "$tmp/report-2.log" "a cancelled task"
