@@ -7,13 +7,22 @@
 //  * smoother: N lawnmower episodes with episode-run's defaults (smoother, marginal estimator)
 //    against Cholesky factorisations (Eigen LLT) of a 1204 x 1204 SPD matrix, the size of one
 //    smoother solve of a 300-step episode.
+//  * writer: one smoother episode's file (maps every 10 steps, its uncertainty maps) written N
+//    times by write_episode_file against its maps' values as float64 bytes written N times to
+//    plain files (std::ofstream, then renamed, as the tools' outputs are): a baseline fixed by the
+//    episode, whatever the writer stores. The episode paths above write
+//    nothing, so only this one sees the writer (deflate level 4 on every map took 1.7-1.9 s of
+//    30 episodes; float32 without compression 0.05 s of 10, docs/recon.md).
 // Prints one line per path: `ratio NAME VALUE` after the figures; scripts/regress.sh compares
 // VALUE with tests/regress/speed.csv.
+#include <unistd.h>
 #include <Eigen/Cholesky>
 
+#include <sys/stat.h>
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <memory>
 #include <string>
 
@@ -21,6 +30,7 @@
 #include "common/clock.hpp"
 #include "common/heap.hpp"
 #include "episode/episode.hpp"
+#include "episode/episode_file.hpp"
 #include "field/solver.hpp"
 #include "io/field_file.hpp"
 #include "planning/planner.hpp"
@@ -66,6 +76,39 @@ double cholesky(int m, int reps) {
   return since(t0);
 }
 
+// n copies of the episode's file through the episode writer; bytes: one file's size.
+double write_files(const std::string& dir, const EpisodeRecord& r, const EpisodeParams& p, const EpisodeMeta& meta,
+                   int n, long long& bytes) {
+  const auto t0 = Clock::now();
+  for (int i = 0; i < n; ++i) write_episode_file(dir + "/ep-" + std::to_string(i) + ".h5", r, p, meta);
+  const double t = since(t0);
+  struct stat st {};
+  if (stat((dir + "/ep-0.h5").c_str(), &st) != 0) std::abort();
+  bytes = static_cast<long long>(st.st_size);
+  return t;
+}
+
+// The bytes of the record's maps (saved frames and uncertainty) as float64.
+long long map_bytes(const EpisodeRecord& r, const Grid& g) {
+  return static_cast<long long>(r.saved_frames.size() + r.uncertainty.size()) * g.rows * g.cols * 8;
+}
+
+// n plain files of `bytes` bytes each, written to a temporary name and renamed.
+double raw_files(const std::string& dir, long long bytes, int n) {
+  const std::vector<char> buf(static_cast<size_t>(bytes), 'x');
+  const auto t0 = Clock::now();
+  for (int i = 0; i < n; ++i) {
+    const std::string path = dir + "/raw-" + std::to_string(i);
+    {
+      std::ofstream out(path + ".tmp", std::ios::binary);
+      out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+      if (!out) std::abort();
+    }
+    if (std::rename((path + ".tmp").c_str(), path.c_str()) != 0) std::abort();
+  }
+  return since(t0);
+}
+
 void report(const char* name, const char* what, const std::vector<double>& work, const char* base,
             const std::vector<double>& baseline) {
   const double w = median(work), b = median(baseline);
@@ -92,15 +135,39 @@ int bench_main(int argc, char** argv) {
   smoother.v_estimator = smoother.theta_estimator = Method::marginal;
   smoother.rerun = default_rerun(ReconMethod::smoother);
 
-  std::vector<double> t_ins, t_solver, t_smo, t_chol;
+  // The writer's episode: the smoother's, with episode-run's frames (every 10 steps) and its
+  // uncertainty maps, run once.
+  constexpr int kFiles = 30;
+  EpisodeParams saved = smoother;
+  saved.save_every = 10;
+  LawnmowerPlanner planner;
+  const EpisodeRecord rec =
+      run_episode(field, saved, planner, random_starts(field.grid, saved.formation, 1, 1)[0], derive_seed(1, 0));
+  EpisodeMeta meta;
+  meta.field_name = field.name;
+  meta.field_params = field.params;
+  meta.grid = field.grid;
+  meta.ts = field.ts;
+  const std::string dir = "/tmp/adfield-bench-gate-" + std::to_string(getpid());
+  if (mkdir(dir.c_str(), 0755) != 0) std::abort();
+  long long bytes = 0;
+  const long long raw = map_bytes(rec, field.grid);
+
+  std::vector<double> t_ins, t_solver, t_smo, t_chol, t_write, t_raw;
   for (int r = 0; r < rounds; ++r) {
     t_solver.push_back(solver_steps(field, kInsert * 300));
     t_ins.push_back(episodes(field, insert, kInsert));
     t_chol.push_back(cholesky(1204, 10));
     t_smo.push_back(episodes(field, smoother, kSmoother));
+    t_write.push_back(write_files(dir, rec, saved, meta, kFiles, bytes));
+    t_raw.push_back(raw_files(dir, raw, kFiles));
   }
+  std::system(("rm -rf " + dir).c_str());
   report("insert", "30 lawnmower episodes (--recon insert)", t_ins, "9000 solver steps", t_solver);
   report("smoother", "2 lawnmower episodes (smoother, marginal)", t_smo, "10 Cholesky 1204^2", t_chol);
+  const std::string what = "30 episode files of " + std::to_string(bytes / 1024) + " KiB";
+  const std::string base = "its maps' " + std::to_string(raw / 1024) + " KiB of float64 to 30 plain files";
+  report("writer", what.c_str(), t_write, base.c_str(), t_raw);
   return 0;
 }
 }  // namespace
