@@ -147,7 +147,12 @@ def report(args, jobs, sub_dir, tries=30):
                 log = j["log"].replace("%A", job_id).replace("%a", str(i)).replace("%j", job_id)
                 if state == "CANCELLED" and seconds(row["Elapsed"]) == 0 and j.get("deps"):
                     what = what or "not run: a job it depends on did not complete"
-                bad.append((j["name"], i, what, state, row["ExitCode"], log))
+                # A task cancelled while Slurm was still launching it can miss the signal and run to
+                # its end (seen in CI): then nothing of it runs again, and the report says so.
+                outs = j.get("outputs", [])
+                files = outs[i] if i is not None and i < len(outs) else []
+                on_disk = bool(files) and all(finished(f) for f in files)
+                bad.append((j["name"], i, what, state, row["ExitCode"], log, on_disk))
     for j, i in uncovered(jobs, rows):
         # Still not in the accounting after sacct_rows' wait: the files on disk decide.
         n = i if i is not None else 0
@@ -156,17 +161,18 @@ def report(args, jobs, sub_dir, tries=30):
             continue
         what = j["tasks"][i] if i is not None and i < len(j["tasks"]) else ""
         log = j["log"].replace("%A", j["id"]).replace("%a", str(i)).replace("%j", j["id"])
-        bad.append((j["name"], i, what, "NOT IN SACCT", "-", log))
+        bad.append((j["name"], i, what, "NOT IN SACCT", "-", log, False))
     summary = ", ".join(f"{n} {s}" for s, n in sorted(states.items()))
     say(f"{sum(states.values())} jobs and array tasks: {summary}; {total} s of task time")
-    for name, i, what, state, code, log in bad:
+    for name, i, what, state, code, log, on_disk in bad:
         where = f" task {i}" if i is not None else ""
         tail = ""
         if os.path.exists(log):
             with open(log, errors="replace") as f:
                 lines = [x.strip() for x in f if x.strip()]
             tail = f"; its log ends: {lines[-1]}" if lines else ""
-        print(f"slurm: {name}{where}{' (' + what + ')' if what else ''}: {state} {code}; log {log}{tail}",
+        done = ", but its outputs are all on disk (none of it runs again)" if on_disk else ""
+        print(f"slurm: {name}{where}{' (' + what + ')' if what else ''}: {state} {code}{done}; log {log}{tail}",
               file=sys.stderr)
     if bad:
         say("resubmit with the same command: only the blocks whose episodes are missing run again")

@@ -50,4 +50,12 @@ grep -q "episodes task 2 (smoother/field-1/dqn starts 4-5): NOT IN SACCT -; .*it
 out=$(NEVER=1 run 3)
 grep -q "task 2" <<< "$out" && fail "task never in sacct but its outputs on disk: named anyway: $out"
 grep -q "task 1 " <<< "$out" || fail "the other failures are still named: $out"
+# A task cancelled at its launch that ran to its end anyway (seen in CI): named, with its outputs
+# said to be on disk; one whose outputs are missing is named without.
+: > "$d/out-0.h5"
+out=$(run 10); rc=$?
+[ "$rc" = 1 ] || fail "failed tasks with outputs on disk: exit $rc, want 1"
+grep -q "episodes task 0 (smoother/field-1/dqn starts 0-1): FAILED 3:0, but its outputs are all on disk (none of it runs again); log" <<< "$out" ||
+  fail "a task whose outputs are on disk is not said to be complete: $out"
+grep "episodes task 1 " <<< "$out" | grep -q "outputs are all on disk" && fail "task 1's outputs are missing: $out"
 echo "report_lag: ok"
