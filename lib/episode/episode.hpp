@@ -108,6 +108,12 @@ struct EpisodeParams {
   /// stays the smoother's (docs/recon.md: the posterior mean of four noise readings put a trace of
   /// noise where the field is 0, a map worse than the empty one). false: the mean always.
   bool empty_test = true;
+  /// smoother: the field is a concentration (>= 0, as adfield-gen's blobs make it): the map
+  /// reported is max(mean, 0) (SmootherMap::map). Where the mean goes negative (a lobe the prior
+  /// extrapolates beside a plume) that map is nowhere farther from the truth; the planners and the
+  /// calibration keep the Gaussian predictive. false (--signed-field): the mean, for a field that
+  /// can be negative (an --initial dataset of anomalies, say).
+  bool nonnegative_map = true;
   int uncertainty_every = 100;    ///< smoother: the uncertainty map at every N-th step (and the last)
   bool param_uncertainty = true;  ///< smoother: add theta, v's uncertainty to the map's (not with known_params)
   /// smoother: theta, v's Laplace standard deviations times this before they enter the map

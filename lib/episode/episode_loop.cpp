@@ -280,7 +280,9 @@ class EpisodeLoop {
       rec_.param_sd.push_back(psd);
       std::array<double, 3> cover{};
       double nl = NAN;
-      calibration(z, zh, rec_.uncertainty.back(), cover, nl);
+      // The Gaussian predictive's own calibration: for z > 0 its +-q sd interval holds z exactly
+      // when the interval of max(Z, 0), whose median the reported map is, does.
+      calibration(z, smap_->predictive_mean(), rec_.uncertainty.back(), cover, nl);
       rec_.coverage1.push_back(cover[0]);
       rec_.coverage2.push_back(cover[1]);
       rec_.coverage3.push_back(cover[2]);
@@ -296,7 +298,7 @@ class EpisodeLoop {
     const PosteriorFn posterior = [&](Frame& mean, Frame& sd) {
       if (!smap_) return false;
       smap_->update(k, false, FieldParams{theta_used_, v_used_}, false, rec_, true);
-      mean = smap_->map();
+      mean = smap_->predictive_mean();
       sd = smap_->uncertainty(k, v_identified());
       return true;
     };

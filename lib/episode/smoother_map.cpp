@@ -68,7 +68,8 @@ SmootherMap::SmootherMap(const FieldSeries& field, const EpisodeParams& p, const
     : p_(p),
       sm_(field.grid, field.ts, p.sigma, p.smoother),
       solver_(field.grid, start, field.ts),
-      zhat_(Frame::Zero(field.grid.rows, field.grid.cols)) {
+      zhat_(Frame::Zero(field.grid.rows, field.grid.cols)),
+      clipped_(zhat_) {
   sm_.set_field_params(start);
   sm_.reserve(4 * (steps + 1));
 }
@@ -92,7 +93,7 @@ bool SmootherMap::prior_fit_due(int m, bool rerun, bool last) const {
 
 const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, bool last, EpisodeRecord& rec,
                                  bool force) {
-  if (force && solved_at_ == k) return zhat_;
+  if (force && solved_at_ == k) return map();
   bool solve = force || k % p_.smoother_every == 0 || last || uncertainty_step(k, last);
   if (rerun) {
     sm_.set_field_params(params);
@@ -122,7 +123,8 @@ const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, b
     solver_.step(zhat_);
   }
   solved_at_ = solve ? k : -1;
-  return zhat_;
+  if (p_.nonnegative_map) clipped_ = zhat_.max(0.0);
+  return map();
 }
 
 void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& in_use, std::vector<WindowEstimate>& out,

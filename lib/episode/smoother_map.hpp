@@ -37,7 +37,12 @@ class SmootherMap {
   /// unidentified_v_sd added to v's while v is unidentified (v_identified false).
   Frame uncertainty(int k, bool v_identified, Eigen::Vector3d* param_sd = nullptr);
   bool solved_at(int k) const { return solved_at_ == k; }
-  const Frame& map() const { return zhat_; }
+  /// The map reported (the record's frames, e_M, RMSE): with nonnegative_map max(mean, 0), the
+  /// median of the Gaussian predictive pushed onto z >= 0, for a non-negative truth nowhere
+  /// farther from it than the mean; else the mean.
+  const Frame& map() const { return p_.nonnegative_map ? clipped_ : zhat_; }
+  /// The Gaussian predictive's mean: what the planners and the calibration (coverage, NLPD) use.
+  const Frame& predictive_mean() const { return zhat_; }
   /// The smoother's time split, into the record.
   void times(EpisodeRecord& rec) const;
 
@@ -45,7 +50,8 @@ class SmootherMap {
   const EpisodeParams& p_;
   Smoother sm_;
   Solver solver_;
-  Frame zhat_;
+  Frame zhat_;     // the posterior mean (propagated between solves)
+  Frame clipped_;  // max(zhat_, 0), with nonnegative_map
   int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
   double fitted_max_abs_y_ = 0;  // the largest |measurement| at the last prior fit
   bool prior_fit_due(int m, bool rerun, bool last) const;

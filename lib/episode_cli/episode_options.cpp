@@ -217,6 +217,11 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                "smoother: the map is always the posterior mean; by default it is the empty map wherever the "
                "measurements are better explained by sensor noise alone than by the prior (docs/recon.md)")
       ->group("reconstruction");
+  app.add_flag("--signed-field", o.signed_field,
+               "smoother: the field may be negative (an --initial dataset of anomalies, say): the map is the "
+               "posterior mean; by default the field is a concentration and the map is max(mean, 0), the median "
+               "of the Gaussian predictive pushed onto z >= 0 (coverage and NLPD are the Gaussian's; docs/recon.md)")
+      ->group("reconstruction");
   app.add_flag("--no-parameter-uncertainty", o.no_param_uncertainty,
                "smoother: the uncertainty map leaves out that of theta_hat, v_hat (Laplace, delta method)")
       ->group("reconstruction");
@@ -291,6 +296,7 @@ void resolve_episode_options(EpisodeOptions& o) {
   o.p.marginal_search = parse_marginal_search("--marginal-search", o.marginal_search_name);
   o.p.param_uncertainty = !o.no_param_uncertainty;
   o.p.empty_test = !o.no_empty_test;
+  o.p.nonnegative_map = !o.signed_field;
   const bool smoother = o.p.recon == ReconMethod::smoother;
   const std::string default_method = method_name(smoother ? Method::marginal : Method::spacetime);
   o.p.v_estimator = parse_method("--estimator", o.v_estimator.empty() ? default_method : o.v_estimator);

@@ -28,7 +28,7 @@ struct EpisodeOptions {
   std::string marginal_schedule_name = adfield::marginal_schedule_name(MarginalSchedule::unidentified),
               marginal_at_end_name = adfield::marginal_schedule_name(MarginalSchedule::always),
               marginal_search_name = adfield::marginal_search_name(MarginalSearch::newton);
-  bool unmasked = false, fixed_prior = false, no_param_uncertainty = false, no_empty_test = false,
+  bool unmasked = false, fixed_prior = false, no_param_uncertainty = false, no_empty_test = false, signed_field = false,
        no_model_error = false, no_memory = false, no_marginal_starts = false, anisotropic = false,
        no_settled_search = false;
   int starts = 0;

@@ -81,10 +81,13 @@ TEST_CASE("random starts are reproducible and fit the formation", "[episode]") {
 TEST_CASE("the smoother's map is the empty one while its measurements favour no field", "[episode]") {
   // Held where field-1 is 0 (rows 46-56, cols 1-11: sensor noise only) the smoother's mean
   // would be a trace of the noise, a map worse than the empty one; moved onto the plume at
-  // once, the data favour a field from the start.
+  // once, the data favour a field from the start. The mean itself (nonnegative_map off): max(mean,
+  // 0) hides the trace's negative half, and this one's positive half then errs less than the
+  // empty map does.
   const FieldSeries& f = field1();
   EpisodeParams p;
   p.recon = ReconMethod::smoother;
+  p.nonnegative_map = false;
   p.steps = 30;
   auto run = [&](Cell at, bool empty_test) {
     EpisodeParams q = p;
@@ -140,4 +143,48 @@ TEST_CASE("the smoother's prior is fitted again each time its measurements grow 
   bad.prior_refit_data_growth = 1.0;
   LawnmowerPlanner lm;
   CHECK_THROWS_AS(run_episode(f, bad, lm, Cell{20, 20}, 2), ParameterError);
+}
+
+TEST_CASE("the smoother's reported map is max(mean, 0): never farther from a concentration, the rest unchanged",
+          "[episode]") {
+  // Start 13 of seed 1 on field-1, the lawnmower (as episode-run --starts 30 draws it): between
+  // k = 130 and 175 the mean extrapolates a negative lobe (-22 at k = 170) beside the plume.
+  const FieldSeries& f = field1();
+  EpisodeParams p;
+  p.recon = ReconMethod::smoother;
+  p.v_estimator = p.theta_estimator = Method::marginal;
+  p.rerun = default_rerun(ReconMethod::smoother);
+  p.steps = 180;
+  p.save_every = 10;
+  p.uncertainty_every = 60;
+  const Cell start = random_starts(f.grid, p.formation, 30, 1)[13];
+  auto run = [&](bool nonnegative) {
+    EpisodeParams q = p;
+    q.nonnegative_map = nonnegative;
+    LawnmowerPlanner lm;
+    return run_episode(f, q, lm, start, derive_seed(1, 13));
+  };
+  const EpisodeRecord clipped = run(true), mean = run(false);
+  // The trajectory, the estimates and the calibration are the Gaussian predictive's either way.
+  CHECK(clipped.centre == mean.centre);
+  CHECK(clipped.v_used == mean.v_used);
+  CHECK(clipped.coverage2 == mean.coverage2);
+  CHECK(clipped.nlpd == mean.nlpd);
+  REQUIRE(clipped.saved_frames.size() == mean.saved_frames.size());
+  double lowest = 0;
+  for (size_t i = 0; i < mean.saved_frames.size(); ++i) {
+    INFO("frame at k = " << mean.saved_k[i]);
+    lowest = std::min(lowest, mean.saved_frames[i].minCoeff());
+    CHECK((clipped.saved_frames[i] == mean.saved_frames[i].max(0.0)).all());
+  }
+  REQUIRE(lowest < -1.0);  // the case this test is about
+  CHECK(clipped.final_frame.minCoeff() >= 0.0);
+  bool lower = false;
+  for (size_t k = 0; k < mean.e_map.size(); ++k) {
+    INFO("k = " << k);
+    CHECK(clipped.e_map[k] <= mean.e_map[k] + 1e-12 * mean.field_mass[k]);
+    CHECK(clipped.rmse[k] <= mean.rmse[k] + 1e-12);
+    lower = lower || clipped.e_map[k] < 0.9 * mean.e_map[k];
+  }
+  CHECK(lower);
 }
