@@ -29,11 +29,7 @@ struct EpisodeTimes {
 inline EpisodeTimes time_episodes(const io::FieldFile& field, const EpisodeParams& p, int n,
                                   const std::function<std::unique_ptr<Planner>(std::uint64_t)>& make,
                                   const std::function<void(const EpisodeRecord&)>& seen) {
-  EpisodeMeta meta;
-  meta.field_name = field.name;
-  meta.field_params = field.params;
-  meta.grid = field.grid;
-  meta.ts = field.ts;
+  const EpisodeMeta meta = episode_meta(field);
   const auto starts = random_starts(field.grid, p.formation, n, 1);
   const std::string dir = "/tmp/adfield-bench-" + std::to_string(getpid());
   std::system(("mkdir -p " + dir).c_str());

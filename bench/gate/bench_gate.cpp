@@ -10,9 +10,9 @@
 //  * writer: one smoother episode's file (maps every 10 steps, its uncertainty maps) written N
 //    times by write_episode_file against its maps' values as float64 bytes written N times to
 //    plain files (std::ofstream, then renamed, as the tools' outputs are): a baseline fixed by the
-//    episode, whatever the writer stores. The episode paths above write
-//    nothing, so only this one sees the writer (deflate level 4 on every map took 1.7-1.9 s of
-//    30 episodes; float32 without compression 0.05 s of 10, docs/recon.md).
+//    episode, whatever the writer stores. The episode paths above write nothing, so only this one
+//    sees the writer (deflate level 4 on every map took 1.7-1.9 s of 30 episodes; float32 without
+//    compression 0.05 s of 10, docs/recon.md).
 // Prints one line per path: `ratio NAME VALUE` after the figures; scripts/regress.sh compares
 // VALUE with tests/regress/speed.csv.
 #include <unistd.h>
@@ -143,11 +143,7 @@ int bench_main(int argc, char** argv) {
   LawnmowerPlanner planner;
   const EpisodeRecord rec =
       run_episode(field, saved, planner, random_starts(field.grid, saved.formation, 1, 1)[0], derive_seed(1, 0));
-  EpisodeMeta meta;
-  meta.field_name = field.name;
-  meta.field_params = field.params;
-  meta.grid = field.grid;
-  meta.ts = field.ts;
+  const EpisodeMeta meta = episode_meta(field);
   const std::string dir = "/tmp/adfield-bench-gate-" + std::to_string(getpid());
   if (mkdir(dir.c_str(), 0755) != 0) std::abort();
   long long bytes = 0;

@@ -140,6 +140,15 @@ void write_robot_poses(H5::Group& root, const std::vector<RobotPoses>& poses, co
 }
 }  // namespace
 
+EpisodeMeta episode_meta(const FieldSeries& field) {
+  EpisodeMeta meta;
+  meta.field_name = field.name;
+  meta.field_params = field.params;
+  meta.grid = field.grid;
+  meta.ts = field.ts;
+  return meta;
+}
+
 void write_episode_file(const std::string& path, const EpisodeRecord& rec, const EpisodeParams& params,
                         const EpisodeMeta& meta) {
   io::OutFile out(path, kEpisodeSchema, kEpisodeSchemaVersion, meta.tool);

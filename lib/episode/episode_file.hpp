@@ -30,6 +30,9 @@ struct EpisodeMeta {
   std::string status_names;  ///< the localiser's status codes
 };
 
+/// The meta of an episode on field: its name, parameters, grid and ts (the rest left as set).
+EpisodeMeta episode_meta(const FieldSeries& field);
+
 void write_episode_file(const std::string& path, const EpisodeRecord& rec, const EpisodeParams& params,
                         const EpisodeMeta& meta);
 

@@ -113,7 +113,8 @@ void write_bytes(H5::Group& g, const std::string& name, const std::string& bytes
 /// deflated. An estimate (a map, its standard deviation) is float32 without compression: its
 /// mantissas are noise that deflate cannot shrink (float64 maps compressed 1.15:1 for the
 /// smoother), so float32 halves the file and the time zlib took goes (30 lawnmower episodes
-/// with insert: 1.19 -> 0.97 s), at a rounding of 6e-8 relative, far below any estimate's error.
+/// with insert: 1.19 -> 1.02 s; 0.99 s with small datasets undeflated), at a rounding of 6e-8
+/// relative, far below any estimate's error.
 /// The metrics are computed in double before writing; readers convert either type.
 enum class FrameStorage { f64_deflate, f32_plain };
 

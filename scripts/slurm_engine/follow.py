@@ -95,6 +95,14 @@ def finished(path):
     return parts in path and os.path.exists(path.replace(parts, os.sep + "episodes" + os.sep, 1))
 
 
+def outputs_on_disk(j, i):
+    """Whether task i of job j (i None: the job itself) has every output file on disk."""
+    n = i if i is not None else 0
+    outs = j.get("outputs", [])
+    files = outs[n] if n < len(outs) else []
+    return bool(files) and all(finished(f) for f in files)
+
+
 def report_from_disk(jobs):
     """Without accounting: a task whose output files are not all there did not complete."""
     bad = 0
@@ -149,15 +157,11 @@ def report(args, jobs, sub_dir, tries=30):
                     what = what or "not run: a job it depends on did not complete"
                 # A task cancelled while Slurm was still launching it can miss the signal and run to
                 # its end (seen in CI): then nothing of it runs again, and the report says so.
-                outs = j.get("outputs", [])
-                files = outs[i] if i is not None and i < len(outs) else []
-                on_disk = bool(files) and all(finished(f) for f in files)
+                on_disk = i is not None and outputs_on_disk(j, i)
                 bad.append((j["name"], i, what, state, row["ExitCode"], log, on_disk))
     for j, i in uncovered(jobs, rows):
         # Still not in the accounting after sacct_rows' wait: the files on disk decide.
-        n = i if i is not None else 0
-        files = j["outputs"][n] if n < len(j.get("outputs", [])) else []
-        if files and all(finished(f) for f in files):
+        if outputs_on_disk(j, i):
             continue
         what = j["tasks"][i] if i is not None and i < len(j["tasks"]) else ""
         log = j["log"].replace("%A", j["id"]).replace("%a", str(i)).replace("%j", j["id"])

@@ -126,14 +126,10 @@ int main(int argc, char** argv) {
     if (!log_path.empty()) io::check_output_path(numbered_path(log_path, 0, n));
     const std::vector<int> idx = episode_indices(o, n);
 
-    EpisodeMeta meta;
+    EpisodeMeta meta = episode_meta(field);
     meta.tool = "diffdrive-sim";
     meta.field_path = field_path;
-    meta.field_name = field.name;
     meta.field_id = io::field_id(field);
-    meta.field_params = field.params;
-    meta.grid = field.grid;
-    meta.ts = field.ts;
     meta.arena = arena.name();
     meta.cell_m = arena.cell();
     meta.ticks_per_step = hp.ticks;

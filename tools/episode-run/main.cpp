@@ -40,13 +40,9 @@ int main(int argc, char** argv) {
     io::check_output_path(numbered_path(out_path, 0, n));
     const std::vector<int> idx = episode_indices(o, n);  // a bad --only before any work
 
-    EpisodeMeta meta;
+    EpisodeMeta meta = episode_meta(field);
     meta.field_path = field_path;
-    meta.field_name = field.name;
     meta.field_id = io::field_id(field);
-    meta.field_params = field.params;
-    meta.grid = field.grid;
-    meta.ts = field.ts;
     meta.options = recorded_command(argc, argv);
 
     run_episodes(static_cast<int>(idx.size()), o.threads, [&](int j) {
