@@ -299,7 +299,9 @@ class EpisodeLoop {
       if (!smap_) return false;
       smap_->update(k, false, FieldParams{theta_used_, v_used_}, false, rec_, true);
       mean = smap_->predictive_mean();
-      sd = smap_->uncertainty(k, v_identified());
+      // The fitted amplitude's sd: the floor calibrates what is reported and leaves paths alone
+      // (with it, dqn's destinations moved in 2 of 30 test-field-1 episodes, both for the worse).
+      sd = smap_->uncertainty(k, v_identified(), nullptr, false);
       return true;
     };
     const int a = planner_.act(PlannerInput{k, centre_, kf_, g_, p_.formation, &posterior});

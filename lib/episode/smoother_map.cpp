@@ -234,8 +234,8 @@ bool SmootherMap::first_precise(WindowEstimate& e) {
   return false;
 }
 
-Frame SmootherMap::uncertainty(int k, bool v_identified, Eigen::Vector3d* param_sd) {
-  Frame var = sm_.variance(k);
+Frame SmootherMap::uncertainty(int k, bool v_identified, Eigen::Vector3d* param_sd, bool floored) {
+  Frame var = sm_.variance(k, floored);
   Eigen::Vector3d psd = Eigen::Vector3d::Constant(NAN);
   if (p_.param_uncertainty && !p_.known_params && sm_.measurements() >= 100) {
     Eigen::Matrix3d cov = p_.param_sd_scale * p_.param_sd_scale * sm_.parameter_covariance(sm_.field_params());

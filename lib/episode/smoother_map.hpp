@@ -34,8 +34,10 @@ class SmootherMap {
   bool uncertainty_step(int k, bool last) const { return last || k % p_.uncertainty_every == 0; }
   /// The posterior standard deviation at step k (the map must have been solved at k): the map's
   /// variance for the parameters used, plus (param_uncertainty) that of theta, v themselves, with
-  /// unidentified_v_sd added to v's while v is unidentified (v_identified false).
-  Frame uncertainty(int k, bool v_identified, Eigen::Vector3d* param_sd = nullptr);
+  /// unidentified_v_sd added to v's while v is unidentified (v_identified false). floored: under the
+  /// smoother's sd amplitude floor, as reported; false: under the fitted amplitude, as the planners
+  /// read it (their paths do not move with the floor).
+  Frame uncertainty(int k, bool v_identified, Eigen::Vector3d* param_sd = nullptr, bool floored = true);
   bool solved_at(int k) const { return solved_at_ == k; }
   /// The map reported (the record's frames, e_M, RMSE): with nonnegative_map max(mean, 0), the
   /// median of the Gaussian predictive pushed onto z >= 0, for a non-negative truth nowhere

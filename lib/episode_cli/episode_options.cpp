@@ -252,6 +252,12 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "smoother: the fitted amplitude is at most this times the largest |measurement| (0: no such bound)")
       ->capture_default_str()
       ->group("reconstruction");
+  app.add_option("--sd-floor", o.p.smoother.sd_floor_fraction,
+                 "smoother: the map's sd is the posterior's under a prior amplitude of at least this fraction of "
+                 "--prior-amplitude (the mean keeps the fitted amplitude): what the map does not know where the "
+                 "data so far have seen only noise or a plume's edge (0: the fitted amplitude's sd)")
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_option("--prior-refit-data-growth", o.p.prior_refit_data_growth,
                  "smoother: fit the prior again whenever the number of measurements has grown this many-fold "
                  "since the last fit (> 1)")

@@ -99,8 +99,10 @@ class Smoother {
   /// Posterior mean at step k (k past the last measurement is a forecast). Calls solve().
   Frame mean(int k);
   /// Posterior variance at step k, exact at every stride-th interior cell (and the last) and
-  /// bilinear between; 0 on the boundary ring. Calls solve().
-  Frame variance(int k);
+  /// bilinear between; 0 on the boundary ring. Calls solve(). floored: under a prior amplitude of
+  /// at least SmootherParams::sd_amplitude_floor() (the fitted one when that is larger); false:
+  /// under the fitted amplitude.
+  Frame variance(int k, bool floored = true);
   /// Posterior variance at every interior cell, exactly (for tests and small grids).
   Frame variance_exact(int k);
   /// log p(y | theta, v, l, a) of all measurements. Calls solve().
@@ -144,7 +146,13 @@ class Smoother {
   double noise_var() const;
   double cov(int j, int l) const;
   void ensure_decay(int max_lag);
-  void lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var);
+  // The variance at the lattice I x J at step k under amplitude a whose S has the lower Cholesky
+  // factor L (the fitted prior's L_, or one made at the floor).
+  void lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, double a,
+                         const Eigen::Ref<const Mat>& L, Mat& var);
+  // variance()'s and variance_exact()'s: the lattice under the fitted amplitude, or under
+  // sd_amplitude_floor() when that is larger (a factor of that S made for the call).
+  void lattice_variance(int k, const std::vector<int>& I, const std::vector<int>& J, bool floored, Mat& var);
   FitSubset fit_subset(int max_measurements) const;
   SubsetProblem subset_problem(const FitSubset& s, bool memory) const;
   // newton_polish on every q-th step's measurements (at most max_measurements), timed as the

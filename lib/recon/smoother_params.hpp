@@ -22,6 +22,12 @@ struct SmootherParams {
   /// > 0: the fitted a is also at most this times the largest |measurement| so far. A larger one
   /// is the nugget (a fraction of a^2) posing as noise, not a field (docs/recon.md).
   double amplitude_data_max = 4.0;
+  /// > 0: the variance is the posterior's under a prior amplitude of at least this fraction of
+  /// `amplitude` (the prior's stated scale), while the mean keeps the fitted one: where the data so
+  /// far have seen only noise or a plume's edge, the fitted a is a fraction of what the unseen
+  /// field holds (docs/recon.md; 0.45 chosen on the tune suite). 0: the fitted amplitude's variance.
+  double sd_floor_fraction = 0.45;
+  double sd_amplitude_floor() const { return sd_floor_fraction * amplitude; }
   int variance_stride = 0;      ///< variance exact every s-th interior cell, bilinear between; 0: max(1, round(l / 4))
   double model_sd = 0.0;        ///< tau: model error added to the noise, sigma^2 + tau^2 (start of the fit)
   bool fit_model_error = true;  ///< fit tau with l and a (captures the error of theta_hat, v_hat and the prior)

@@ -38,7 +38,8 @@ Eigen::MatrixXd interpolation(int n, const std::vector<int>& I) {
 }
 }  // namespace
 
-void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, Mat& var) {
+void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, double amplitude,
+                                 const Eigen::Ref<const Mat>& L, Mat& var) {
   // Prior variance at step k: a^2 (A Kr A^T)[i, i] (B Kc B^T)[c, c] with A = Ar^k, B = Ac^k;
   // the reduction g^T S^{-1} g = |L^{-1} g|^2 with g_j = a^2 (A Kr u_j)[i] (B Kc w_j)[c].
   const int m = measurements(), ni = static_cast<int>(I.size()), nj = static_cast<int>(J.size());
@@ -53,7 +54,7 @@ void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::ve
   dense::gemm(false, false, 1.0, BJ, kc_, 0.0, BK);
   const Eigen::VectorXd prior_r = (AK.array() * AI.array()).rowwise().sum();
   const Eigen::VectorXd prior_c = (BK.array() * BJ.array()).rowwise().sum();
-  const double a2 = prior_.amplitude * prior_.amplitude;
+  const double a2 = amplitude * amplitude;
   var = a2 * prior_r * prior_c.transpose();
   if (m == 0) return;
   Mat Br(ni, vec_r_), Bc(nj, vec_c_);
@@ -69,20 +70,39 @@ void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::ve
         g[j] = a2 * Br(a, q.rf) * Bc(b, q.cf) * decay_[static_cast<size_t>(std::abs(k - q.k))];
       }
     }
-  dense::trsm_left_lower(L_.buf.topLeftCorner(m, m), G, false);
+  dense::trsm_left_lower(L, G, false);
   const Eigen::VectorXd red = G.colwise().squaredNorm().transpose();
   for (int a = 0; a < ni; ++a)
     for (int b = 0; b < nj; ++b) var(a, b) = std::max(0.0, var(a, b) - red(a * nj + b));
 }
 
-Frame Smoother::variance(int k) {
+void Smoother::lattice_variance(int k, const std::vector<int>& I, const std::vector<int>& J, bool floored, Mat& var) {
+  const int m = measurements();
+  const double a = prior_.amplitude, f = floored ? p_.sd_amplitude_floor() : 0.0;
+  if (!(f > a) || m == 0) {
+    lattice_reduction(k, I, J, f > a ? f : a, L_.buf.topLeftCorner(m, m), var);
+    return;
+  }
+  // S under amplitude f: the fitted S's prior part scaled by (f / a)^2, the noise with its nugget
+  // at f. Made from scratch (m^3 / 3), only while the fitted a is below the floor.
+  const double r2 = (f * f) / (a * a), nv = sigma_ * sigma_ + prior_.model_sd * prior_.model_sd + p_.nugget * f * f;
+  Mat S(m, m);
+  for (int l = 0; l < m; ++l)
+    for (int j = l; j < m; ++j) S(j, l) = r2 * cov(j, l) + (j == l ? nv : 0.0);
+  if (!dense::potrf_lower(S))
+    throw ParameterError(
+        "smoother: the measurement covariance under the sd's amplitude floor is not positive definite");
+  lattice_reduction(k, I, J, f, S, var);
+}
+
+Frame Smoother::variance(int k, bool floored) {
   if (k < 0) throw ParameterError("smoother: step " + std::to_string(k) + " < 0");
   solve();
   const auto t0 = Clock::now();
   const int s = variance_stride();
   const std::vector<int> I = lattice(nr_, s), J = lattice(nc_, s);
   Mat v;
-  lattice_reduction(k, I, J, v);
+  lattice_variance(k, I, J, floored, v);
   const Mat full = interpolation(nr_, I) * v * interpolation(nc_, J).transpose();
   Frame out = Frame::Zero(grid_.rows, grid_.cols);
   out.block(1, 1, nr_, nc_) = full.array();
@@ -96,7 +116,7 @@ Frame Smoother::variance_exact(int k) {
   for (int i = 0; i < nr_; ++i) I[static_cast<size_t>(i)] = i;
   for (int j = 0; j < nc_; ++j) J[static_cast<size_t>(j)] = j;
   Mat v;
-  lattice_reduction(k, I, J, v);
+  lattice_variance(k, I, J, true, v);
   Frame out = Frame::Zero(grid_.rows, grid_.cols);
   out.block(1, 1, nr_, nc_) = v.array();
   return out;

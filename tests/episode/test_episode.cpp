@@ -1,8 +1,11 @@
 #include <catch2/catch.hpp>
 
+#include <memory>
+
 #include "common/errors.hpp"
 #include "episode/episode.hpp"
 #include "fixtures.hpp"
+#include "planning/full_planner.hpp"
 
 using namespace adfield;
 
@@ -187,4 +190,43 @@ TEST_CASE("the smoother's reported map is max(mean, 0): never farther from a con
     lower = lower || clipped.e_map[k] < 0.9 * mean.e_map[k];
   }
   CHECK(lower);
+}
+
+TEST_CASE("the sd's amplitude floor widens what is reported and moves no path", "[episode]") {
+  // Start 11 of seed 1 on field-1: the lawnmower's controller under the full planner's
+  // uncertainty destination rule, whose two destination choices read the sd. At an uncertainty
+  // step the fitted amplitude is below the floor of 4.5. Were the planner to read the floored sd, this start's
+  // path would move (as those of starts 1, 3 and 9 do).
+  const FieldSeries& f = field1();
+  EpisodeParams p;
+  p.recon = ReconMethod::smoother;
+  p.v_estimator = p.theta_estimator = Method::marginal;
+  p.rerun = default_rerun(ReconMethod::smoother);
+  p.steps = 120;
+  p.uncertainty_every = 40;
+  const int si = 11;
+  const Cell start = random_starts(f.grid, p.formation, 30, 1)[si];
+  auto run = [&](double floor) {
+    EpisodeParams q = p;
+    q.smoother.sd_floor_fraction = floor;
+    FullPlannerParams fp;
+    fp.destination.rule = DestinationRule::uncertainty;
+    fp.destination.distance_cells = default_destination_distance(fp.destination.rule);
+    FullPlanner planner(std::make_unique<LawnmowerPlanner>(), fp, derive_seed(1, 3), "full");
+    return run_episode(f, q, planner, start, derive_seed(1, si));
+  };
+  const EpisodeRecord floored = run(0.45), fitted = run(0.0);
+  REQUIRE_FALSE(fitted.planner_log.destinations.empty());  // the planner read the sd
+  CHECK(floored.centre == fitted.centre);
+  CHECK(floored.v_used == fitted.v_used);
+  CHECK(floored.e_map == fitted.e_map);
+  REQUIRE(floored.uncertainty.size() == fitted.uncertainty.size());
+  double widest = 1;
+  for (size_t i = 0; i < floored.uncertainty.size(); ++i) {
+    INFO("k = " << floored.uncertainty_k[i]);
+    CHECK((floored.uncertainty[i] >= fitted.uncertainty[i] - 1e-9).all());
+    CHECK(floored.coverage2[i] >= fitted.coverage2[i]);
+    widest = std::max(widest, (floored.uncertainty[i] / fitted.uncertainty[i].max(1e-12)).maxCoeff());
+  }
+  CHECK(widest > 1.25);  // the case this test is about: the floor binds (1.34 times at its widest)
 }

@@ -1,5 +1,6 @@
-// The smoother's evidence for a field at all (Smoother::favours_empty): the empty field's
-// likelihood against the prior's marginal likelihood, each checked against a direct computation.
+// What the smoother's data have not seen: its evidence for a field at all (Smoother::favours_empty,
+// the empty field's likelihood against the prior's marginal likelihood, each checked against a
+// direct computation), and the sd's amplitude floor (the variance under a larger amplitude).
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -66,4 +67,43 @@ TEST_CASE("noise alone favours the empty map, a plume does not", "[recon][smooth
     CHECK_FALSE(plume.favours_empty());
     CHECK(plume.log_marginal_likelihood() > plume.log_likelihood_empty() + 100.0);
   }
+}
+
+TEST_CASE("the sd's amplitude floor is the variance under that amplitude, the mean unchanged", "[recon][smoother]") {
+  // Four robots at rest for 12 steps of noise under a drift: the fitted amplitude 1 says "nothing
+  // here, +- 1"; a floor of 4 reports the sd a prior of amplitude 4 gives (a smoother made with it,
+  // which the dense direct test checks), far from the robots 4 times as wide, at their cells
+  // still the noise's, and leaves the mean as it was. A floor at or below the amplitude changes
+  // nothing.
+  const Grid g{30, 30, 1.0};
+  const FieldParams fp{0.5, Vec2(0.3, -0.2)};
+  auto prior = [](double amplitude, double floor) {
+    SmootherParams sp = fixed_prior(amplitude);
+    sp.length = 3.0;  // the corner, 9 cells from the nearest robot, is beyond the data's reach
+    sp.sd_floor_fraction = floor / amplitude;
+    return sp;
+  };
+  Smoother base(g, 0.1, kSigma, prior(1.0, 0.0)), with_floor(g, 0.1, kSigma, prior(1.0, 4.0)),
+      at_floor(g, 0.1, kSigma, prior(4.0, 0.0)), below(g, 0.1, kSigma, prior(1.0, 1.0));
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n01;
+  for (Smoother* sm : {&base, &with_floor, &at_floor, &below}) sm->set_field_params(fp);
+  for (int k = 0; k < 12; ++k) {
+    std::vector<double> y;
+    for (size_t i = 0; i < kPos.size(); ++i) y.push_back(kSigma * n01(rng));
+    for (Smoother* sm : {&base, &with_floor, &at_floor, &below}) sm->add(k, kPos, y);
+  }
+  const int k = 11;
+  const Frame v0 = base.variance_exact(k), vf = with_floor.variance_exact(k), v4 = at_floor.variance_exact(k);
+  CHECK((vf - v4).abs().maxCoeff() < 1e-9 * 16.0);
+  CHECK((with_floor.variance(k) - at_floor.variance(k)).abs().maxCoeff() < 1e-9 * 16.0);
+  CHECK((with_floor.mean(k) == base.mean(k)).all());
+  CHECK((below.variance(k) == base.variance(k)).all());
+  CHECK((with_floor.variance(k, false) == base.variance(k)).all());  // as the planners read it
+  // Far from the robots (a corner cell) the prior's variance, 16 times; at a robot's cell the
+  // data's, within a factor 2 of the fitted amplitude's (not 16 times).
+  CHECK(vf(2, 27) / v0(2, 27) == Approx(16.0).epsilon(0.05));
+  const int r = static_cast<int>(kPos[0].x()), c = static_cast<int>(kPos[0].y());
+  CHECK(vf(r, c) < 2.0 * v0(r, c));
+  CHECK(vf(r, c) < kSigma * kSigma);
 }
