@@ -9,6 +9,19 @@
 
 using namespace adfield;
 
+namespace {
+// The smoother with the marginal estimator and its re-runs, as episode-run's defaults have it.
+EpisodeParams smoother_episode(int steps, int uncertainty_every) {
+  EpisodeParams p;
+  p.recon = ReconMethod::smoother;
+  p.v_estimator = p.theta_estimator = Method::marginal;
+  p.rerun = default_rerun(ReconMethod::smoother);
+  p.steps = steps;
+  p.uncertainty_every = uncertainty_every;
+  return p;
+}
+}  // namespace
+
 TEST_CASE("baseline planners keep the formation inside and are reproducible", "[episode]") {
   const FieldSeries& f = field1();
   EpisodeParams p;
@@ -153,13 +166,8 @@ TEST_CASE("the smoother's reported map is max(mean, 0): never farther from a con
   // Start 13 of seed 1 on field-1, the lawnmower (as episode-run --starts 30 draws it): between
   // k = 130 and 175 the mean extrapolates a negative lobe (-22 at k = 170) beside the plume.
   const FieldSeries& f = field1();
-  EpisodeParams p;
-  p.recon = ReconMethod::smoother;
-  p.v_estimator = p.theta_estimator = Method::marginal;
-  p.rerun = default_rerun(ReconMethod::smoother);
-  p.steps = 180;
+  EpisodeParams p = smoother_episode(180, 60);
   p.save_every = 10;
-  p.uncertainty_every = 60;
   const Cell start = random_starts(f.grid, p.formation, 30, 1)[13];
   auto run = [&](bool nonnegative) {
     EpisodeParams q = p;
@@ -195,15 +203,10 @@ TEST_CASE("the smoother's reported map is max(mean, 0): never farther from a con
 TEST_CASE("the sd's amplitude floor widens what is reported and moves no path", "[episode]") {
   // Start 11 of seed 1 on field-1: the lawnmower's controller under the full planner's
   // uncertainty destination rule, whose two destination choices read the sd. At an uncertainty
-  // step the fitted amplitude is below the floor of 4.5. Were the planner to read the floored sd, this start's
-  // path would move (as those of starts 1, 3 and 9 do).
+  // step the fitted amplitude is below the floor of 4.5. Were the planner to read the floored sd,
+  // this start's path would move (as those of starts 1, 3 and 9 do).
   const FieldSeries& f = field1();
-  EpisodeParams p;
-  p.recon = ReconMethod::smoother;
-  p.v_estimator = p.theta_estimator = Method::marginal;
-  p.rerun = default_rerun(ReconMethod::smoother);
-  p.steps = 120;
-  p.uncertainty_every = 40;
+  const EpisodeParams p = smoother_episode(120, 40);
   const int si = 11;
   const Cell start = random_starts(f.grid, p.formation, 30, 1)[si];
   auto run = [&](double floor) {
