@@ -44,6 +44,7 @@ void EpisodeParams::validate(const char* where) const {
   require_at_least(where, "uncertainty-every", uncertainty_every, 1);
   require_finite_positive(where, "parameter-sd-scale", param_sd_scale);
   require_finite_nonnegative(where, "unidentified-v-sd", unidentified_v_sd);
+  require_finite_nonnegative(where, "unidentified-memory", unidentified_memory);
 }
 
 const char* recon_method_name(ReconMethod m) { return m == ReconMethod::smoother ? "smoother" : "insert"; }

@@ -125,6 +125,12 @@ struct EpisodeParams {
   /// optimum, is no measure of what the map does not know about the drift (0: the Laplace one;
   /// 0.5 chosen on the tune suite by the NLPD at k = 100 against 0 and 1, docs/recon.md)
   double unidentified_v_sd = 0.5;
+  /// smoother: while v is unidentified the map forgets a measurement over at most this many steps
+  /// (its prior's memory when that is shorter; the fits keep theirs): a map made at v = 0 cannot
+  /// move a plume. 0 (the default): the prior's memory. Measured on the tune suite, not the
+  /// default: 120 and 240 halve the lawnmower's rise and above-the-empty-map share, and cost
+  /// 0.1-0.25 nats of NLPD at k = 100 (docs/recon.md).
+  double unidentified_memory = 0.0;
   double reward_a = 0.01;  ///< the training reward, recorded for comparison:
   double r_max = 1000.0;   ///< a * sum_Gamma z per step, -R_max on leaving, +R_max at T_max
 

@@ -94,6 +94,9 @@ bool SmootherMap::prior_fit_due(int m, bool rerun, bool last) const {
 const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, bool last, EpisodeRecord& rec,
                                  bool force) {
   if (force && solved_at_ == k) return map();
+  // Until v is identified the map is made at v = 0 and old measurements fade (the cap lifts at the
+  // identification's re-run, which rebuilds the factor anyway).
+  sm_.set_map_memory_cap(rec.identified_at >= 0 || p_.known_params ? 0.0 : p_.unidentified_memory);
   bool solve = force || k % p_.smoother_every == 0 || last || uncertainty_step(k, last);
   if (rerun) {
     sm_.set_field_params(params);

@@ -235,6 +235,12 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "to the Laplace covariance in the map's uncertainty (0: the Laplace one alone)")
       ->capture_default_str()
       ->group("reconstruction");
+  app.add_option("--unidentified-memory", o.p.unidentified_memory,
+                 "smoother: while v is unidentified the map forgets a measurement over at most this many steps "
+                 "(its prior's memory when that is shorter; the fits keep theirs): a map made at v = 0 cannot "
+                 "move a plume (0: the prior's memory; docs/recon.md: 120 and 240 measured, not the default)")
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_flag("--no-model-error", o.no_model_error,
                "smoother: do not fit the model-error sd tau (added to the sensor noise) with the prior")
       ->group("reconstruction");

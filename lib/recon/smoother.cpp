@@ -179,12 +179,26 @@ double Smoother::cov(int j, int l) const {
          decay_[static_cast<size_t>(std::abs(a.k - b.k))];
 }
 
+void Smoother::set_map_memory_cap(double steps) {
+  require_finite_nonnegative("smoother", "map memory cap", steps);
+  if (steps == map_memory_cap_) return;
+  const double before = map_memory();
+  map_memory_cap_ = steps;
+  if (map_memory() != before) m_fact_ = 0;
+}
+
+double Smoother::map_memory() const {
+  const double m = prior_.memory, cap = map_memory_cap_;
+  return cap > 0 && (m == 0 || m > cap) ? cap : m;
+}
+
 void Smoother::ensure_decay(int max_lag) {
-  if (decay_memory_ == prior_.memory && static_cast<int>(decay_.size()) > max_lag) return;
+  const double memory = map_memory();
+  if (decay_memory_ == memory && static_cast<int>(decay_.size()) > max_lag) return;
   // Grown by doubling as the episode goes on; remade at the same length when the memory changes.
   const int have = static_cast<int>(decay_.size());
-  decay_ = memory_decay(prior_.memory, std::max(max_lag, decay_memory_ == prior_.memory ? 2 * have : have - 1));
-  decay_memory_ = prior_.memory;
+  decay_ = memory_decay(memory, std::max(max_lag, decay_memory_ == memory ? 2 * have : have - 1));
+  decay_memory_ = memory;
 }
 
 void Smoother::factor_all() {

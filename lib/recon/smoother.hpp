@@ -55,6 +55,12 @@ class Smoother {
   void set_field_params(const FieldParams& p);
   void set_prior(const SmootherPrior& prior);
   const SmootherPrior& prior() const { return prior_; }
+  /// The map's memory (the factor, mean and variance; not the fits, whose likelihoods keep the
+  /// prior's) is at most `steps`: the prior's own when that is shorter, else `steps` (0: the
+  /// prior's own). A change marks the factor for a rebuild.
+  void set_map_memory_cap(double steps);
+  /// The memory the map uses, steps (0: never forgets).
+  double map_memory() const;
   const FieldParams& field_params() const { return params_; }
 
   /// Maximises the log marginal likelihood over (l, a) within the bounds (a pattern search in
@@ -181,6 +187,7 @@ class Smoother {
   Mat kr_, kc_;
   std::vector<double> decay_;  // memory_decay(prior_.memory, lag) by lag
   double decay_memory_ = -1;   // the memory decay_ was made for
+  double map_memory_cap_ = 0;  // set_map_memory_cap's (0: none)
   Grow L_;                     // lower Cholesky factor of S (m_fact x m_fact)
   Eigen::VectorXd b_;          // L^{-1} y
   double logdet_ = 0;

@@ -233,3 +233,39 @@ TEST_CASE("the sd's amplitude floor widens what is reported and moves no path", 
   }
   CHECK(widest > 1.25);  // the case this test is about: the floor binds (1.34 times at its widest)
 }
+
+TEST_CASE("while v is unidentified the map forgets, and from the identification on it is the map as before",
+          "[episode]") {
+  // Start 4 of seed 1 on field-1, the lawnmower: its prior fits never forget (lambda at its bound)
+  // and, at v = 0, the map holds the plume where the robots saw it; at k = 80-84, before the first
+  // estimate (k = 125), it is worse than the empty map (1.31). With the map's memory capped at 120
+  // steps until then it is not; the path, the estimates and every map from the identification on
+  // are the same.
+  const FieldSeries& f = field1();
+  const EpisodeParams p = smoother_episode(150, 50);
+  const Cell start = random_starts(f.grid, p.formation, 30, 1)[4];
+  auto run = [&](double memory) {
+    EpisodeParams q = p;
+    q.unidentified_memory = memory;
+    LawnmowerPlanner lm;
+    return run_episode(f, q, lm, start, derive_seed(1, 4));
+  };
+  const EpisodeRecord capped = run(120.0), kept = run(0.0);
+  CHECK(capped.centre == kept.centre);
+  CHECK(capped.v_used == kept.v_used);
+  REQUIRE(kept.identified_at > 84);
+  REQUIRE(capped.identified_at == kept.identified_at);
+  double worst_kept = 0, worst_capped = 0;
+  for (int k = 0; k < kept.identified_at; ++k) {
+    const size_t u = static_cast<size_t>(k);
+    worst_kept = std::max(worst_kept, kept.e_map[u] / kept.field_mass[u]);
+    worst_capped = std::max(worst_capped, capped.e_map[u] / capped.field_mass[u]);
+  }
+  CHECK(worst_kept > 1.0);  // the case this test is about
+  CHECK(worst_capped < 1.0);
+  for (size_t k = static_cast<size_t>(kept.identified_at); k < kept.e_map.size(); ++k) {
+    INFO("k = " << k);
+    CHECK(capped.e_map[k] == kept.e_map[k]);
+  }
+  CHECK((capped.final_frame == kept.final_frame).all());
+}

@@ -1,11 +1,13 @@
 // What the smoother's data have not seen: its evidence for a field at all (Smoother::favours_empty,
 // the empty field's likelihood against the prior's marginal likelihood, each checked against a
-// direct computation), and the sd's amplitude floor (the variance under a larger amplitude).
+// direct computation), the sd's amplitude floor (the variance under a larger amplitude) and the
+// map's memory cap while the drift is unknown.
 #include <catch2/catch.hpp>
 
 #include <cmath>
 #include <random>
 
+#include "common/errors.hpp"
 #include "field/initial.hpp"
 #include "field/solver.hpp"
 #include "recon/smoother.hpp"
@@ -106,4 +108,45 @@ TEST_CASE("the sd's amplitude floor is the variance under that amplitude, the me
   const int r = static_cast<int>(kPos[0].x()), c = static_cast<int>(kPos[0].y());
   CHECK(vf(r, c) < 2.0 * v0(r, c));
   CHECK(vf(r, c) < kSigma * kSigma);
+}
+
+TEST_CASE("the map's memory cap is the map of a prior with that memory, and lifting it restores the map",
+          "[recon][smoother]") {
+  // A prior that never forgets under a cap of 5 steps: the map (mean, variance, likelihood) is the
+  // one a prior with a memory of 5 makes; the prior itself, which the fits use, is unchanged. A
+  // shorter memory of the prior's own is kept, and a cap of 0 gives back the map without one.
+  const Grid g{24, 24, 1.0};
+  const FieldParams fp{0.4, Vec2(0.2, 0.1)};
+  auto prior = [](double memory) {
+    SmootherParams sp = fixed_prior(2.0);
+    sp.memory = memory;
+    return sp;
+  };
+  Smoother capped(g, 0.1, kSigma, prior(0.0)), five(g, 0.1, kSigma, prior(5.0)), never(g, 0.1, kSigma, prior(0.0)),
+      short_own(g, 0.1, kSigma, prior(3.0)), three(g, 0.1, kSigma, prior(3.0));
+  capped.set_map_memory_cap(5.0);
+  short_own.set_map_memory_cap(5.0);
+  std::mt19937_64 rng(6);
+  std::normal_distribution<double> n01;
+  for (int k = 0; k < 15; ++k) {
+    std::vector<double> y;
+    for (size_t i = 0; i < kPos.size(); ++i) y.push_back(1.0 + kSigma * n01(rng));
+    for (Smoother* sm : {&capped, &five, &never, &short_own, &three}) {
+      sm->set_field_params(fp);
+      sm->add(k, kPos, y);
+    }
+  }
+  const int k = 14;
+  CHECK(capped.map_memory() == 5.0);
+  CHECK(capped.prior().memory == 0.0);
+  CHECK((capped.mean(k) - five.mean(k)).abs().maxCoeff() < 1e-12);
+  CHECK((capped.variance(k) - five.variance(k)).abs().maxCoeff() < 1e-12);
+  CHECK(capped.log_marginal_likelihood() == Approx(five.log_marginal_likelihood()).epsilon(1e-12));
+  CHECK((capped.mean(k) - never.mean(k)).abs().maxCoeff() > 1e-3);  // the check is not blind to it
+  CHECK(short_own.map_memory() == 3.0);
+  CHECK((short_own.mean(k) == three.mean(k)).all());
+  capped.set_map_memory_cap(0.0);
+  CHECK(capped.map_memory() == 0.0);
+  CHECK((capped.mean(k) - never.mean(k)).abs().maxCoeff() < 1e-12);
+  CHECK_THROWS_AS(capped.set_map_memory_cap(-1.0), ParameterError);
 }
