@@ -42,8 +42,16 @@ Smoother::Smoother(const Grid& grid, double ts, double sigma, const SmootherPara
   set_field_params(FieldParams{0.0, Vec2::Zero()});  // ar_ is empty: computes the exponentials
 }
 
-double Smoother::noise_var() const {
-  return sigma_ * sigma_ + prior_.model_sd * prior_.model_sd + p_.nugget * prior_.amplitude * prior_.amplitude;
+double Smoother::noise_var(double amplitude) const {
+  return sigma_ * sigma_ + prior_.model_sd * prior_.model_sd + p_.nugget * amplitude * amplitude;
+}
+
+double Smoother::noise_var() const { return noise_var(prior_.amplitude); }
+
+void Smoother::fill_covariance(double scale, double nv, Eigen::Ref<Mat> S) const {
+  const int m = measurements();
+  for (int l = 0; l < m; ++l)
+    for (int j = l; j < m; ++j) S(j, l) = scale * cov(j, l) + (j == l ? nv : 0.0);
 }
 
 int Smoother::variance_stride() const {
@@ -204,9 +212,7 @@ void Smoother::ensure_decay(int max_lag) {
 void Smoother::factor_all() {
   const int m = measurements();
   L_.ensure(m, m);
-  const double nv = noise_var();
-  for (int l = 0; l < m; ++l)
-    for (int j = l; j < m; ++j) L_.buf(j, l) = cov(j, l) + (j == l ? nv : 0.0);
+  fill_covariance(1.0, noise_var(), L_.buf.topLeftCorner(m, m));
   if (!dense::potrf_lower(L_.buf.topLeftCorner(m, m)))
     throw ParameterError("smoother: the measurement covariance is not positive definite (raise the nugget)");
   b_.resize(m);

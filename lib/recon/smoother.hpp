@@ -150,6 +150,9 @@ class Smoother {
   void factor_all();
   void extend();
   double noise_var() const;
+  double noise_var(double amplitude) const;  // sigma^2 + tau^2 + the nugget at that amplitude
+  // The lower triangle of S with its prior part times scale and nv on the diagonal.
+  void fill_covariance(double scale, double nv, Eigen::Ref<Mat> S) const;
   double cov(int j, int l) const;
   void ensure_decay(int max_lag);
   // The variance at the lattice I x J at step k under amplitude a whose S has the lower Cholesky
@@ -185,7 +188,7 @@ class Smoother {
   Grow UK_, WK_;  // Kr U, Kc W
   Grow Pr_, Pc_;  // U^T Kr U, W^T Kc W
   Mat kr_, kc_;
-  std::vector<double> decay_;  // memory_decay(prior_.memory, lag) by lag
+  std::vector<double> decay_;  // memory_decay(map_memory(), lag) by lag
   double decay_memory_ = -1;   // the memory decay_ was made for
   double map_memory_cap_ = 0;  // set_map_memory_cap's (0: none)
   Grow L_;                     // lower Cholesky factor of S (m_fact x m_fact)

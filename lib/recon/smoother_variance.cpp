@@ -85,10 +85,8 @@ void Smoother::lattice_variance(int k, const std::vector<int>& I, const std::vec
   }
   // S under amplitude f: the fitted S's prior part scaled by (f / a)^2, the noise with its nugget
   // at f. Made from scratch (m^3 / 3), only while the fitted a is below the floor.
-  const double r2 = (f * f) / (a * a), nv = sigma_ * sigma_ + prior_.model_sd * prior_.model_sd + p_.nugget * f * f;
   Mat S(m, m);
-  for (int l = 0; l < m; ++l)
-    for (int j = l; j < m; ++j) S(j, l) = r2 * cov(j, l) + (j == l ? nv : 0.0);
+  fill_covariance((f * f) / (a * a), noise_var(f), S);
   if (!dense::potrf_lower(S))
     throw ParameterError(
         "smoother: the measurement covariance under the sd's amplitude floor is not positive definite");

@@ -215,6 +215,7 @@ TEST_CASE("the sd's amplitude floor widens what is reported and moves no path", 
     FullPlannerParams fp;
     fp.destination.rule = DestinationRule::uncertainty;
     fp.destination.distance_cells = default_destination_distance(fp.destination.rule);
+    // The destination draws' own seed (with derive_seed(1, si) the floor binds 1.26 times, not 1.34).
     FullPlanner planner(std::make_unique<LawnmowerPlanner>(), fp, derive_seed(1, 3), "full");
     return run_episode(f, q, planner, start, derive_seed(1, si));
   };
