@@ -13,7 +13,9 @@
 //     lawnmower and, with a weights file, the full algorithm: total, split, and the ratios; the
 //     marginal rows also with the simplex alone as the marginal estimate's search (--marginal-search
 //     simplex, the method before), beside the default's Newton steps, and with the prior fitted
-//     again only when the measurements have doubled (--prior-refit-data-growth 2, before).
+//     again only when the measurements have doubled (--prior-refit-data-growth 2, before), and with
+//     the polish's Newton step on its own full stencil (--polish-full-stencil, before) beside the
+//     default's scaled fit-subset Hessian.
 //     Sections 0-2 run with glibc's heap defaults. Section 3 keeps freed memory, as the tools do
 //     (common/heap.hpp), and its baseline is the smoother rows again in a fresh process with the
 //     defaults (--heap-defaults), run first. Episodes run in one worker thread, as the tool's.
@@ -23,6 +25,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -178,13 +181,20 @@ void time_units() {
 // Before the default of 1.5 (docs/recon.md) the prior was fitted again when the measurements doubled.
 constexpr double kRefitBefore = 2.0;
 
+// A method before, beside the default: its row's label and what it changes.
+struct Before {
+  const char* label;
+  std::function<void(EpisodeParams&)> apply;
+};
+const Before kSimplex{"simplex", [](EpisodeParams& p) { p.marginal_search = MarginalSearch::simplex; }};
+const Before kRefitDoubling{"prior refit x2", [](EpisodeParams& p) { p.prior_refit_data_growth = kRefitBefore; }};
+const Before kPolishStencil{"polish stencil", [](EpisodeParams& p) { p.smoother.polish_scaled_hessian = false; }};
+
 void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out,
-              MarginalSearch search = MarginalSearch::newton,
-              double refit_data_growth = EpisodeParams{}.prior_refit_data_growth) {
+              const Before* before = nullptr) {
   EpisodeParams p;
   p.recon = method;
-  p.marginal_search = search;
-  p.prior_refit_data_growth = refit_data_growth;
+  if (before) before->apply(p);
   const bool smoother = method == ReconMethod::smoother;
   p.rerun = default_rerun(method);
   p.v_estimator = p.theta_estimator = marginal ? Method::marginal : Method::spacetime;
@@ -207,14 +217,10 @@ void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* 
   const double total = t.total, write = t.write;
   double me = 0;
   for (double e : final_err) me += e / n;
-  const std::string estimator = !marginal                           ? "spacetime"
-                                : search == MarginalSearch::simplex ? "marginal, simplex"
-                                                                    : "marginal";
-  const std::string refit = refit_data_growth == EpisodeParams{}.prior_refit_data_growth
-                                ? ""
-                                : ", prior refit x" + fmt_num(refit_data_growth);
-  std::printf("  %-8s %-9s total %6.2f s; reconstruction %5.2f s", recon_method_name(method),
-              (estimator + refit).c_str(), total, recon);
+  const std::string estimator =
+      std::string(marginal ? "marginal" : "spacetime") + (before ? ", " : "") + (before ? before->label : "");
+  std::printf("  %-8s %-9s total %6.2f s; reconstruction %5.2f s", recon_method_name(method), estimator.c_str(), total,
+              recon);
   if (method == ReconMethod::smoother)
     std::printf(" (factor %.2f, mean %.2f, uncertainty %.2f, prior fit %.2f)", fac, mean, var, fit);
   std::printf("; identification %.2f s", identify);
@@ -370,9 +376,10 @@ int bench_main(int argc, char** argv) {
     const Mlp* planner = planners[pi];
     std::printf("3. %d %s episodes on %s, identified parameters, one thread\n", n,
                 planner ? "dqn (full algorithm)" : "lawnmower", field.name.c_str());
-    double t_s = 0, t_i = 0, t_st = 0, t_nm = 0, t_rb = 0;
-    episodes(field, n, ReconMethod::smoother, planner, true, t_nm, MarginalSearch::simplex);
-    episodes(field, n, ReconMethod::smoother, planner, true, t_rb, MarginalSearch::newton, kRefitBefore);
+    double t_s = 0, t_i = 0, t_st = 0, t_nm = 0, t_rb = 0, t_ps = 0;
+    episodes(field, n, ReconMethod::smoother, planner, true, t_nm, &kSimplex);
+    episodes(field, n, ReconMethod::smoother, planner, true, t_rb, &kRefitDoubling);
+    episodes(field, n, ReconMethod::smoother, planner, true, t_ps, &kPolishStencil);
     episodes(field, n, ReconMethod::smoother, planner, true, t_s);
     episodes(field, n, ReconMethod::smoother, planner, false, t_st);
     episodes(field, n, ReconMethod::insert, planner, false, t_i);
@@ -388,6 +395,10 @@ int bench_main(int argc, char** argv) {
         "  the prior fitted again every %sx of measurements (the default) against on doubling (before): %.2f s "
         "against %.2f s (ratio %.2f)\n",
         fmt_num(EpisodeParams{}.prior_refit_data_growth).c_str(), t_s, t_rb, t_rb / t_s);
+    std::printf(
+        "  the polish's step with the fit subset's Hessian, scaled (the default), against its own full stencil "
+        "(before): %.2f s against %.2f s (ratio %.2f)\n",
+        t_s, t_ps, t_ps / t_s);
     const double scaled = t_s * 30.0 / n;
     const double target = planner ? 6.0 : 8.0;
     std::printf(

@@ -213,6 +213,10 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "(0: as --polish-measurements)")
       ->capture_default_str()
       ->group("reconstruction");
+  app.add_flag("--polish-full-stencil", o.polish_full_stencil,
+               "smoother: the polish's Newton step makes its own Hessian (11 evaluations, the method before) "
+               "instead of the fit subset's scaled by the subsets' sizes (5)")
+      ->group("reconstruction");
   app.add_flag("--no-empty-test", o.no_empty_test,
                "smoother: the map is always the posterior mean; by default it is the empty map wherever the "
                "measurements are better explained by sensor noise alone than by the prior (docs/recon.md)")
@@ -307,6 +311,7 @@ void resolve_episode_options(EpisodeOptions& o) {
   o.p.marginal_at_end = parse_marginal_schedule("--marginal-at-end", o.marginal_at_end_name);
   o.p.marginal_search = parse_marginal_search("--marginal-search", o.marginal_search_name);
   o.p.param_uncertainty = !o.no_param_uncertainty;
+  o.p.smoother.polish_scaled_hessian = !o.polish_full_stencil;
   o.p.empty_test = !o.no_empty_test;
   o.p.nonnegative_map = !o.signed_field;
   const bool smoother = o.p.recon == ReconMethod::smoother;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <functional>
 #include <limits>
 
 #include <Eigen/Cholesky>
@@ -75,54 +76,84 @@ ParamFit fit_field_params(const LogLikelihood& loglik, int measurements, const F
   return out;
 }
 
-ParamFit newton_polish(const LogLikelihood& loglik, int measurements, const FieldParams& start, double theta_max,
-                       double v_max, int max_steps) {
-  ParamFit out;
-  out.params = start;
-  out.measurements = measurements;
-  // The point a step moved to is the next step's centre: its value is kept, not evaluated again.
+namespace {
+// Evaluations of loglik, counted; the point a step moved to is the next stencil's centre: its value
+// is kept, not evaluated again.
+struct Counted {
+  const LogLikelihood& loglik;
+  ParamFit& out;
   FieldParams last{NAN, Vec2::Zero()};
   double last_value = NAN;
-  auto counted = [&](const FieldParams& fp) {
+  double operator()(const FieldParams& fp) {
     if (fp.theta == last.theta && fp.v == last.v) return last_value;
     ++out.evaluations;
     last = fp;
     last_value = loglik(fp);
     return last_value;
-  };
+  }
+};
+
+// One step from out.params by the quadratic q made there (f: its value): taken only where minus
+// the Hessian is positive definite, at most 3 in its metric, inside the bounds, kept only if the
+// likelihood rises (else halved once). False: no step (out.converged when the predicted gain was
+// below 0.01 nats).
+bool newton_step(const LocalQuadratic& q, Counted& counted, double theta_max, double v_max, ParamFit& out, double& f) {
+  if (!std::isfinite(q.f0) || !q.grad.allFinite() || !q.hess.allFinite()) return false;
+  const Eigen::LLT<Eigen::Matrix3d> llt(-q.hess);
+  if (llt.info() != Eigen::Success) return false;
+  Eigen::Vector3d d = llt.solve(q.grad);
+  const double gain = 0.5 * q.grad.dot(d);  // the quadratic model's rise; d^T (-H) d = 2 gain
+  if (!(gain >= 0) || !std::isfinite(gain)) return false;
+  if (gain < 0.01) {
+    out.converged = true;
+    return false;
+  }
+  const double metric = std::sqrt(2.0 * gain);
+  if (metric > 3.0) d *= 3.0 / metric;
   auto inside = [&](const Eigen::Vector3d& x) { return x(0) > 0 && x(0) <= theta_max && x.tail<2>().norm() <= v_max; };
+  const Eigen::Vector3d x0(out.params.theta, out.params.v.x(), out.params.v.y());
+  for (int half = 0; half < 2; ++half, d *= 0.5) {
+    const Eigen::Vector3d x1 = x0 + d;
+    if (!inside(x1)) continue;
+    const FieldParams p1{x1(0), Vec2(x1(1), x1(2))};
+    const double f1 = counted(p1);
+    if (f1 > f) {
+      out.params = p1;
+      f = f1;
+      return true;
+    }
+  }
+  return false;
+}
+}  // namespace
+
+ParamFit newton_polish(const LogLikelihood& loglik, int measurements, const FieldParams& start, double theta_max,
+                       double v_max, int max_steps) {
+  ParamFit out;
+  out.params = start;
+  out.measurements = measurements;
+  Counted counted{loglik, out};
   double f = NAN;
   for (int step = 0; step < max_steps; ++step) {
-    const LocalQuadratic& q = out.last = local_quadratic(counted, out.params);
+    const LocalQuadratic& q = out.last = local_quadratic(std::ref(counted), out.params);
     if (step == 0) out.lml_start = q.f0 / measurements;
     f = q.f0;
-    if (!std::isfinite(q.f0) || !q.grad.allFinite() || !q.hess.allFinite()) break;
-    const Eigen::LLT<Eigen::Matrix3d> llt(-q.hess);
-    if (llt.info() != Eigen::Success) break;
-    Eigen::Vector3d d = llt.solve(q.grad);
-    const double gain = 0.5 * q.grad.dot(d);  // the quadratic model's rise; d^T (-H) d = 2 gain
-    if (!(gain >= 0) || !std::isfinite(gain)) break;
-    if (gain < 0.01) {
-      out.converged = true;
-      break;
-    }
-    const double metric = std::sqrt(2.0 * gain);
-    if (metric > 3.0) d *= 3.0 / metric;
-    const Eigen::Vector3d x0(out.params.theta, out.params.v.x(), out.params.v.y());
-    bool moved = false;
-    for (int half = 0; half < 2 && !moved; ++half, d *= 0.5) {
-      const Eigen::Vector3d x1 = x0 + d;
-      if (!inside(x1)) continue;
-      const FieldParams p1{x1(0), Vec2(x1(1), x1(2))};
-      const double f1 = counted(p1);
-      if (f1 > f) {
-        out.params = p1;
-        f = f1;
-        moved = true;
-      }
-    }
-    if (!moved) break;
+    if (!newton_step(q, counted, theta_max, v_max, out, f)) break;
   }
+  out.lml = f / measurements;
+  return out;
+}
+
+ParamFit newton_step_with_hessian(const LogLikelihood& loglik, int measurements, const FieldParams& start,
+                                  const Eigen::Matrix3d& hess, double theta_max, double v_max) {
+  ParamFit out;
+  out.params = start;
+  out.measurements = measurements;
+  Counted counted{loglik, out};
+  const LocalQuadratic& q = out.last = local_gradient(std::ref(counted), start, hess);
+  out.lml_start = q.f0 / measurements;
+  double f = q.f0;
+  newton_step(q, counted, theta_max, v_max, out, f);
   out.lml = f / measurements;
   return out;
 }

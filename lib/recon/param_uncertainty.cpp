@@ -7,9 +7,32 @@
 
 namespace adfield {
 
+namespace {
+Eigen::Vector3d stencil_steps(const FieldParams& p) {
+  return Eigen::Vector3d(std::max(0.02 * p.theta, 1e-3), 0.01, 0.01);
+}
+}  // namespace
+
+LocalQuadratic local_gradient(const std::function<double(const FieldParams&)>& loglik, const FieldParams& p,
+                              const Eigen::Matrix3d& hess) {
+  const Eigen::Vector3d x0(p.theta, p.v.x(), p.v.y());
+  const Eigen::Vector3d h = stencil_steps(p);
+  LocalQuadratic q;
+  q.at = p;
+  q.f0 = loglik(p);
+  q.hess = hess;
+  for (int i = 0; i < 3; ++i) {
+    Eigen::Vector3d x = x0;
+    x(i) += h(i);
+    const double fi = loglik(FieldParams{std::max(x(0), 1e-6), Vec2(x(1), x(2))});
+    q.grad(i) = (fi - q.f0) / h(i) - 0.5 * hess(i, i) * h(i);
+  }
+  return q;
+}
+
 LocalQuadratic local_quadratic(const std::function<double(const FieldParams&)>& loglik, const FieldParams& p) {
   const Eigen::Vector3d x0(p.theta, p.v.x(), p.v.y());
-  const Eigen::Vector3d h(std::max(0.02 * p.theta, 1e-3), 0.01, 0.01);
+  const Eigen::Vector3d h = stencil_steps(p);
   auto f = [&](const Eigen::Vector3d& x) { return loglik(FieldParams{std::max(x(0), 1e-6), Vec2(x(1), x(2))}); };
   // Forward differences: f(x0), f(x0 + h_i e_i), f(x0 - h_i e_i), f(x0 + h_i e_i + h_j e_j): 10 evaluations.
   LocalQuadratic q;

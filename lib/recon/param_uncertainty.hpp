@@ -19,6 +19,11 @@ struct LocalQuadratic {
   Eigen::Matrix3d hess = Eigen::Matrix3d::Zero();
 };
 LocalQuadratic local_quadratic(const std::function<double(const FieldParams&)>& loglik, const FieldParams& p);
+/// The same with the Hessian known (hess, returned as .hess): the gradient by forward differences
+/// corrected by hess's diagonal, (f(p + h_i e_i) - f(p)) / h_i - hess_ii h_i / 2, local_quadratic's
+/// steps: 4 evaluations. Exact on a quadratic whose Hessian is hess.
+LocalQuadratic local_gradient(const std::function<double(const FieldParams&)>& loglik, const FieldParams& p,
+                              const Eigen::Matrix3d& hess);
 
 /// The inverse of minus the Hessian of loglik at p, by finite differences (steps 2 % of theta,
 /// 0.01 in v; 10 evaluations), its eigenvalues floored so that no direction's standard deviation

@@ -353,6 +353,41 @@ TEST_CASE("Newton polishing reaches a quadratic's optimum, keeps to the bounds a
   CHECK(none.evaluations == 10);
 }
 
+TEST_CASE("a Newton step with a given Hessian: exact with the true one, closer with a wrong one", "[recon][smoother]") {
+  const GaussianLoglik g;
+  const Eigen::Matrix3d& P = g.P;
+  const Eigen::Vector3d& mu = g.mu;
+  auto f = [&](const FieldParams& p) { return g(p); };
+  // The corrected forward differences are exact on a quadratic whose Hessian is the one given.
+  const FieldParams at{1.1, Vec2(0.6, -0.3)};
+  const LocalQuadratic q = local_gradient(f, at, -P);
+  CHECK((q.grad - P * (mu - Eigen::Vector3d(1.1, 0.6, -0.3))).norm() < 1e-6);
+  CHECK(q.f0 == g(at));
+  // Uncorrected they would be off by P_ii h_i / 2: the correction is what makes the test pass.
+  const LocalQuadratic zero = local_gradient(f, at, Eigen::Matrix3d::Zero());
+  CHECK((zero.grad - q.grad).norm() > 0.1);
+  // One step lands on the optimum in 5 evaluations (newton_polish: 11 for the same step).
+  const ParamFit exact = newton_step_with_hessian(f, 100, at, -P, 5.0, 2.0);
+  CHECK(exact.evaluations == 5);
+  CHECK(exact.params.theta == Approx(1.3).margin(1e-6));
+  CHECK(exact.params.v.x() == Approx(0.5).margin(1e-6));
+  CHECK(exact.params.v.y() == Approx(-0.4).margin(1e-6));
+  CHECK(exact.lml > exact.lml_start);
+  // A Hessian 25 % too large (as a subset's scaled by size may be): short of the optimum, closer
+  // than the start, by the true metric.
+  const ParamFit off = newton_step_with_hessian(f, 100, at, -1.25 * P, 5.0, 2.0);
+  auto dist = [&](const FieldParams& p) {
+    const Eigen::Vector3d d = Eigen::Vector3d(p.theta, p.v.x(), p.v.y()) - mu;
+    return std::sqrt(d.dot(P * d));
+  };
+  CHECK(dist(off.params) < 0.3 * dist(at));
+  CHECK(dist(off.params) > 1e-3);
+  // A Hessian that is not negative definite: no step.
+  const ParamFit none = newton_step_with_hessian(f, 100, at, P, 5.0, 2.0);
+  CHECK(none.params.v == at.v);
+  CHECK(none.evaluations == 4);
+}
+
 TEST_CASE("the Laplace covariance of a Gaussian log likelihood is its covariance", "[recon][smoother]") {
   const GaussianLoglik g;
   auto f = [&](const FieldParams& p) { return g(p); };

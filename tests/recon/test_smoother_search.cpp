@@ -188,3 +188,41 @@ TEST_CASE("the covariance at a converged search's optimum reuses its last Hessia
   CHECK(after_prior == fresh.parameter_covariance(fit.params));
   CHECK(after_prior != after_add);
 }
+
+TEST_CASE("the polish steps with the fit subset's Hessian, scaled, where a search left one", "[recon][smoother]") {
+  const Grid g{50, 50, 0.8};
+  auto fed = [&](bool scaled) {
+    SmootherParams sp;
+    sp.length = 8.0;
+    sp.polish_scaled_hessian = scaled;
+    Smoother sm(g, 0.1, 0.1, sp);
+    feed_sweep(sm);
+    sm.set_field_params(kSweepTruth);
+    sm.fit_prior();
+    return sm;
+  };
+  Smoother scaled = fed(true), stencil = fed(false);
+  const FieldParams start{1.1, kSweepTruth.v + Vec2(0.04, -0.03)};
+  const Smoother::ParamFit fit = scaled.newton_field_params(start, 20.0, 5.0, 6);
+  REQUIRE(fit.converged);
+  REQUIRE(stencil.newton_field_params(start, 20.0, 5.0, 6).params.v == fit.params.v);
+  const Smoother::ParamFit a = scaled.polish_field_params(fit.params, 20.0, 5.0);
+  const Smoother::ParamFit b = stencil.polish_field_params(fit.params, 20.0, 5.0);
+  INFO("scaled: theta " << a.params.theta << ", v " << a.params.v.transpose() << " in " << a.evaluations
+                        << "; own stencil: theta " << b.params.theta << ", v " << b.params.v.transpose() << " in "
+                        << b.evaluations);
+  CHECK(a.measurements == b.measurements);
+  CHECK(a.lml_start == b.lml_start);
+  CHECK(a.evaluations <= 6);
+  CHECK(b.evaluations >= 11);
+  CHECK(a.lml >= a.lml_start);
+  CHECK((a.params.v - b.params.v).norm() < 0.003);
+  CHECK(std::abs(a.params.theta / b.params.theta - 1.0) < 0.01);
+  CHECK(std::abs(a.lml - b.lml) * a.measurements < 0.05);
+  // Without a Hessian at the estimate (another point), the polish makes its own, as before.
+  const FieldParams other{fit.params.theta, fit.params.v + Vec2(0.01, 0.0)};
+  const Smoother::ParamFit c = scaled.polish_field_params(other, 20.0, 5.0);
+  const Smoother::ParamFit d = stencil.polish_field_params(other, 20.0, 5.0);
+  CHECK(c.evaluations == d.evaluations);
+  CHECK(c.params.v == d.params.v);
+}
