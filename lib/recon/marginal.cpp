@@ -95,9 +95,12 @@ struct Counted {
 
 // One step from out.params by the quadratic q made there (f: its value): taken only where minus
 // the Hessian is positive definite, at most 3 in its metric, inside the bounds, kept only if the
-// likelihood rises (else halved once). False: no step (out.converged when the predicted gain was
-// below 0.01 nats).
-bool newton_step(const LocalQuadratic& q, Counted& counted, double theta_max, double v_max, ParamFit& out, double& f) {
+// likelihood rises (else halved once). rescale (a Hessian not made here): the step's length is
+// corrected once by the likelihood's curvature along it, from f, the slope and the point stepped
+// to (one more evaluation; exact when the Hessian is a multiple of the true one). False: no step
+// (out.converged when the predicted gain was below 0.01 nats).
+bool newton_step(const LocalQuadratic& q, Counted& counted, double theta_max, double v_max, ParamFit& out, double& f,
+                 bool rescale = false) {
   if (!std::isfinite(q.f0) || !q.grad.allFinite() || !q.hess.allFinite()) return false;
   const Eigen::LLT<Eigen::Matrix3d> llt(-q.hess);
   if (llt.info() != Eigen::Success) return false;
@@ -109,20 +112,32 @@ bool newton_step(const LocalQuadratic& q, Counted& counted, double theta_max, do
     return false;
   }
   const double metric = std::sqrt(2.0 * gain);
-  if (metric > 3.0) d *= 3.0 / metric;
+  const bool capped = metric > 3.0;
+  if (capped) d *= 3.0 / metric;
   auto inside = [&](const Eigen::Vector3d& x) { return x(0) > 0 && x(0) <= theta_max && x.tail<2>().norm() <= v_max; };
   const Eigen::Vector3d x0(out.params.theta, out.params.v.x(), out.params.v.y());
-  for (int half = 0; half < 2; ++half, d *= 0.5) {
-    const Eigen::Vector3d x1 = x0 + d;
-    if (!inside(x1)) continue;
-    const FieldParams p1{x1(0), Vec2(x1(1), x1(2))};
+  const double f_start = f;
+  auto take = [&](const Eigen::Vector3d& x) {
+    if (!inside(x)) return false;
+    const FieldParams p1{x(0), Vec2(x(1), x(2))};
     const double f1 = counted(p1);
-    if (f1 > f) {
-      out.params = p1;
-      f = f1;
-      return true;
+    if (!(f1 > f)) return false;
+    out.params = p1;
+    f = f1;
+    return true;
+  };
+  if (rescale && inside(x0 + d)) {
+    take(x0 + d);
+    const double f1 = counted(FieldParams{x0(0) + d(0), Vec2(x0(1) + d(1), x0(2) + d(2))});  // kept: not again
+    const double slope = q.grad.dot(d), curv = 2.0 * (f1 - f_start - slope);
+    if (curv < 0 && std::isfinite(curv)) {
+      const double t = std::clamp(-slope / curv, 0.25, capped ? 1.0 : 2.0);
+      if (std::abs(t - 1.0) > 0.05) take(x0 + t * d);
     }
+    return f > f_start;
   }
+  for (int half = 0; half < 2; ++half, d *= 0.5)
+    if (take(x0 + d)) return true;
   return false;
 }
 }  // namespace
@@ -153,7 +168,7 @@ ParamFit newton_step_with_hessian(const LogLikelihood& loglik, int measurements,
   const LocalQuadratic& q = out.last = local_gradient(std::ref(counted), start, hess);
   out.lml_start = q.f0 / measurements;
   double f = q.f0;
-  newton_step(q, counted, theta_max, v_max, out, f);
+  newton_step(q, counted, theta_max, v_max, out, f, true);
   out.lml = f / measurements;
   return out;
 }

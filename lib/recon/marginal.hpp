@@ -38,8 +38,10 @@ ParamFit newton_polish(const LogLikelihood& loglik, int measurements, const Fiel
                        double v_max, int max_steps = 2);
 
 /// One step of newton_polish's from start with the Hessian given (say another subset's, scaled to
-/// this one's size) and the gradient of local_gradient (param_uncertainty.hpp): 5 evaluations
-/// (6 when the step is halved) against newton_polish's 11. last: that gradient with hess.
+/// this one's size) and the gradient of local_gradient (param_uncertainty.hpp), its length then
+/// corrected by the likelihood's curvature along it (from the start's value and slope and the
+/// point stepped to: exact on a quadratic whose Hessian is a multiple of hess): 5-6 evaluations
+/// against newton_polish's 11. last: that gradient with hess.
 ParamFit newton_step_with_hessian(const LogLikelihood& loglik, int measurements, const FieldParams& start,
                                   const Eigen::Matrix3d& hess, double theta_max, double v_max);
 

@@ -373,15 +373,18 @@ TEST_CASE("a Newton step with a given Hessian: exact with the true one, closer w
   CHECK(exact.params.v.x() == Approx(0.5).margin(1e-6));
   CHECK(exact.params.v.y() == Approx(-0.4).margin(1e-6));
   CHECK(exact.lml > exact.lml_start);
-  // A Hessian 25 % too large (as a subset's scaled by size may be): short of the optimum, closer
-  // than the start, by the true metric.
-  const ParamFit off = newton_step_with_hessian(f, 100, at, -1.25 * P, 5.0, 2.0);
+  // A Hessian 40 % too large (a subset's scaled by size was up to 1 / 0.7 of the subset's own): the
+  // step falls short, and the curvature along it stretches it to the optimum, up to the gradient's
+  // error from the wrong diagonal (one more evaluation).
   auto dist = [&](const FieldParams& p) {
     const Eigen::Vector3d d = Eigen::Vector3d(p.theta, p.v.x(), p.v.y()) - mu;
     return std::sqrt(d.dot(P * d));
   };
-  CHECK(dist(off.params) < 0.3 * dist(at));
-  CHECK(dist(off.params) > 1e-3);
+  const ParamFit off = newton_step_with_hessian(f, 100, at, -1.4 * P, 5.0, 2.0);
+  CHECK(off.evaluations == 6);
+  CHECK(dist(off.params) < 0.05 * dist(at));
+  // Exact with an exact gradient: the same Hessian, the gradient's correction with the true one.
+  CHECK(dist(newton_step_with_hessian(f, 100, at, -P, 5.0, 2.0).params) < 1e-6);
   // A Hessian that is not negative definite: no step.
   const ParamFit none = newton_step_with_hessian(f, 100, at, P, 5.0, 2.0);
   CHECK(none.params.v == at.v);
