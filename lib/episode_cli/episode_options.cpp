@@ -214,8 +214,8 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
       ->capture_default_str()
       ->group("reconstruction");
   app.add_flag("--polish-full-stencil", o.polish_full_stencil,
-               "smoother: the polish's Newton step makes its own Hessian (11 evaluations, the method before) "
-               "instead of the fit subset's scaled by the subsets' sizes (5)")
+               "smoother: the polish's Newton step before the last step makes its own Hessian (11 evaluations, "
+               "the method before) instead of the fit subset's scaled by the subsets' sizes (5-6)")
       ->group("reconstruction");
   app.add_flag("--no-empty-test", o.no_empty_test,
                "smoother: the map is always the posterior mean; by default it is the empty map wherever the "

@@ -167,12 +167,14 @@ Smoother::ParamFit Smoother::polish_field_params(const FieldParams& p, double th
   if (subset_stride(m, pm) >= subset_stride(m, p_.fit_max_measurements)) return out;
   // One step: from the fit's optimum (within about a standard error of the polish subset's) a
   // second moved v by less than 0.005 on the tune suite and cost 10 more evaluations (docs/recon.md).
-  const Eigen::Matrix3d* fit_hess = p_.polish_scaled_hessian ? memo_hessian(p) : nullptr;
+  // Before the last step, where the fit subset's Hessian at p is at hand (a converged search's,
+  // or the covariance's), that Hessian scaled by the subsets' sizes serves for the polish's, its
+  // step's length corrected along it: 5-6 evaluations, not 11 (the two subsets' Hessian diagonals
+  // are 0.7-1.0 times their sizes' ratio apart on field-1's episodes). The last step's estimate,
+  // which the final map uses, keeps its own stencil: with the scaled one there too the
+  // lawnmower's final v was farther off in 37 of 60 episodes (docs/recon.md).
+  const Eigen::Matrix3d* fit_hess = p_.polish_scaled_hessian && !final_step ? memo_hessian(p) : nullptr;
   if (!fit_hess) return newton_on_subset(pm, p, theta_max, v_max, 1);
-  // Where the fit subset's Hessian at p is at hand (a converged search's, or the covariance's),
-  // that Hessian scaled by the subsets' sizes serves for the polish's: 5 evaluations, not 11
-  // (the ratio of the two subsets' Hessian diagonals is 0.7-1.0 times that of their sizes on
-  // field-1's episodes, a step's error of at most a few thousandths in v; docs/recon.md).
   const auto t0 = Clock::now();
   const FitSubset sub = fit_subset(pm);
   const double scale = double(sub.size()) / double(fit_subset(p_.fit_max_measurements).size());

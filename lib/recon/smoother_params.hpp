@@ -16,8 +16,9 @@ struct SmootherParams {
   /// lawnmower's v within 0.05 went 0.895 -> 0.91 and theta within 10 % 0.815 -> 0.85 at 4 % more
   /// time; every step (1300) gave 0.93 / 0.85 at 30 % more (docs/recon.md).
   int final_polish_max_measurements = 900;
-  /// The polish's Newton step uses the fit subset's Hessian at the estimate, scaled by the two
-  /// subsets' sizes, where one is at hand (5 evaluations); false: its own, by the full stencil (11).
+  /// The polish's Newton step before the last step uses the fit subset's Hessian at the estimate,
+  /// scaled by the two subsets' sizes, where one is at hand (5-6 evaluations); false: its own, by
+  /// the full stencil (11), as the last step's always does.
   bool polish_scaled_hessian = true;
   double fit_tolerance = 0.05;  ///< a fitted prior within this fraction of the current one is not applied
   double length_min = 2.0, length_max = 60.0;        ///< search bounds, cells

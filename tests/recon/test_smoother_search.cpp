@@ -219,6 +219,12 @@ TEST_CASE("the polish steps with the fit subset's Hessian, scaled, where a searc
   CHECK((a.params.v - b.params.v).norm() < 0.003);
   CHECK(std::abs(a.params.theta / b.params.theta - 1.0) < 0.01);
   CHECK(std::abs(a.lml - b.lml) * a.measurements < 0.05);
+  // The last step's polish (the final map's estimate) keeps its own stencil: the same as without.
+  const Smoother::ParamFit last_a = scaled.polish_field_params(fit.params, 20.0, 5.0, true);
+  const Smoother::ParamFit last_b = stencil.polish_field_params(fit.params, 20.0, 5.0, true);
+  CHECK(last_a.evaluations >= 11);
+  CHECK(last_a.params.v == last_b.params.v);
+  CHECK(last_a.params.theta == last_b.params.theta);
   // Without a Hessian at the estimate (another point), the polish makes its own, as before.
   const FieldParams other{fit.params.theta, fit.params.v + Vec2(0.01, 0.0)};
   const Smoother::ParamFit c = scaled.polish_field_params(other, 20.0, 5.0);
