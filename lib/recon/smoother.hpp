@@ -81,8 +81,10 @@ class Smoother {
   /// else the caller should go on with the simplex (fit_field_params).
   ParamFit newton_field_params(const FieldParams& start, double theta_max, double v_max, int max_steps);
   /// An estimate polished on a larger subset (every q-th step, at most polish_max_measurements, or
-  /// final_polish_max_measurements when final_step and that is > 0): newton_polish (marginal.hpp)
-  /// from p. Returns p unchanged (no evaluations) when polishing is off or that subset is no larger
+  /// final_polish_max_measurements when final_step and that is > 0): one step of newton_polish
+  /// (marginal.hpp) from p, or, before the last step with the fit subset's Hessian at p at hand
+  /// (polish_scaled_hessian), newton_step_with_hessian with that Hessian scaled by the subsets'
+  /// sizes. Returns p unchanged (no evaluations) when polishing is off or that subset is no larger
   /// than the fit's.
   ParamFit polish_field_params(const FieldParams& p, double theta_max, double v_max, bool final_step = false);
   /// The candidate with the largest subset_log_likelihood among those within theta_max, v_max
