@@ -217,11 +217,6 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                "smoother: the polish's Newton step before the last step makes its own Hessian (11 evaluations, "
                "the method before) instead of the fit subset's scaled by the subsets' sizes (5-6)")
       ->group("reconstruction");
-  app.add_flag("--newton-stop-at-saddle", o.newton_stop_at_saddle,
-               "smoother: the marginal estimate's Newton search hands over to the simplex where minus the Hessian "
-               "is not positive definite or its step would leave theta > 0 (the method before), instead of a "
-               "saddle-free or shortened step")
-      ->group("reconstruction");
   app.add_flag("--no-empty-test", o.no_empty_test,
                "smoother: the map is always the posterior mean; by default it is the empty map wherever the "
                "measurements are better explained by sensor noise alone than by the prior (docs/recon.md)")
@@ -317,7 +312,6 @@ void resolve_episode_options(EpisodeOptions& o) {
   o.p.marginal_search = parse_marginal_search("--marginal-search", o.marginal_search_name);
   o.p.param_uncertainty = !o.no_param_uncertainty;
   o.p.smoother.polish_scaled_hessian = !o.polish_full_stencil;
-  o.p.smoother.newton_saddle_free = !o.newton_stop_at_saddle;
   o.p.empty_test = !o.no_empty_test;
   o.p.nonnegative_map = !o.signed_field;
   const bool smoother = o.p.recon == ReconMethod::smoother;
