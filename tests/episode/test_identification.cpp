@@ -265,6 +265,9 @@ TEST_CASE("the marginal estimator makes an estimate at the last step whatever it
 
 TEST_CASE("the marginal estimate's Newton steps end where the simplex does", "[estimation][episode]") {
   EpisodeParams p = smoother_marginal_params();
+  // The searches compared under the same polish: the scaled-Hessian one needs the Hessian a
+  // converged Newton search leaves, which the simplex does not (that polish: test_smoother_search).
+  p.smoother.polish_scaled_hessian = false;
   auto run = [&](MarginalSearch search) {
     p.marginal_search = search;
     return from_30_30<LawnmowerPlanner>(p);
