@@ -485,8 +485,12 @@ void run_episodes(int n, int threads, const std::function<void(int)>& job) {
       }
     }
   };
+  // The calling thread is one of the workers: with one thread the episodes run on the main
+  // thread, whose heap keeps freed memory (common/heap.hpp); a spawned thread's glibc arena
+  // unmaps its sub-heaps whenever they are free (docs/recon.md).
   std::vector<std::thread> pool;
-  for (int t = 0; t < std::min(threads, n); ++t) pool.emplace_back(worker);
+  for (int t = 1; t < std::min(threads, n); ++t) pool.emplace_back(worker);
+  worker();
   for (auto& t : pool) t.join();
   if (!first_error.empty()) throw Error(first_code, first_error);
 }
