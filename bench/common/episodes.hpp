@@ -8,7 +8,6 @@
 #include <functional>
 #include <memory>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "common/clock.hpp"
@@ -35,22 +34,19 @@ inline EpisodeTimes time_episodes(const io::FieldFile& field, const EpisodeParam
   std::system(("mkdir -p " + dir).c_str());
   EpisodeTimes t;
   const auto t0 = Clock::now();
-  // In one worker thread, as episode-run --threads 1 runs them (its allocations come from that
-  // thread's arena, whose freed memory glibc treats as it does the tool's).
-  std::thread worker([&] {
-    for (int i = 0; i < n; ++i) {
-      const auto te = Clock::now();
-      const std::uint64_t seed = derive_seed(1, static_cast<std::uint64_t>(i));
-      const std::unique_ptr<Planner> planner = make(seed);
-      const EpisodeRecord r = run_episode(field, p, *planner, starts[static_cast<size_t>(i)], seed);
-      const auto tw = Clock::now();
-      write_episode_file(dir + "/ep-" + std::to_string(i) + ".h5", r, p, meta);
-      t.write += since(tw);
-      t.per_episode.push_back(since(te));
-      seen(r);
-    }
-  });
-  worker.join();
+  // In the calling thread, as episode-run --threads 1 runs them (its allocations from the main
+  // heap, whose freed memory glibc treats as it does the tool's).
+  for (int i = 0; i < n; ++i) {
+    const auto te = Clock::now();
+    const std::uint64_t seed = derive_seed(1, static_cast<std::uint64_t>(i));
+    const std::unique_ptr<Planner> planner = make(seed);
+    const EpisodeRecord r = run_episode(field, p, *planner, starts[static_cast<size_t>(i)], seed);
+    const auto tw = Clock::now();
+    write_episode_file(dir + "/ep-" + std::to_string(i) + ".h5", r, p, meta);
+    t.write += since(tw);
+    t.per_episode.push_back(since(te));
+    seen(r);
+  }
   t.total = since(t0);
   std::system(("rm -rf " + dir).c_str());
   return t;

@@ -18,7 +18,7 @@
 //     default's scaled fit-subset Hessian.
 //     Sections 0-2 run with glibc's heap defaults. Section 3 keeps freed memory, as the tools do
 //     (common/heap.hpp), and its baseline is the smoother rows again in a fresh process with the
-//     defaults (--heap-defaults), run first. Episodes run in one worker thread, as the tool's.
+//     defaults (--heap-defaults), run first. Episodes run in the calling thread, as the tool's.
 //  4. (--scaling only) One episode against steps and grid size.
 // Targets (issue 18): 30 field-1 episodes with the defaults, dqn <= 6 s, lawnmower <= 8 s.
 #include <unistd.h>
