@@ -117,18 +117,16 @@ bool newton_step(const LocalQuadratic& q, Counted& counted, double theta_max, do
   auto inside = [&](const Eigen::Vector3d& x) { return x(0) > 0 && x(0) <= theta_max && x.tail<2>().norm() <= v_max; };
   const Eigen::Vector3d x0(out.params.theta, out.params.v.x(), out.params.v.y());
   const double f_start = f;
+  // The likelihood at x (-inf outside the bounds, not evaluated); x becomes the point where it rises.
   auto take = [&](const Eigen::Vector3d& x) {
-    if (!inside(x)) return false;
+    if (!inside(x)) return -std::numeric_limits<double>::infinity();
     const FieldParams p1{x(0), Vec2(x(1), x(2))};
     const double f1 = counted(p1);
-    if (!(f1 > f)) return false;
-    out.params = p1;
-    f = f1;
-    return true;
+    if (f1 > f) out.params = p1, f = f1;
+    return f1;
   };
   if (rescale && inside(x0 + d)) {
-    take(x0 + d);
-    const double f1 = counted(FieldParams{x0(0) + d(0), Vec2(x0(1) + d(1), x0(2) + d(2))});  // kept: not again
+    const double f1 = take(x0 + d);
     const double slope = q.grad.dot(d), curv = 2.0 * (f1 - f_start - slope);
     if (curv < 0 && std::isfinite(curv)) {
       const double t = std::clamp(-slope / curv, 0.25, capped ? 1.0 : 2.0);
@@ -136,9 +134,8 @@ bool newton_step(const LocalQuadratic& q, Counted& counted, double theta_max, do
     }
     return f > f_start;
   }
-  for (int half = 0; half < 2; ++half, d *= 0.5)
-    if (take(x0 + d)) return true;
-  return false;
+  for (int half = 0; half < 2 && !(f > f_start); ++half, d *= 0.5) take(x0 + d);
+  return f > f_start;
 }
 }  // namespace
 

@@ -1,5 +1,6 @@
 #include <catch2/catch.hpp>
 
+#include <cstdint>
 #include <memory>
 
 #include "common/errors.hpp"
@@ -19,6 +20,12 @@ EpisodeParams smoother_episode(int steps, int uncertainty_every) {
   p.steps = steps;
   p.uncertainty_every = uncertainty_every;
   return p;
+}
+
+// Start i of seed 1 on f with planner, as episode-run --starts 30 --seed 1 draws and runs it.
+EpisodeRecord start_of_30(const FieldSeries& f, const EpisodeParams& p, Planner& planner, int i) {
+  const Cell start = random_starts(f.grid, p.formation, 30, 1)[static_cast<size_t>(i)];
+  return run_episode(f, p, planner, start, derive_seed(1, static_cast<std::uint64_t>(i)));
 }
 }  // namespace
 
@@ -168,12 +175,11 @@ TEST_CASE("the smoother's reported map is max(mean, 0): never farther from a con
   const FieldSeries& f = field1();
   EpisodeParams p = smoother_episode(180, 60);
   p.save_every = 10;
-  const Cell start = random_starts(f.grid, p.formation, 30, 1)[13];
   auto run = [&](bool nonnegative) {
     EpisodeParams q = p;
     q.nonnegative_map = nonnegative;
     LawnmowerPlanner lm;
-    return run_episode(f, q, lm, start, derive_seed(1, 13));
+    return start_of_30(f, q, lm, 13);
   };
   const EpisodeRecord clipped = run(true), mean = run(false);
   // The trajectory, the estimates and the calibration are the Gaussian predictive's either way.
@@ -207,17 +213,15 @@ TEST_CASE("the sd's amplitude floor widens what is reported and moves no path", 
   // this start's path would move (as those of starts 1, 3 and 9 do).
   const FieldSeries& f = field1();
   const EpisodeParams p = smoother_episode(120, 40);
-  const int si = 11;
-  const Cell start = random_starts(f.grid, p.formation, 30, 1)[si];
   auto run = [&](double floor) {
     EpisodeParams q = p;
     q.smoother.sd_floor_fraction = floor;
     FullPlannerParams fp;
     fp.destination.rule = DestinationRule::uncertainty;
     fp.destination.distance_cells = default_destination_distance(fp.destination.rule);
-    // The destination draws' own seed (with derive_seed(1, si) the floor binds 1.26 times, not 1.34).
+    // The destination draws' own seed (with derive_seed(1, 11) the floor binds 1.26 times, not 1.34).
     FullPlanner planner(std::make_unique<LawnmowerPlanner>(), fp, derive_seed(1, 3), "full");
-    return run_episode(f, q, planner, start, derive_seed(1, si));
+    return start_of_30(f, q, planner, 11);
   };
   const EpisodeRecord floored = run(0.45), fitted = run(0.0);
   REQUIRE_FALSE(fitted.planner_log.destinations.empty());  // the planner read the sd
@@ -244,12 +248,11 @@ TEST_CASE("while v is unidentified the map forgets, and from the identification 
   // are the same.
   const FieldSeries& f = field1();
   const EpisodeParams p = smoother_episode(150, 50);
-  const Cell start = random_starts(f.grid, p.formation, 30, 1)[4];
   auto run = [&](double memory) {
     EpisodeParams q = p;
     q.unidentified_memory = memory;
     LawnmowerPlanner lm;
-    return run_episode(f, q, lm, start, derive_seed(1, 4));
+    return start_of_30(f, q, lm, 4);
   };
   const EpisodeRecord capped = run(120.0), kept = run(0.0);
   CHECK(capped.centre == kept.centre);
