@@ -217,6 +217,11 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                "smoother: the polish's Newton step before the last step makes its own Hessian (11 evaluations, "
                "the method before) instead of the fit subset's scaled by the subsets' sizes (5-6)")
       ->group("reconstruction");
+  app.add_flag("--newton-saddle-free", o.p.smoother.newton_saddle_free,
+               "smoother: the marginal estimate's Newton search takes a saddle-free step where minus the Hessian "
+               "is not positive definite, and a shortened one where its step would leave theta > 0, instead of "
+               "handing over to the simplex there (6 % faster; docs/recon.md)")
+      ->group("reconstruction");
   app.add_flag("--no-empty-test", o.no_empty_test,
                "smoother: the map is always the posterior mean; by default it is the empty map wherever the "
                "measurements are better explained by sensor noise alone than by the prior (docs/recon.md)")

@@ -7,6 +7,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 
 #include "recon/param_uncertainty.hpp"
 
@@ -100,14 +101,26 @@ struct Counted {
 // to (one more evaluation; exact when the Hessian is a multiple of the true one). False: no step
 // (out.converged when the predicted gain was below 0.01 nats).
 bool newton_step(const LocalQuadratic& q, Counted& counted, double theta_max, double v_max, ParamFit& out, double& f,
-                 bool rescale = false) {
+                 bool rescale = false, bool saddle_free = false) {
   if (!std::isfinite(q.f0) || !q.grad.allFinite() || !q.hess.allFinite()) return false;
   const Eigen::LLT<Eigen::Matrix3d> llt(-q.hess);
-  if (llt.info() != Eigen::Success) return false;
-  Eigen::Vector3d d = llt.solve(q.grad);
+  Eigen::Vector3d d;
+  const bool definite = llt.info() == Eigen::Success;
+  if (definite) {
+    d = llt.solve(q.grad);
+  } else if (saddle_free) {
+    // Minus the Hessian with its eigenvalues' magnitudes: uphill along every direction, the
+    // step's length set by the curvature's size (a saddle-free Newton step).
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(-q.hess);
+    const Eigen::Vector3d lam = es.eigenvalues().cwiseAbs();
+    if (!(lam.minCoeff() > 1e-9 * lam.maxCoeff())) return false;
+    d = es.eigenvectors() * (es.eigenvectors().transpose() * q.grad).cwiseQuotient(lam);
+  } else {
+    return false;
+  }
   const double gain = 0.5 * q.grad.dot(d);  // the quadratic model's rise; d^T (-H) d = 2 gain
   if (!(gain >= 0) || !std::isfinite(gain)) return false;
-  if (gain < 0.01) {
+  if (gain < 0.01 && definite) {
     out.converged = true;
     return false;
   }
@@ -134,13 +147,16 @@ bool newton_step(const LocalQuadratic& q, Counted& counted, double theta_max, do
     }
     return f > f_start;
   }
+  // saddle_free: a step that would take theta to or below 0 (where the halving alone stopped near
+  // theta = 0) is shortened to end at a quarter of it.
+  if (saddle_free && x0(0) + d(0) <= 0) d *= 0.75 * x0(0) / -d(0);
   for (int half = 0; half < 2 && !(f > f_start); ++half, d *= 0.5) take(x0 + d);
   return f > f_start;
 }
 }  // namespace
 
 ParamFit newton_polish(const LogLikelihood& loglik, int measurements, const FieldParams& start, double theta_max,
-                       double v_max, int max_steps) {
+                       double v_max, int max_steps, bool saddle_free) {
   ParamFit out;
   out.params = start;
   out.measurements = measurements;
@@ -150,7 +166,7 @@ ParamFit newton_polish(const LogLikelihood& loglik, int measurements, const Fiel
     const LocalQuadratic& q = out.last = local_quadratic(std::ref(counted), out.params);
     if (step == 0) out.lml_start = q.f0 / measurements;
     f = q.f0;
-    if (!newton_step(q, counted, theta_max, v_max, out, f)) break;
+    if (!newton_step(q, counted, theta_max, v_max, out, f, false, saddle_free)) break;
   }
   out.lml = f / measurements;
   return out;

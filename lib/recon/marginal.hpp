@@ -34,8 +34,11 @@ ParamFit fit_field_params(const LogLikelihood& loglik, int measurements, const F
 /// fewer once a step's predicted gain is below 0.01. converged: it stopped for that reason.
 /// lml_start and lml per measurement; evaluations counted (the point a step moved to is not
 /// evaluated again as the next stencil's centre). last: the last stencil's quadratic.
+/// saddle_free (the search's): where minus the Hessian is not positive definite, the step is
+/// taken with its eigenvalues' magnitudes (uphill in every direction), and a step that would take
+/// theta to or below 0 is shortened to end at a quarter of it, rather than stopping there.
 ParamFit newton_polish(const LogLikelihood& loglik, int measurements, const FieldParams& start, double theta_max,
-                       double v_max, int max_steps = 2);
+                       double v_max, int max_steps = 2, bool saddle_free = false);
 
 /// One step of newton_polish's from start with the Hessian given (say another subset's, scaled to
 /// this one's size) and the gradient of local_gradient (param_uncertainty.hpp), its length then

@@ -147,7 +147,7 @@ Smoother::ParamFit Smoother::newton_on_subset(int max_measurements, const FieldP
   const FitSubset sub = fit_subset(max_measurements);
   SubsetProblem prob = subset_problem(sub, false);
   const ParamFit out = newton_polish([&](const FieldParams& fp) { return prob.eval_reusing(fp); }, sub.size(), start,
-                                     theta_max, v_max, max_steps);
+                                     theta_max, v_max, max_steps, max_steps > 1 && p_.newton_saddle_free);
   // Only the fit subset's: parameter_covariance asks for no other (the polish's is not read).
   if (max_measurements == p_.fit_max_measurements) remember_hessian(out.last);
   seconds_marginal += since(t0);

@@ -353,6 +353,35 @@ TEST_CASE("Newton polishing reaches a quadratic's optimum, keeps to the bounds a
   CHECK(none.evaluations == 10);
 }
 
+TEST_CASE("the search's saddle-free Newton steps climb out of a convex region and stay at theta > 0",
+          "[recon][smoother]") {
+  // -(vx^2 - 1)^2 - (theta - 1)^2 - vy^2: maxima at vx = +-1; at vx = 0.3 the curvature in vx is
+  // positive (12 vx^2 - 4 < 0 for minus it), so minus the Hessian is not positive definite.
+  auto f = [](const FieldParams& p) {
+    const double a = p.v.x() * p.v.x() - 1.0;
+    return -a * a - (p.theta - 1.0) * (p.theta - 1.0) - p.v.y() * p.v.y();
+  };
+  const FieldParams start{1.0, Vec2(0.3, 0.0)};
+  const ParamFit stops = newton_polish(f, 100, start, 5.0, 2.0, 12);
+  CHECK(stops.params.v == start.v);
+  CHECK_FALSE(stops.converged);
+  const ParamFit climbs = newton_polish(f, 100, start, 5.0, 2.0, 12, true);
+  CHECK(climbs.converged);
+  CHECK(climbs.params.v.x() == Approx(1.0).margin(0.05));  // converged: a predicted gain under 0.01
+  CHECK(climbs.lml > climbs.lml_start);
+  // A Gaussian whose optimum is at theta = -0.5: from theta = 0.1 the step (and its half) would
+  // cross 0, so the plain step stops; the search's goes to a quarter of theta and climbs.
+  const GaussianLoglik g;
+  auto h = [&](const FieldParams& p) { return g(FieldParams{p.theta + 1.8, p.v}); };
+  const FieldParams low{0.1, Vec2(0.5, -0.4)};
+  const ParamFit plain = newton_polish(h, 100, low, 5.0, 2.0, 1);
+  CHECK(plain.params.theta == low.theta);
+  const ParamFit kept = newton_polish(h, 100, low, 5.0, 2.0, 1, true);
+  CHECK(kept.params.theta == Approx(0.025).margin(0.01));
+  CHECK(kept.params.theta > 0.0);
+  CHECK(kept.lml > kept.lml_start);
+}
+
 TEST_CASE("a Newton step with a given Hessian: exact with the true one, closer with a wrong one", "[recon][smoother]") {
   const GaussianLoglik g;
   const Eigen::Matrix3d& P = g.P;
