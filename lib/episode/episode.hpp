@@ -93,6 +93,10 @@ struct EpisodeParams {
   /// accepted must gain 2 nats on the parameters in use and be precise (v's sd in the map at most
   /// 0.1) or confirmed by the previous fit (smoother_map.cpp)
   bool marginal_starts = true;
+  /// smoother: the first marginal estimate that would be accepted is checked against a search from
+  /// its v's mirror images (either component's sign flipped, or both) where their likelihood comes
+  /// near; a better optimum found there is judged instead (smoother_map.cpp, docs/recon.md)
+  bool mirror_check = true;
   /// smoother: the marginal estimate also on the schedule's steps (above) while v is unidentified
   MarginalSchedule marginal_schedule = MarginalSchedule::unidentified;
   /// smoother: a marginal estimate at the last step too, whatever its spacing from the one before,

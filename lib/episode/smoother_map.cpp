@@ -38,6 +38,12 @@ constexpr double kFirstMaxVStd = 0.1;
 constexpr int kConfirmGap = 50;
 // At most this many Newton steps in the marginal estimate's search (search()).
 constexpr int kNewtonSteps = 6;
+/// A mirror image of the first candidate's v (mirror_search) is searched from when its likelihood
+/// is within this many nats of the candidate's optimum: a point a few standard errors off a
+/// better mode of its own loses about this much to it.
+constexpr double kMirrorWindow = 10.0;
+/// ... and is worth trying only this far from the candidate's v (a component near 0 is its own image).
+constexpr double kMirrorDistinct = 0.2;
 
 /// Where the marginal estimator may start: the start given and every estimate the other
 /// estimators made at this step (theta from the start, or 1, when they give none); before an
@@ -144,7 +150,37 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
     const std::vector<FieldParams> c = start_candidates(k, start, out, !accepted_);
     from = c[static_cast<size_t>(sm_.best_start(c, p_.estimators.theta_max, p_.estimators.v_max))];
   }
-  const Smoother::ParamFit fit = search(from);
+  Smoother::ParamFit fit = search(from);
+  const bool first = p_.marginal_starts && !accepted_;
+  WindowEstimate e = candidate(k, fit);
+  double gain = NAN;  // the fit's gain on the parameters in use, for the first-acceptance margin and the gate
+  bool admitted = admissible(e, fit, in_use, first, gain);
+  if (admitted && first && p_.mirror_check) {
+    // The first estimate that would be accepted against the optimum searched from its mirror image.
+    const Smoother::ParamFit other = mirror_search(fit);
+    if (other.params.theta != fit.params.theta || other.params.v != fit.params.v) {
+      candidates_.pop_back();  // first_precise's entry for the optimum given way
+      fit = other;
+      e = candidate(k, fit);
+      gain = NAN;
+      admitted = admissible(e, fit, in_use, first, gain);
+    }
+  }
+  if (admitted && !p_.marginal_gate) {
+    e.accepted = true;
+  } else if (admitted) {
+    if (std::isnan(gain)) gain = fit.lml * fit.measurements - sm_.subset_log_likelihood(in_use);
+    gate_.judge(e, gain, [&](const FieldParams& fp) {
+      const Eigen::Matrix3d cov = sm_.parameter_covariance(fp);
+      return Eigen::Vector3d(cov.diagonal().cwiseSqrt());
+    });
+  }
+  if (e.accepted) polish(e, at_end);
+  accepted_ = accepted_ || e.accepted;
+  out.push_back(e);
+}
+
+WindowEstimate SmootherMap::candidate(int k, const Smoother::ParamFit& fit) {
   WindowEstimate e;
   e.method = Method::marginal;
   e.made_at = e.k1 = k;
@@ -153,34 +189,24 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
   e.v = fit.params.v;
   e.residual = -fit.lml;  // negative log likelihood per measurement
   e.samples = fit.measurements;
-  if (!fit.converged)
+  return e;
+}
+
+bool SmootherMap::admissible(WindowEstimate& e, const Smoother::ParamFit& fit, const FieldParams& in_use, bool first,
+                             double& gain) {
+  if (!fit.converged) {
     e.reason = "no convergence in " + std::to_string(fit.evaluations) + " evaluations";
-  else if (within_bounds(e, p_.estimators) && !on_search_bound(e, p_.estimators)) {
-    // The fit's gain on the parameters in use, for the first-acceptance margin and the gate:
-    // computed at most once.
-    double gain = NAN;
-    auto gain_on_in_use = [&] {
-      if (std::isnan(gain)) gain = fit.lml * fit.measurements - sm_.subset_log_likelihood(in_use);
-      return gain;
-    };
-    const bool first = p_.marginal_starts && !accepted_;
-    if (first && gain_on_in_use() < kFirstMargin) {
-      e.reason = "the first estimate gains " + fmt_num(gain) + " nats on the parameters in use (needs " +
-                 fmt_num(kFirstMargin) + ")";
-    } else if (first && !first_precise(e)) {
-      // e.reason says why
-    } else if (!p_.marginal_gate) {
-      e.accepted = true;
-    } else {
-      gate_.judge(e, gain_on_in_use(), [&](const FieldParams& fp) {
-        const Eigen::Matrix3d cov = sm_.parameter_covariance(fp);
-        return Eigen::Vector3d(cov.diagonal().cwiseSqrt());
-      });
-    }
+    return false;
   }
-  if (e.accepted) polish(e, at_end);
-  accepted_ = accepted_ || e.accepted;
-  out.push_back(e);
+  if (!within_bounds(e, p_.estimators) || on_search_bound(e, p_.estimators)) return false;  // e.reason says why
+  if (!first) return true;
+  gain = fit.lml * fit.measurements - sm_.subset_log_likelihood(in_use);
+  if (gain < kFirstMargin) {
+    e.reason = "the first estimate gains " + fmt_num(gain) + " nats on the parameters in use (needs " +
+               fmt_num(kFirstMargin) + ")";
+    return false;
+  }
+  return first_precise(e);  // e.reason says why not
 }
 
 Smoother::ParamFit SmootherMap::search(const FieldParams& from) {
@@ -197,6 +223,29 @@ Smoother::ParamFit SmootherMap::search(const FieldParams& from) {
   Smoother::ParamFit fit = sm_.fit_field_params(nm_from, theta_max, v_max, 120, accepted_ ? 0.33 : 1.0);
   fit.evaluations += newton.evaluations;
   return fit;
+}
+
+Smoother::ParamFit SmootherMap::mirror_search(const Smoother::ParamFit& fit) {
+  // A plume seen from one side only leaves a local optimum at a drift's mirror image: the
+  // saddle-free search (newton_saddle_free) converged there on field-1's start 29 at k = 75, 23
+  // nats below the optimum near the truth, and accepted first it held the later estimates in its
+  // basin to k = 225 (docs/recon.md). The images are tried at v's own theta (two new axis parts,
+  // about one evaluation); a search runs from the most likely where it comes near.
+  const double theta_max = p_.estimators.theta_max, v_max = p_.estimators.v_max;
+  const FieldParams& p = fit.params;
+  std::vector<FieldParams> images;
+  for (const Vec2& flip : {Vec2(-1, 1), Vec2(1, -1), Vec2(-1, -1)}) {
+    const FieldParams q{p.theta, p.v.cwiseProduct(flip)};
+    if ((q.v - p.v).norm() >= kMirrorDistinct) images.push_back(q);
+  }
+  if (images.empty()) return fit;
+  const double f = fit.lml * fit.measurements;
+  const std::vector<double> value = sm_.subset_log_likelihoods(images, theta_max, v_max);
+  const size_t best = static_cast<size_t>(std::max_element(value.begin(), value.end()) - value.begin());
+  if (!(value[best] >= f - kMirrorWindow)) return fit;
+  const Smoother::ParamFit other = search(images[best]);
+  const double g = other.lml * other.measurements;
+  return other.converged && g > f ? other : fit;
 }
 
 void SmootherMap::polish(WindowEstimate& e, bool final_step) {

@@ -61,6 +61,16 @@ class SmootherMap {
   bool first_precise(WindowEstimate& e);
   void polish(WindowEstimate& e, bool final_step);
   Smoother::ParamFit search(const FieldParams& from);
+  /// The estimates table's row for fit, made at step k, not yet judged.
+  static WindowEstimate candidate(int k, const Smoother::ParamFit& fit);
+  /// Whether fit may be accepted, or else e.reason: converged, within the bounds and off the search
+  /// box's wall; when first (no estimate accepted yet), also gain (set) >= kFirstMargin nats on
+  /// in_use and first_precise.
+  bool admissible(WindowEstimate& e, const Smoother::ParamFit& fit, const FieldParams& in_use, bool first,
+                  double& gain);
+  /// The first estimate that would be accepted, checked: the better of fit's optimum and the one
+  /// searched from the most likely of v's mirror images, where that comes within kMirrorWindow of it.
+  Smoother::ParamFit mirror_search(const Smoother::ParamFit& fit);
   std::vector<std::pair<int, Vec2>> candidates_;  // the first-acceptance candidates so far: step, v
   MarginalGate gate_;
 };

@@ -168,6 +168,12 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                "estimate) only, not from the best of those, the other estimators' and a coarse grid, and the "
                "first one accepted need not gain 2 nats on the parameters in use nor be precise or confirmed")
       ->group("estimation");
+  app.add_flag("--no-mirror-check", o.no_mirror_check,
+               "smoother: the first marginal estimate accepted is the search's optimum alone; by default the one "
+               "that would be accepted is checked by a search from its v's mirror images (a component's sign "
+               "flipped) where their likelihood comes within 10 nats of it, and a better optimum found there is "
+               "judged instead")
+      ->group("estimation");
   app.add_option("--marginal-schedule", o.marginal_schedule_name,
                  "smoother: besides the planner's identification windows, the marginal estimate also runs on "
                  "the schedule's steps (--identify-every, --identify-window; at most every --marginal-every) "
@@ -312,6 +318,7 @@ void resolve_episode_options(EpisodeOptions& o) {
   o.p.smoother.fit_anisotropic = o.anisotropic;
   o.fp.detector.search_when_settled = !o.no_settled_search;
   o.p.marginal_starts = !o.no_marginal_starts;
+  o.p.mirror_check = !o.no_mirror_check;
   o.p.marginal_schedule = parse_marginal_schedule("--marginal-schedule", o.marginal_schedule_name);
   o.p.marginal_at_end = parse_marginal_schedule("--marginal-at-end", o.marginal_at_end_name);
   o.p.marginal_search = parse_marginal_search("--marginal-search", o.marginal_search_name);

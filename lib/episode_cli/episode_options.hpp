@@ -30,7 +30,7 @@ struct EpisodeOptions {
               marginal_search_name = adfield::marginal_search_name(MarginalSearch::newton);
   bool unmasked = false, fixed_prior = false, no_param_uncertainty = false, no_empty_test = false, signed_field = false,
        no_model_error = false, no_memory = false, no_marginal_starts = false, anisotropic = false,
-       no_settled_search = false, polish_full_stencil = false;
+       no_settled_search = false, polish_full_stencil = false, no_mirror_check = false;
   int starts = 0;
   std::uint64_t seed = 1;
   int threads = 2;        ///< episodes run in parallel

@@ -90,6 +90,10 @@ class Smoother {
   /// The candidate with the largest subset_log_likelihood among those within theta_max, v_max
   /// (the first when none is): where fit_field_params should start. Index into candidates.
   int best_start(const std::vector<FieldParams>& candidates, double theta_max, double v_max);
+  /// subset_log_likelihood at each candidate (-inf outside theta in (0, theta_max], |v| <= v_max),
+  /// the points sharing their axes' parts (SubsetProblem::eval_reusing).
+  std::vector<double> subset_log_likelihoods(const std::vector<FieldParams>& candidates, double theta_max,
+                                             double v_max);
   /// log p(y_s | theta, v = p) of the fit subset under the PDE alone (memory 0), as the marginal
   /// estimator's likelihood: the value fit_field_params maximises, times the subset's size.
   double subset_log_likelihood(const FieldParams& p);

@@ -78,22 +78,30 @@ Eigen::Matrix3d Smoother::parameter_covariance(const FieldParams& p) {
 
 int Smoother::best_start(const std::vector<FieldParams>& candidates, double theta_max, double v_max) {
   if (candidates.size() < 2 || measurements() == 0) return 0;
+  const std::vector<double> value = subset_log_likelihoods(candidates, theta_max, v_max);
+  int best = 0;
+  double best_value = -std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < candidates.size(); ++i)
+    if (value[i] > best_value) best_value = value[i], best = static_cast<int>(i);
+  return best;
+}
+
+std::vector<double> Smoother::subset_log_likelihoods(const std::vector<FieldParams>& candidates, double theta_max,
+                                                     double v_max) {
+  std::vector<double> value(candidates.size(), -std::numeric_limits<double>::infinity());
+  if (measurements() == 0) return value;
   const auto t0 = Clock::now();
   compute_vectors();
   const FitSubset sub = fit_subset(p_.fit_max_measurements);
   // The grid's candidates share theta and one component of v in pairs: eval_reusing computes each
   // axis's part once (the same values, bit for bit).
   SubsetProblem prob = subset_problem(sub, false);
-  int best = 0;
-  double best_value = -std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < candidates.size(); ++i) {
     const FieldParams& c = candidates[i];
-    if (!(c.theta > 0 && c.theta <= theta_max) || !(c.v.norm() <= v_max)) continue;
-    const double value = prob.eval_reusing(c);
-    if (value > best_value) best_value = value, best = static_cast<int>(i);
+    if (c.theta > 0 && c.theta <= theta_max && c.v.norm() <= v_max) value[i] = prob.eval_reusing(c);
   }
   seconds_marginal += since(t0);
-  return best;
+  return value;
 }
 
 double Smoother::subset_log_likelihood(const FieldParams& p) {

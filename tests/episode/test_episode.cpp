@@ -273,3 +273,43 @@ TEST_CASE("while v is unidentified the map forgets, and from the identification 
   }
   CHECK((capped.final_frame == kept.final_frame).all());
 }
+
+TEST_CASE("a first marginal estimate on the drift's mirror image gives way to the better optimum", "[episode]") {
+  // Start 29 of seed 1 on field-1, the lawnmower, the Newton search stepping past saddles: at
+  // k = 75 (152 measurements in the fit subset) its search converges at v = (-0.52, -0.90), the
+  // truth (0.6, -0.8) with its first component's sign flipped. Accepted first, it held the later
+  // estimates, and the map is worse than the empty one from k = 110 on (4.5 at k = 174). The image
+  // (0.52, -0.90) is already more likely than that optimum; the search from it ends at
+  // (0.85, -0.75), 23 nats better, which is the candidate (not yet precise enough to be accepted).
+  const FieldSeries& f = field1();
+  EpisodeParams p = smoother_episode(180, 60);
+  p.smoother.newton_saddle_free = true;
+  auto run = [&](bool check) {
+    EpisodeParams q = p;
+    q.mirror_check = check;
+    LawnmowerPlanner lm;
+    return start_of_30(f, q, lm, 29);
+  };
+  auto at_75 = [](const EpisodeRecord& r) {
+    for (const WindowEstimate& e : r.estimates)
+      if (e.method == Method::marginal && e.made_at == 75) return e;
+    FAIL("no marginal estimate at k = 75");
+    return WindowEstimate{};
+  };
+  auto worst = [](const EpisodeRecord& r) {
+    double w = 0;
+    for (size_t k = 0; k < r.e_map.size(); ++k) w = std::max(w, r.e_map[k] / r.field_mass[k]);
+    return w;
+  };
+  const Vec2 truth(0.6, -0.8);
+  const EpisodeRecord unchecked = run(false), checked = run(true);
+  const WindowEstimate u = at_75(unchecked), c = at_75(checked);
+  REQUIRE(u.accepted);  // the case this test is about
+  REQUIRE(u.v.x() < -0.3);
+  CHECK((u.v - truth).norm() > 1.0);
+  CHECK(worst(unchecked) > 2.0);
+  CHECK(c.v.x() > 0.3);
+  CHECK((c.v - truth).norm() < 0.3);
+  CHECK(worst(checked) < 1.0);
+  CHECK((checked.v_used.back() - truth).norm() < 0.05);
+}
