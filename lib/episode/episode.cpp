@@ -44,7 +44,14 @@ void EpisodeParams::validate(const char* where) const {
   require_at_least(where, "uncertainty-every", uncertainty_every, 1);
   require_finite_positive(where, "parameter-sd-scale", param_sd_scale);
   require_finite_nonnegative(where, "unidentified-v-sd", unidentified_v_sd);
-  require_finite_nonnegative(where, "unidentified-memory", unidentified_memory);
+  if (unidentified_memory != kDerivedMemory)
+    require_finite_nonnegative(where, "unidentified-memory", unidentified_memory);
+}
+
+double EpisodeParams::unidentified_memory_steps(double dx, double ts) const {
+  if (unidentified_memory != kDerivedMemory) return unidentified_memory;
+  // The time a drift of one standard deviation takes to carry the plume one correlation length.
+  return unidentified_v_sd > 0 ? smoother.length * dx / (unidentified_v_sd * ts) : 0.0;
 }
 
 const char* recon_method_name(ReconMethod m) { return m == ReconMethod::smoother ? "smoother" : "insert"; }

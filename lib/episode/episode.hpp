@@ -131,10 +131,14 @@ struct EpisodeParams {
   double unidentified_v_sd = 0.5;
   /// smoother: while v is unidentified the map forgets a measurement over at most this many steps
   /// (its prior's memory when that is shorter; the fits keep theirs): a map made at v = 0 cannot
-  /// move a plume. 0 (the default): the prior's memory. Measured on the tune suite, not the
-  /// default: 120 and 240 halve the lawnmower's rise and above-the-empty-map share, and cost
-  /// 0.1-0.25 nats of NLPD at k = 100 (docs/recon.md).
-  double unidentified_memory = 0.0;
+  /// move a plume. kDerivedMemory (the default): the steps in which a drift of unidentified_v_sd
+  /// carries a plume one prior length, smoother.length dx / (unidentified_v_sd ts), 224 on the
+  /// repository's fields; 0: the prior's memory. On the tune suite it takes the lawnmower's largest
+  /// rise 1.26 -> 0.11 and costs 0.13-0.18 nats of NLPD at k = 100 (docs/recon.md).
+  static constexpr double kDerivedMemory = -1.0;
+  double unidentified_memory = kDerivedMemory;
+  /// unidentified_memory in steps for cells of dx and steps of ts (0: no cap).
+  double unidentified_memory_steps(double dx, double ts) const;
   double reward_a = 0.01;  ///< the training reward, recorded for comparison:
   double r_max = 1000.0;   ///< a * sum_Gamma z per step, -R_max on leaving, +R_max at T_max
 

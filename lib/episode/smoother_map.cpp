@@ -75,7 +75,8 @@ SmootherMap::SmootherMap(const FieldSeries& field, const EpisodeParams& p, const
       sm_(field.grid, field.ts, p.sigma, p.smoother),
       solver_(field.grid, start, field.ts),
       zhat_(Frame::Zero(field.grid.rows, field.grid.cols)),
-      clipped_(zhat_) {
+      clipped_(zhat_),
+      unidentified_memory_(p.unidentified_memory_steps(field.grid.dx, field.ts)) {
   sm_.set_field_params(start);
   sm_.reserve(4 * (steps + 1));
 }
@@ -102,7 +103,7 @@ const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, b
   if (force && solved_at_ == k) return map();
   // Until v is identified the map is made at v = 0 and old measurements fade (the cap lifts at the
   // identification's re-run, which rebuilds the factor anyway).
-  sm_.set_map_memory_cap(rec.identified_at >= 0 || p_.known_params ? 0.0 : p_.unidentified_memory);
+  sm_.set_map_memory_cap(rec.identified_at >= 0 || p_.known_params ? 0.0 : unidentified_memory_);
   bool solve = force || k % p_.smoother_every == 0 || last || uncertainty_step(k, last);
   if (rerun) {
     sm_.set_field_params(params);

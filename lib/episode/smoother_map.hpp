@@ -52,8 +52,9 @@ class SmootherMap {
   const EpisodeParams& p_;
   Smoother sm_;
   Solver solver_;
-  Frame zhat_;     // the posterior mean (propagated between solves)
-  Frame clipped_;  // max(zhat_, 0), with nonnegative_map
+  Frame zhat_;                  // the posterior mean (propagated between solves)
+  Frame clipped_;               // max(zhat_, 0), with nonnegative_map
+  double unidentified_memory_;  // the map's memory cap while v is unidentified, steps (0: none)
   int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
   double fitted_max_abs_y_ = 0;  // the largest |measurement| at the last prior fit
   bool prior_fit_due(int m, bool rerun, bool last) const;

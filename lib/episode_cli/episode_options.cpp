@@ -250,10 +250,11 @@ void add_episode_options(CLI::App& app, EpisodeOptions& o) {
                  "to the Laplace covariance in the map's uncertainty (0: the Laplace one alone)")
       ->capture_default_str()
       ->group("reconstruction");
-  app.add_option("--unidentified-memory", o.p.unidentified_memory,
+  app.add_option("--unidentified-memory", o.unidentified_memory_name,
                  "smoother: while v is unidentified the map forgets a measurement over at most this many steps "
                  "(its prior's memory when that is shorter; the fits keep theirs): a map made at v = 0 cannot "
-                 "move a plume (0: the prior's memory; docs/recon.md: 120 and 240 measured, not the default)")
+                 "move a plume. auto: the steps in which a drift of --unidentified-v-sd carries a plume one "
+                 "--prior-length (224 on the repository's fields); 0: the prior's memory (docs/recon.md)")
       ->capture_default_str()
       ->group("reconstruction");
   app.add_flag("--no-model-error", o.no_model_error,
@@ -319,6 +320,13 @@ void resolve_episode_options(EpisodeOptions& o) {
   o.fp.detector.search_when_settled = !o.no_settled_search;
   o.p.marginal_starts = !o.no_marginal_starts;
   o.p.mirror_check = !o.no_mirror_check;
+  if (o.unidentified_memory_name != "auto") {
+    const std::string& text = o.unidentified_memory_name;
+    const std::vector<double> n = cli::parse_numbers("--unidentified-memory", text, "auto or a number");
+    if (n.size() != 1) throw UsageError("--unidentified-memory: '" + text + "' is not auto or a number");
+    o.p.unidentified_memory = n[0];
+    require_finite_nonnegative("options", "unidentified-memory", o.p.unidentified_memory);
+  }
   o.p.marginal_schedule = parse_marginal_schedule("--marginal-schedule", o.marginal_schedule_name);
   o.p.marginal_at_end = parse_marginal_schedule("--marginal-at-end", o.marginal_at_end_name);
   o.p.marginal_search = parse_marginal_search("--marginal-search", o.marginal_search_name);

@@ -27,7 +27,8 @@ struct EpisodeOptions {
   std::string recon_name = recon_method_name(ReconMethod::smoother);
   std::string marginal_schedule_name = adfield::marginal_schedule_name(MarginalSchedule::unidentified),
               marginal_at_end_name = adfield::marginal_schedule_name(MarginalSchedule::always),
-              marginal_search_name = adfield::marginal_search_name(MarginalSearch::newton);
+              marginal_search_name = adfield::marginal_search_name(MarginalSearch::newton),
+              unidentified_memory_name = "auto";
   bool unmasked = false, fixed_prior = false, no_param_uncertainty = false, no_empty_test = false, signed_field = false,
        no_model_error = false, no_memory = false, no_marginal_starts = false, anisotropic = false,
        no_settled_search = false, polish_full_stencil = false, no_mirror_check = false;

@@ -274,6 +274,25 @@ TEST_CASE("while v is unidentified the map forgets, and from the identification 
   CHECK((capped.final_frame == kept.final_frame).all());
 }
 
+TEST_CASE(
+    "the map's memory while v is unidentified is by default the time a drift of its sd takes to move a "
+    "plume one prior length",
+    "[episode]") {
+  EpisodeParams p;
+  // The repository's fields: dx = 0.8, ts = 0.1; the prior length 14 cells, the drift's sd 0.5.
+  CHECK(p.unidentified_memory_steps(0.8, 0.1) == Approx(224.0).epsilon(1e-12));
+  p.smoother.length = 7;
+  CHECK(p.unidentified_memory_steps(0.8, 0.1) == Approx(112.0).epsilon(1e-12));
+  p.unidentified_v_sd = 1.0;
+  CHECK(p.unidentified_memory_steps(0.8, 0.2) == Approx(28.0).epsilon(1e-12));
+  p.unidentified_v_sd = 0;  // no drift to fear: no cap
+  CHECK(p.unidentified_memory_steps(0.8, 0.1) == 0.0);
+  p.unidentified_memory = 120;  // a number given is the cap
+  CHECK(p.unidentified_memory_steps(0.8, 0.1) == 120.0);
+  p.unidentified_memory = -5;
+  CHECK_THROWS_AS(p.validate("test"), ParameterError);
+}
+
 TEST_CASE("a first marginal estimate on the drift's mirror image gives way to the better optimum", "[episode]") {
   // Start 29 of seed 1 on field-1, the lawnmower, the Newton search stepping past saddles: at
   // k = 75 (152 measurements in the fit subset) its search converges at v = (-0.52, -0.90), the

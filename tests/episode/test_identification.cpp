@@ -312,6 +312,8 @@ TEST_CASE("while v is unidentified the map's uncertainty carries an sd of v on t
   EpisodeParams p = smoother_marginal_params();
   p.marginal_schedule = MarginalSchedule::off;
   p.uncertainty_every = 100;
+  // The map's memory while v is unidentified is derived from that sd by default; held apart here.
+  p.unidentified_memory = 0;
   // One window that leaves v unidentified: the uncertainty maps at k = 100, 200, 300 are made at
   // v = 0, with the Laplace covariance alone or with an sd of 0.5 per component of v added.
   auto run = [&](double added) {
