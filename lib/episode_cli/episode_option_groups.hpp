@@ -7,15 +7,15 @@
 
 namespace adfield {
 
-/// The window estimators, their gate, the identification schedule and the re-run thresholds (group "estimation").
+/// The window estimators, their gate, the identification schedule, the re-run thresholds.
 void add_identification_options(CLI::App& app, EpisodeOptions& o);
-/// The full planner: the stationary-state detector, the identification phases and the destinations (group "dqn planner").
+/// The full planner's: the stationary-state detector, the identification phases, the destinations.
 void add_dqn_planner_options(CLI::App& app, EpisodeOptions& o);
-/// The reconstruction and the smoother's map: its solves, the empty-map test, the uncertainty and its parameter part (group "reconstruction").
+/// The reconstruction and the smoother's map: its solves, the empty-map test, the uncertainty.
 void add_smoother_options(CLI::App& app, EpisodeOptions& o);
-/// The smoother's marginal estimator of theta, v: its schedule, starts, first-acceptance checks, search and polish.
+/// The smoother's marginal estimator of theta, v: its schedule, starts, checks, search and polish.
 void add_marginal_options(CLI::App& app, EpisodeOptions& o);
-/// The smoother's prior: its start, the marginal-likelihood fit, its bounds and when it is refitted (group "reconstruction").
+/// The smoother's prior: its start, the marginal-likelihood fit, its bounds, when it is refitted.
 void add_prior_options(CLI::App& app, EpisodeOptions& o);
 
 }  // namespace adfield
