@@ -68,6 +68,22 @@ std::vector<FieldParams> start_candidates(int k, const FieldParams& start, const
   }
   return c;
 }
+
+/// The estimates table's row for fit, made at step k, not yet judged.
+WindowEstimate candidate(int k, const Smoother::ParamFit& fit) {
+  WindowEstimate e;
+  e.method = Method::marginal;
+  e.made_at = e.k1 = k;
+  e.k0 = 0;
+  e.theta = fit.params.theta;
+  e.v = fit.params.v;
+  e.residual = -fit.lml;  // negative log likelihood per measurement
+  e.samples = fit.measurements;
+  return e;
+}
+
+/// The fit's log likelihood over its subset (ParamFit's lml is per measurement).
+double subset_total(const Smoother::ParamFit& fit) { return fit.lml * fit.measurements; }
 }  // namespace
 
 SmootherMap::SmootherMap(const FieldSeries& field, const EpisodeParams& p, const FieldParams& start, int steps)
@@ -170,8 +186,7 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
   if (admitted && !p_.marginal_gate) {
     e.accepted = true;
   } else if (admitted) {
-    if (std::isnan(gain)) gain = fit.lml * fit.measurements - sm_.subset_log_likelihood(in_use);
-    gate_.judge(e, gain, [&](const FieldParams& fp) {
+    gate_.judge(e, std::isnan(gain) ? gain_over(fit, in_use) : gain, [&](const FieldParams& fp) {
       const Eigen::Matrix3d cov = sm_.parameter_covariance(fp);
       return Eigen::Vector3d(cov.diagonal().cwiseSqrt());
     });
@@ -179,18 +194,6 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
   if (e.accepted) polish(e, at_end);
   accepted_ = accepted_ || e.accepted;
   out.push_back(e);
-}
-
-WindowEstimate SmootherMap::candidate(int k, const Smoother::ParamFit& fit) {
-  WindowEstimate e;
-  e.method = Method::marginal;
-  e.made_at = e.k1 = k;
-  e.k0 = 0;
-  e.theta = fit.params.theta;
-  e.v = fit.params.v;
-  e.residual = -fit.lml;  // negative log likelihood per measurement
-  e.samples = fit.measurements;
-  return e;
 }
 
 bool SmootherMap::admissible(WindowEstimate& e, const Smoother::ParamFit& fit, const FieldParams& in_use, bool first,
@@ -201,13 +204,17 @@ bool SmootherMap::admissible(WindowEstimate& e, const Smoother::ParamFit& fit, c
   }
   if (!within_bounds(e, p_.estimators) || on_search_bound(e, p_.estimators)) return false;  // e.reason says why
   if (!first) return true;
-  gain = fit.lml * fit.measurements - sm_.subset_log_likelihood(in_use);
+  gain = gain_over(fit, in_use);
   if (gain < kFirstMargin) {
     e.reason = "the first estimate gains " + fmt_num(gain) + " nats on the parameters in use (needs " +
                fmt_num(kFirstMargin) + ")";
     return false;
   }
   return first_precise(e);  // e.reason says why not
+}
+
+double SmootherMap::gain_over(const Smoother::ParamFit& fit, const FieldParams& in_use) {
+  return subset_total(fit) - sm_.subset_log_likelihood(in_use);
 }
 
 Smoother::ParamFit SmootherMap::search(const FieldParams& from) {
@@ -240,13 +247,12 @@ Smoother::ParamFit SmootherMap::mirror_search(const Smoother::ParamFit& fit) {
     if ((q.v - p.v).norm() >= kMirrorDistinct) images.push_back(q);
   }
   if (images.empty()) return fit;
-  const double f = fit.lml * fit.measurements;
+  const double f = subset_total(fit);
   const std::vector<double> value = sm_.subset_log_likelihoods(images, theta_max, v_max);
   const size_t best = static_cast<size_t>(std::max_element(value.begin(), value.end()) - value.begin());
   if (!(value[best] >= f - kMirrorWindow)) return fit;
   const Smoother::ParamFit other = search(images[best]);
-  const double g = other.lml * other.measurements;
-  return other.converged && g > f ? other : fit;
+  return other.converged && subset_total(other) > f ? other : fit;
 }
 
 void SmootherMap::polish(WindowEstimate& e, bool final_step) {

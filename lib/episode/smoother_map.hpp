@@ -62,13 +62,13 @@ class SmootherMap {
   bool first_precise(WindowEstimate& e);
   void polish(WindowEstimate& e, bool final_step);
   Smoother::ParamFit search(const FieldParams& from);
-  /// The estimates table's row for fit, made at step k, not yet judged.
-  static WindowEstimate candidate(int k, const Smoother::ParamFit& fit);
   /// Whether fit may be accepted, or else e.reason: converged, within the bounds and off the search
   /// box's wall; when first (no estimate accepted yet), also gain (set) >= kFirstMargin nats on
   /// in_use and first_precise.
   bool admissible(WindowEstimate& e, const Smoother::ParamFit& fit, const FieldParams& in_use, bool first,
                   double& gain);
+  /// fit's log likelihood over the fit subset minus that of in_use, the parameters the map uses.
+  double gain_over(const Smoother::ParamFit& fit, const FieldParams& in_use);
   /// The first estimate that would be accepted, checked: the better of fit's optimum and the one
   /// searched from the most likely of v's mirror images, where that comes within kMirrorWindow of it.
   Smoother::ParamFit mirror_search(const Smoother::ParamFit& fit);
