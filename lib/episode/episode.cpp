@@ -36,6 +36,7 @@ void EpisodeParams::validate(const char* where) const {
                          "must be 0 (off) or > 1 (got " + fmt_num(prior_refit_growth) + ")");
   require_at_least(where, "marginal-every", marginal_every, 0);
   require_at_least(where, "marginal-every-first", marginal_every_first, 0);
+  require_at_least(where, "marginal-confirm-after", marginal_confirm_after, 0);
   if ((v_estimator == Method::marginal || theta_estimator == Method::marginal) &&
       (recon != ReconMethod::smoother || marginal_every == 0))
     throw ParameterError(std::string(where) +

@@ -84,6 +84,10 @@ struct EpisodeParams {
   int marginal_every = 50;  ///< smoother: the marginal-likelihood estimate of theta, v at most every N steps (0: never)
   /// smoother: the same, before the first marginal estimate is accepted (0: marginal_every)
   int marginal_every_first = 0;
+  /// smoother: the estimate after the first accepted one is due this many steps after it (at the
+  /// planner's next window or schedule step), not marginal_every: a first estimate with theta 40-70 %
+  /// high made the lawnmower's map worse for 50 steps on test-field-1 (docs/recon.md). 0: marginal_every.
+  int marginal_confirm_after = 25;
   /// smoother: the marginal estimate must also gain 2 nats on the parameters in use, and one that
   /// contradicts the accepted estimate is held until confirmed (marginal_gate.hpp; off: measured
   /// to cost identification, docs/recon.md)

@@ -155,7 +155,10 @@ const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, b
 
 void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& in_use, std::vector<WindowEstimate>& out,
                            bool at_end) {
-  const int every = !accepted_ && p_.marginal_every_first > 0 ? p_.marginal_every_first : p_.marginal_every;
+  int every = !accepted_ && p_.marginal_every_first > 0 ? p_.marginal_every_first : p_.marginal_every;
+  // The estimate after the first accepted one comes sooner: it confirms or corrects it.
+  if (accepted_ && last_marginal_ == first_accepted_at_ && p_.marginal_confirm_after > 0)
+    every = std::min(every, p_.marginal_confirm_after);
   if (p_.marginal_every == 0 || sm_.measurements() < 100 ||
       (last_marginal_ >= 0 && k - last_marginal_ < every && !at_end))
     return;
@@ -192,6 +195,7 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
     });
   }
   if (e.accepted) polish(e, at_end);
+  if (e.accepted && !accepted_) first_accepted_at_ = k;
   accepted_ = accepted_ || e.accepted;
   out.push_back(e);
 }

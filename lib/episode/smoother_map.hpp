@@ -26,9 +26,10 @@ class SmootherMap {
   /// force: solve now (a planner asks for the posterior); without a rerun or last step no prior fit.
   const Frame& update(int k, bool rerun, const FieldParams& params, bool last, EpisodeRecord& rec, bool force = false);
   /// The marginal-likelihood estimate of theta, v from every measurement so far (at most every
-  /// marginal_every steps, from 100 measurements on; whatever the spacing when at_end: the last
-  /// step with marginal_at_end), as a row of the estimates table, searched from start and judged against
-  /// in_use, the parameters the map uses (marginal_gate.hpp).
+  /// marginal_every steps, the one after the first accepted at most marginal_confirm_after, from
+  /// 100 measurements on; whatever the spacing when at_end: the last step with marginal_at_end),
+  /// as a row of the estimates table, searched from start and judged against in_use, the
+  /// parameters the map uses (marginal_gate.hpp).
   void estimate(int k, const FieldParams& start, const FieldParams& in_use, std::vector<WindowEstimate>& out,
                 bool at_end = false);
   bool uncertainty_step(int k, bool last) const { return last || k % p_.uncertainty_every == 0; }
@@ -55,7 +56,7 @@ class SmootherMap {
   Frame zhat_;                  // the posterior mean (propagated between solves)
   Frame clipped_;               // max(zhat_, 0), with nonnegative_map
   double unidentified_memory_;  // the map's memory cap while v is unidentified, steps (0: none)
-  int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
+  int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1, first_accepted_at_ = -1;
   double fitted_max_abs_y_ = 0;  // the largest |measurement| at the last prior fit
   bool prior_fit_due(int m, bool rerun, bool last) const;
   bool accepted_ = false;  // a marginal estimate was accepted

@@ -173,6 +173,11 @@ void add_marginal_options(CLI::App& app, EpisodeOptions& o) {
                  "smoother: the same, until a marginal estimate is accepted (0: --marginal-every)")
       ->capture_default_str()
       ->group("estimation");
+  app.add_option("--marginal-confirm-after", o.p.marginal_confirm_after,
+                 "smoother: the marginal estimate after the first accepted one is due this many steps after it "
+                 "(at the next window or schedule step), not --marginal-every later (0: --marginal-every)")
+      ->capture_default_str()
+      ->group("estimation");
   app.add_flag("--marginal-gate", o.p.marginal_gate,
                "smoother: a marginal estimate must also gain 2 nats on the parameters in use, and one that "
                "contradicts the accepted estimate beyond 3 standard errors is held until the next confirms it")

@@ -30,6 +30,12 @@ inline const adfield::FieldSeries& field1() {
   return f;
 }
 
+inline const adfield::FieldSeries& test_field1() {
+  static const adfield::FieldSeries f =
+      simulate(adfield::load_field_config(std::string(ADFIELD_SOURCE_DIR) + "/configs/test-field-1.toml"));
+  return f;
+}
+
 /// Moves towards target(k) one cell per step.
 class ScriptedPlanner : public adfield::Planner {
  public:

@@ -332,3 +332,46 @@ TEST_CASE("a first marginal estimate on the drift's mirror image gives way to th
   CHECK(worst(checked) < 1.0);
   CHECK((checked.v_used.back() - truth).norm() < 0.05);
 }
+
+TEST_CASE("the marginal estimate after the first accepted one comes sooner and corrects a rough first", "[episode]") {
+  // Start 0 of seed 1 on test-field-1, the lawnmower: the first estimate accepted, at k = 125, has
+  // theta 1.42 (truth 1.0). Left until the next one at k = 175, every solve with more data under
+  // it made the map worse (0.38 at k = 140 to 0.72 at k = 165); the one 25 steps later has theta
+  // 1.12, and the map improves instead.
+  const FieldSeries& f = test_field1();
+  EpisodeParams p = smoother_episode(180, 60);
+  auto run = [&](int confirm_after) {
+    EpisodeParams q = p;
+    q.marginal_confirm_after = confirm_after;
+    LawnmowerPlanner lm;
+    return start_of_30(f, q, lm, 0);
+  };
+  auto marginal_steps = [](const EpisodeRecord& r) {
+    std::vector<int> k;
+    for (const WindowEstimate& e : r.estimates)
+      if (e.method == Method::marginal) k.push_back(e.made_at);
+    return k;
+  };
+  auto estimate_at = [](const EpisodeRecord& r, int k) {
+    for (const WindowEstimate& e : r.estimates)
+      if (e.method == Method::marginal && e.made_at == k) return e;
+    FAIL("no marginal estimate at k = " << k);
+    return WindowEstimate{};
+  };
+  auto worst_after = [](const EpisodeRecord& r, size_t from) {
+    double w = 0;
+    for (size_t k = from; k < r.e_map.size(); ++k) w = std::max(w, r.e_map[k] / r.field_mass[k]);
+    return w;
+  };
+  const EpisodeRecord before = run(0), now = run(25);
+  const WindowEstimate first = estimate_at(before, 125);
+  REQUIRE(first.accepted);  // the case this test is about
+  REQUIRE(first.theta > 1.3);
+  CHECK(marginal_steps(before) == std::vector<int>{75, 125, 175, 180});
+  CHECK(marginal_steps(now) == std::vector<int>{75, 125, 150, 180});
+  const WindowEstimate second = estimate_at(now, 150);
+  CHECK(second.accepted);
+  CHECK(std::abs(second.theta - 1.0) < std::abs(first.theta - 1.0) - 0.2);
+  CHECK(worst_after(before, 135) > 0.6);
+  CHECK(worst_after(now, 135) < 0.4);
+}

@@ -243,6 +243,7 @@ TEST_CASE("the prior is fitted again when a plume is met after the fit", "[episo
 TEST_CASE("the marginal estimator makes an estimate at the last step whatever its spacing", "[estimation][episode]") {
   const FieldSeries& f = field1();
   EpisodeParams p = smoother_marginal_params();
+  p.marginal_confirm_after = 0;  // every 50 steps from the first accepted one: the last falls before the end
   auto run = [&](MarginalSchedule at_end) {
     p.marginal_at_end = at_end;
     return from_30_30<LawnmowerPlanner>(p);
@@ -268,6 +269,10 @@ TEST_CASE("the marginal estimate's Newton steps end where the simplex does", "[e
   // The searches compared under the same polish: the scaled-Hessian one needs the Hessian a
   // converged Newton search leaves, which the simplex does not (that polish: test_smoother_search).
   p.smoother.polish_scaled_hessian = false;
+  // On the 50-step spacing throughout: with the estimate after the first accepted one 25 steps
+  // after it (the default), Newton's estimate at k = 300 ends 0.012 nats below the simplex's, at
+  // the edge of its own stopping rule (a predicted gain under 0.01 nats).
+  p.marginal_confirm_after = 0;
   auto run = [&](MarginalSearch search) {
     p.marginal_search = search;
     return from_30_30<LawnmowerPlanner>(p);

@@ -266,13 +266,16 @@ TEST_CASE("the first marginal estimate must gain 2 nats on the parameters in use
 }
 
 TEST_CASE("episode-run --marginal-every-first spaces the marginal fits until one is accepted", "[tools]") {
-  // tune-18's lawnmower from its fifth start (seed 1), the windows every 25 steps: by default a
-  // marginal fit at most every 50 (75 refused, 125 accepted, 175); with 25 until one is accepted,
-  // 75 (refused) and 100 (accepted), then 50 apart again (150, 200).
+  // tune-18's lawnmower from its fifth start (seed 1), the windows every 25 steps: with
+  // --marginal-confirm-after 0 a marginal fit at most every 50 (75 refused, 125 accepted, 175);
+  // with 25 until one is accepted, 75 (refused) and 100 (accepted), then 50 apart again (150,
+  // 200). By default the one after the first accepted comes 25 steps after it (125, then 150).
   const std::string d = fresh_dir("episode_marginal_first");
   const std::string common = tune18_lawnmower(d, 210);
-  REQUIRE(run_tool("episode-run", common + "-o " + d + "/every.h5").status == 0);
-  REQUIRE(run_tool("episode-run", common + "--marginal-every-first 25 -o " + d + "/first.h5").status == 0);
+  const std::string before = common + "--marginal-confirm-after 0 ";
+  REQUIRE(run_tool("episode-run", before + "-o " + d + "/every.h5").status == 0);
+  REQUIRE(run_tool("episode-run", before + "--marginal-every-first 25 -o " + d + "/first.h5").status == 0);
+  REQUIRE(run_tool("episode-run", common + "-o " + d + "/confirm.h5").status == 0);
   auto marginal = [](const std::string& path) {
     std::vector<std::pair<int, bool>> out;
     for (const MarginalRow& r : marginal_rows(path)) out.emplace_back(r.e.made_at, r.e.accepted);
@@ -286,10 +289,18 @@ TEST_CASE("episode-run --marginal-every-first spaces the marginal fits until one
   CHECK(first[1] == std::make_pair(100, true));
   CHECK(first[2].first == 150);
   CHECK(first[3].first == 200);
-  const RunResult bad = run_tool("episode-run", common + "--marginal-every-first -1 -o " + d + "/bad.h5");
-  CHECK(bad.status != 0);
-  CHECK(bad.stderr_text.find("--marginal-every-first") != std::string::npos);
-  CHECK_FALSE(file_exists(d + "/bad-004.h5"));
+  const Rows confirm = marginal(d + "/confirm-004.h5");
+  REQUIRE(confirm.size() == 4);
+  CHECK(confirm[0] == std::make_pair(75, false));
+  CHECK(confirm[1] == std::make_pair(125, true));
+  CHECK(confirm[2].first == 150);
+  CHECK(confirm[3].first == 200);
+  for (const std::string opt : {"--marginal-every-first -1", "--marginal-confirm-after -1"}) {
+    const RunResult bad = run_tool("episode-run", common + opt + " -o " + d + "/bad.h5");
+    CHECK(bad.status != 0);
+    CHECK(bad.stderr_text.find(opt.substr(0, opt.find(' '))) != std::string::npos);
+    CHECK_FALSE(file_exists(d + "/bad-004.h5"));
+  }
 }
 
 TEST_CASE("the marginal estimator refuses an optimum on its search bound", "[tools]") {
@@ -336,9 +347,12 @@ TEST_CASE("the marginal estimator refuses an estimate no better than in use and 
   for (const std::string start : {"17,17", "8,30"}) {
     INFO("start " << start);
     const std::string ep = d + "/ep-" + start + ".h5";
+    // (--marginal-confirm-after 0: the estimates every 50 steps from the first accepted, on which
+    // these cases were found.)
     REQUIRE(run_tool("episode-run", "-q -f " + f +
-                                        " --planner lawnmower --marginal-gate --no-marginal-starts --start " + start +
-                                        " -o " + ep)
+                                        " --planner lawnmower --marginal-gate --no-marginal-starts "
+                                        "--marginal-confirm-after 0 --start " +
+                                        start + " -o " + ep)
                 .status == 0);
     const std::string text = ident_reasons(ep);
     const std::vector<double> v = v_used(ep);
