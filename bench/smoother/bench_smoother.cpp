@@ -16,7 +16,7 @@
 //     again only when the measurements have doubled (--prior-refit-data-growth 2, before), and with
 //     the polish's Newton step on its own full stencil (--polish-full-stencil, before) beside the
 //     default's scaled fit-subset Hessian, and with the Newton search stepping on past a saddle
-//     and at theta's bound (--newton-saddle-free, an option) beside the default's simplex there.
+//     and at theta's bound (the default) beside the simplex there (--no-newton-saddle-free, before).
 //     Sections 0-2 run with glibc's heap defaults. Section 3 keeps freed memory, as the tools do
 //     (common/heap.hpp), and its baseline is the smoother rows again in a fresh process with the
 //     defaults (--heap-defaults), run first. Episodes run in the calling thread, as the tool's.
@@ -189,7 +189,7 @@ struct Before {
 };
 const Before kSimplex{"simplex", [](EpisodeParams& p) { p.marginal_search = MarginalSearch::simplex; }};
 const Before kRefitDoubling{"prior refit x2", [](EpisodeParams& p) { p.prior_refit_data_growth = kRefitBefore; }};
-const Before kSaddleFree{"saddle-free", [](EpisodeParams& p) { p.smoother.newton_saddle_free = true; }};
+const Before kSimplexAtSaddle{"simplex at saddles", [](EpisodeParams& p) { p.smoother.newton_saddle_free = false; }};
 const Before kPolishStencil{"polish stencil", [](EpisodeParams& p) { p.smoother.polish_scaled_hessian = false; }};
 
 void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out,
@@ -382,7 +382,7 @@ int bench_main(int argc, char** argv) {
     episodes(field, n, ReconMethod::smoother, planner, true, t_nm, &kSimplex);
     episodes(field, n, ReconMethod::smoother, planner, true, t_rb, &kRefitDoubling);
     episodes(field, n, ReconMethod::smoother, planner, true, t_ps, &kPolishStencil);
-    episodes(field, n, ReconMethod::smoother, planner, true, t_ns, &kSaddleFree);
+    episodes(field, n, ReconMethod::smoother, planner, true, t_ns, &kSimplexAtSaddle);
     episodes(field, n, ReconMethod::smoother, planner, true, t_s);
     episodes(field, n, ReconMethod::smoother, planner, false, t_st);
     episodes(field, n, ReconMethod::insert, planner, false, t_i);
@@ -403,9 +403,9 @@ int bench_main(int argc, char** argv) {
         "(before): %.2f s against %.2f s (ratio %.2f)\n",
         t_s, t_ps, t_ps / t_s);
     std::printf(
-        "  the Newton search handing over to the simplex at a saddle (the default) against its saddle-free and "
-        "shortened steps (--newton-saddle-free): %.2f s against %.2f s (ratio %.2f)\n",
-        t_s, t_ns, t_s / t_ns);
+        "  the Newton search's saddle-free and shortened steps (the default) against handing over to the simplex "
+        "at a saddle (--no-newton-saddle-free, before): %.2f s against %.2f s (ratio %.2f)\n",
+        t_s, t_ns, t_ns / t_s);
     const double scaled = t_s * 30.0 / n;
     const double target = planner ? 6.0 : 8.0;
     std::printf(

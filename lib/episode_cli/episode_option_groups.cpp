@@ -226,10 +226,11 @@ void add_marginal_options(CLI::App& app, EpisodeOptions& o) {
                "smoother: the polish's Newton step before the last step makes its own Hessian (11 evaluations, "
                "the method before) instead of the fit subset's scaled by the subsets' sizes (5-6)")
       ->group("reconstruction");
-  app.add_flag("--newton-saddle-free", o.p.smoother.newton_saddle_free,
+  app.add_flag("--newton-saddle-free,!--no-newton-saddle-free", o.p.smoother.newton_saddle_free,
                "smoother: the marginal estimate's Newton search takes a saddle-free step where minus the Hessian "
                "is not positive definite, and a shortened one where its step would leave theta > 0, instead of "
-               "handing over to the simplex there (6 % faster; docs/recon.md)")
+               "handing over to the simplex there (on by default; --no-newton-saddle-free: the simplex there, "
+               "the method before; docs/recon.md)")
       ->group("reconstruction");
 }
 

@@ -22,9 +22,10 @@ struct SmootherParams {
   bool polish_scaled_hessian = true;
   /// The marginal estimate's Newton search steps on where minus the Hessian is not positive
   /// definite (saddle-free: its eigenvalues' magnitudes) or the step would leave theta > 0
-  /// (shortened), instead of handing over to the simplex there (newton_polish, marginal.hpp).
-  /// Off: 6 % faster, but one cell of the sweep does not hold (docs/recon.md).
-  bool newton_saddle_free = false;
+  /// (shortened), instead of handing over to the simplex there (newton_polish, marginal.hpp):
+  /// 11 % faster for the lawnmower, the sweep the same with the mirror check and the confirming
+  /// estimate (docs/recon.md). Off: the method before.
+  bool newton_saddle_free = true;
   double fit_tolerance = 0.05;  ///< a fitted prior within this fraction of the current one is not applied
   double length_min = 2.0, length_max = 60.0;        ///< search bounds, cells
   double amplitude_min = 1e-3, amplitude_max = 1e4;  ///< search bounds

@@ -235,8 +235,10 @@ TEST_CASE("the first marginal estimate must gain 2 nats on the parameters in use
   // tune-18's lawnmower from its fifth start (seed 1): at k = 75 the best start's fit gains only
   // 1.79 nats on theta = 0, v = 0 (the plume is barely seen) and is refused for it; at k = 125 the
   // next one is accepted. Without the starts and the margin (--no-marginal-starts) no such reason.
+  // The search before (--no-newton-saddle-free): the saddle-free steps take that fit to theta = 0,
+  // where it does not converge (refused for that instead), and accept the same estimate at k = 125.
   const std::string d = fresh_dir("episode_first_margin");
-  const std::string common = tune18_lawnmower(d, 130);
+  const std::string common = tune18_lawnmower(d, 130) + "--no-newton-saddle-free ";
   REQUIRE(run_tool("episode-run", common + "-o " + d + "/on.h5").status == 0);
   REQUIRE(run_tool("episode-run", common + "--no-marginal-starts -o " + d + "/off.h5").status == 0);
   const auto on = marginal_rows(d + "/on-004.h5"), off = marginal_rows(d + "/off-004.h5");
@@ -348,11 +350,14 @@ TEST_CASE("the marginal estimator refuses an estimate no better than in use and 
     INFO("start " << start);
     const std::string ep = d + "/ep-" + start + ".h5";
     // (--marginal-confirm-after 0: the estimates every 50 steps from the first accepted, on which
-    // these cases were found.)
+    // these cases were found. From 8,30 the search before, --no-newton-saddle-free: the
+    // saddle-free search finds theta 1.14, v [0.77, 0.30] at k = 75 instead, and nothing is wrong to
+    // contradict.)
+    const std::string search = start == "8,30" ? "--no-newton-saddle-free " : "";
     REQUIRE(run_tool("episode-run", "-q -f " + f +
                                         " --planner lawnmower --marginal-gate --no-marginal-starts "
-                                        "--marginal-confirm-after 0 --start " +
-                                        start + " -o " + ep)
+                                        "--marginal-confirm-after 0 " +
+                                        search + "--start " + start + " -o " + ep)
                 .status == 0);
     const std::string text = ident_reasons(ep);
     const std::vector<double> v = v_used(ep);
