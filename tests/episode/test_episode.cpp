@@ -1,5 +1,6 @@
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 
@@ -20,6 +21,21 @@ EpisodeParams smoother_episode(int steps, int uncertainty_every) {
   p.steps = steps;
   p.uncertainty_every = uncertainty_every;
   return p;
+}
+
+// The marginal estimator's row made at step k.
+WindowEstimate marginal_at(const EpisodeRecord& r, int k) {
+  for (const WindowEstimate& e : r.estimates)
+    if (e.method == Method::marginal && e.made_at == k) return e;
+  FAIL("no marginal estimate at k = " << k);
+  return WindowEstimate{};
+}
+
+// The largest e_M / sum|z| of the episode from step `from` on.
+double worst_map(const EpisodeRecord& r, size_t from = 0) {
+  double w = 0;
+  for (size_t k = from; k < r.e_map.size(); ++k) w = std::max(w, r.e_map[k] / r.field_mass[k]);
+  return w;
 }
 
 // Start i of seed 1 on f with planner, as episode-run --starts 30 --seed 1 draws and runs it.
@@ -309,27 +325,16 @@ TEST_CASE("a first marginal estimate on the drift's mirror image gives way to th
     LawnmowerPlanner lm;
     return start_of_30(f, q, lm, 29);
   };
-  auto at_75 = [](const EpisodeRecord& r) {
-    for (const WindowEstimate& e : r.estimates)
-      if (e.method == Method::marginal && e.made_at == 75) return e;
-    FAIL("no marginal estimate at k = 75");
-    return WindowEstimate{};
-  };
-  auto worst = [](const EpisodeRecord& r) {
-    double w = 0;
-    for (size_t k = 0; k < r.e_map.size(); ++k) w = std::max(w, r.e_map[k] / r.field_mass[k]);
-    return w;
-  };
   const Vec2 truth(0.6, -0.8);
   const EpisodeRecord unchecked = run(false), checked = run(true);
-  const WindowEstimate u = at_75(unchecked), c = at_75(checked);
+  const WindowEstimate u = marginal_at(unchecked, 75), c = marginal_at(checked, 75);
   REQUIRE(u.accepted);  // the case this test is about
   REQUIRE(u.v.x() < -0.3);
   CHECK((u.v - truth).norm() > 1.0);
-  CHECK(worst(unchecked) > 2.0);
+  CHECK(worst_map(unchecked) > 2.0);
   CHECK(c.v.x() > 0.3);
   CHECK((c.v - truth).norm() < 0.3);
-  CHECK(worst(checked) < 1.0);
+  CHECK(worst_map(checked) < 1.0);
   CHECK((checked.v_used.back() - truth).norm() < 0.05);
 }
 
@@ -352,26 +357,15 @@ TEST_CASE("the marginal estimate after the first accepted one comes sooner and c
       if (e.method == Method::marginal) k.push_back(e.made_at);
     return k;
   };
-  auto estimate_at = [](const EpisodeRecord& r, int k) {
-    for (const WindowEstimate& e : r.estimates)
-      if (e.method == Method::marginal && e.made_at == k) return e;
-    FAIL("no marginal estimate at k = " << k);
-    return WindowEstimate{};
-  };
-  auto worst_after = [](const EpisodeRecord& r, size_t from) {
-    double w = 0;
-    for (size_t k = from; k < r.e_map.size(); ++k) w = std::max(w, r.e_map[k] / r.field_mass[k]);
-    return w;
-  };
   const EpisodeRecord before = run(0), now = run(25);
-  const WindowEstimate first = estimate_at(before, 125);
+  const WindowEstimate first = marginal_at(before, 125);
   REQUIRE(first.accepted);  // the case this test is about
   REQUIRE(first.theta > 1.3);
   CHECK(marginal_steps(before) == std::vector<int>{75, 125, 175, 180});
   CHECK(marginal_steps(now) == std::vector<int>{75, 125, 150, 180});
-  const WindowEstimate second = estimate_at(now, 150);
+  const WindowEstimate second = marginal_at(now, 150);
   CHECK(second.accepted);
   CHECK(std::abs(second.theta - 1.0) < std::abs(first.theta - 1.0) - 0.2);
-  CHECK(worst_after(before, 135) > 0.6);
-  CHECK(worst_after(now, 135) < 0.4);
+  CHECK(worst_map(before, 135) > 0.6);
+  CHECK(worst_map(now, 135) < 0.4);
 }
