@@ -155,9 +155,9 @@ const Frame& SmootherMap::update(int k, bool rerun, const FieldParams& params, b
 
 void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& in_use, std::vector<WindowEstimate>& out,
                            bool at_end) {
-  int every = !accepted_ && p_.marginal_every_first > 0 ? p_.marginal_every_first : p_.marginal_every;
+  int every = !accepted() && p_.marginal_every_first > 0 ? p_.marginal_every_first : p_.marginal_every;
   // The estimate after the first accepted one comes sooner: it confirms or corrects it.
-  if (accepted_ && last_marginal_ == first_accepted_at_ && p_.marginal_confirm_after > 0)
+  if (accepted() && last_marginal_ == first_accepted_at_ && p_.marginal_confirm_after > 0)
     every = std::min(every, p_.marginal_confirm_after);
   if (p_.marginal_every == 0 || sm_.measurements() < 100 ||
       (last_marginal_ >= 0 && k - last_marginal_ < every && !at_end))
@@ -167,11 +167,11 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
   // smaller first simplex.
   FieldParams from = start;
   if (p_.marginal_starts) {
-    const std::vector<FieldParams> c = start_candidates(k, start, out, !accepted_);
+    const std::vector<FieldParams> c = start_candidates(k, start, out, !accepted());
     from = c[static_cast<size_t>(sm_.best_start(c, p_.estimators.theta_max, p_.estimators.v_max))];
   }
   Smoother::ParamFit fit = search(from);
-  const bool first = p_.marginal_starts && !accepted_;
+  const bool first = p_.marginal_starts && !accepted();
   WindowEstimate e = candidate(k, fit);
   double gain = NAN;  // the fit's gain on the parameters in use, for the first-acceptance margin and the gate
   bool admitted = admissible(e, fit, in_use, first, gain);
@@ -195,8 +195,7 @@ void SmootherMap::estimate(int k, const FieldParams& start, const FieldParams& i
     });
   }
   if (e.accepted) polish(e, at_end);
-  if (e.accepted && !accepted_) first_accepted_at_ = k;
-  accepted_ = accepted_ || e.accepted;
+  if (e.accepted && !accepted()) first_accepted_at_ = k;
   out.push_back(e);
 }
 
@@ -232,7 +231,7 @@ Smoother::ParamFit SmootherMap::search(const FieldParams& from) {
     if (newton.converged) return newton;
   }
   const FieldParams nm_from = newton.evaluations > 0 ? newton.params : from;
-  Smoother::ParamFit fit = sm_.fit_field_params(nm_from, theta_max, v_max, 120, accepted_ ? 0.33 : 1.0);
+  Smoother::ParamFit fit = sm_.fit_field_params(nm_from, theta_max, v_max, 120, accepted() ? 0.33 : 1.0);
   fit.evaluations += newton.evaluations;
   return fit;
 }

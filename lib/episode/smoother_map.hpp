@@ -56,10 +56,11 @@ class SmootherMap {
   Frame zhat_;                  // the posterior mean (propagated between solves)
   Frame clipped_;               // max(zhat_, 0), with nonnegative_map
   double unidentified_memory_;  // the map's memory cap while v is unidentified, steps (0: none)
-  int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1, first_accepted_at_ = -1;
+  int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
+  int first_accepted_at_ = -1;   // the step of the first marginal estimate accepted (-1: none yet)
   double fitted_max_abs_y_ = 0;  // the largest |measurement| at the last prior fit
   bool prior_fit_due(int m, bool rerun, bool last) const;
-  bool accepted_ = false;  // a marginal estimate was accepted
+  bool accepted() const { return first_accepted_at_ >= 0; }  // a marginal estimate was accepted
   bool first_precise(WindowEstimate& e);
   void polish(WindowEstimate& e, bool final_step);
   Smoother::ParamFit search(const FieldParams& from);

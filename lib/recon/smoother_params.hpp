@@ -23,7 +23,7 @@ struct SmootherParams {
   /// The marginal estimate's Newton search steps on where minus the Hessian is not positive
   /// definite (saddle-free: its eigenvalues' magnitudes) or the step would leave theta > 0
   /// (shortened), instead of handing over to the simplex there (newton_polish, marginal.hpp):
-  /// 11 % faster for the lawnmower, the sweep the same with the mirror check and the confirming
+  /// 8 % faster for the lawnmower, the sweep the same with the mirror check and the confirming
   /// estimate (docs/recon.md). Off: the method before.
   bool newton_saddle_free = true;
   double fit_tolerance = 0.05;  ///< a fitted prior within this fraction of the current one is not applied

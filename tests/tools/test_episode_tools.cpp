@@ -285,18 +285,15 @@ TEST_CASE("episode-run --marginal-every-first spaces the marginal fits until one
   };
   using Rows = std::vector<std::pair<int, bool>>;
   CHECK(marginal(d + "/every-004.h5") == Rows{{75, false}, {125, true}, {175, true}});
-  const Rows first = marginal(d + "/first-004.h5");
-  REQUIRE(first.size() == 4);
-  CHECK(first[0] == std::make_pair(75, false));
-  CHECK(first[1] == std::make_pair(100, true));
-  CHECK(first[2].first == 150);
-  CHECK(first[3].first == 200);
-  const Rows confirm = marginal(d + "/confirm-004.h5");
-  REQUIRE(confirm.size() == 4);
-  CHECK(confirm[0] == std::make_pair(75, false));
-  CHECK(confirm[1] == std::make_pair(125, true));
-  CHECK(confirm[2].first == 150);
-  CHECK(confirm[3].first == 200);
+  // The first two rows in full (refused, then accepted), the later ones' steps.
+  auto check_rows = [](const Rows& rows, int refused_at, int accepted_at, const std::vector<int>& later) {
+    REQUIRE(rows.size() == 2 + later.size());
+    CHECK(rows[0] == std::make_pair(refused_at, false));
+    CHECK(rows[1] == std::make_pair(accepted_at, true));
+    for (size_t i = 0; i < later.size(); ++i) CHECK(rows[2 + i].first == later[i]);
+  };
+  check_rows(marginal(d + "/first-004.h5"), 75, 100, {150, 200});
+  check_rows(marginal(d + "/confirm-004.h5"), 75, 125, {150, 200});
   for (const std::string opt : {"--marginal-every-first -1", "--marginal-confirm-after -1"}) {
     const RunResult bad = run_tool("episode-run", common + opt + " -o " + d + "/bad.h5");
     CHECK(bad.status != 0);
