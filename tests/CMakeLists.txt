@@ -34,7 +34,7 @@ if(ADFIELD_WITH_TORCH)
 endif()
 adfield_test(test_io SOURCES io/test_h5.cpp LIBS adfield::io)
 adfield_test(test_cli SOURCES cli/test_errors.cpp cli/test_heap.cpp LIBS adfield::episode_cli adfield::cli)
-adfield_test(test_tools SOURCES tools/test_adfield_gen.cpp tools/test_episode_tools.cpp tools/test_episode_dqn.cpp
+adfield_test(test_tools SOURCES tools/test_adfield_gen.cpp tools/test_episode_tools.cpp tools/test_episode_sd.cpp tools/test_episode_dqn.cpp
              tools/test_bad_inputs.cpp tools/run.cpp
              LIBS adfield::episode adfield::rl)
 add_dependencies(test_tools adfield-gen episode-run recon-eval)

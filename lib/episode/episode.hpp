@@ -128,6 +128,10 @@ struct EpisodeParams {
   /// (docs/recon.md: the Laplace covariance alone is overconfident, median |error| / sd 1.21
   /// on the tune suite; 2 chosen there by the map's NLPD and +-2 sd coverage, against 1 and 3).
   double param_sd_scale = 2.0;
+  /// smoother: a polished estimate's covariance is its polish subset's (the fit subset's Laplace
+  /// one times the ratio of their sizes), in the reported sd (docs/recon.md); false: the fit
+  /// subset's whatever the estimate's.
+  bool param_sd_polished = false;
   /// smoother: while v is unidentified, an independent sd of this much per component of v is added
   /// to the Laplace covariance in the map's uncertainty: the Laplace covariance at v = 0, not an
   /// optimum, is no measure of what the map does not know about the drift (0: the Laplace one;

@@ -33,6 +33,10 @@ constexpr double kFirstMargin = 2.0;
 /// ... and its v must be this precise (the map's standard error, length/time): on field-2 and
 /// heldout-1 first estimates with 0.1-0.2 were more than 0.1 off in half the cases.
 constexpr double kFirstMaxVStd = 0.1;
+/// The scale of the Laplace standard deviations the precision rule above and the planners' sd were
+/// chosen with (the map's param_sd_scale until it was calibrated apart, docs/recon.md): what they
+/// read does not move with the reported sd's calibration.
+constexpr double kRuleSdScale = 2.0;
 /// ... or confirmed by a candidate at least this many steps older (fits 50 apart, the default,
 /// always are; with --marginal-every-first 25 the one just before shares most of its data).
 constexpr int kConfirmGap = 50;
@@ -271,15 +275,30 @@ void SmootherMap::polish(WindowEstimate& e, bool final_step) {
   polished.v = pol.params.v;
   polished.residual = -pol.lml;
   polished.samples = pol.measurements;
-  if (within_bounds(polished, p_.estimators) && !on_search_bound(polished, p_.estimators)) e = polished;
+  if (!within_bounds(polished, p_.estimators) || on_search_bound(polished, p_.estimators)) return;
+  e = polished;
+  polished_ = FieldParams{e.theta, e.v};
+  polished_samples_ = pol.measurements;
+}
+
+Eigen::Matrix3d SmootherMap::parameter_covariance(bool reported) {
+  const FieldParams& fp = sm_.field_params();
+  const double scale = reported ? p_.param_sd_scale : kRuleSdScale;
+  Eigen::Matrix3d cov = scale * scale * sm_.parameter_covariance(fp);
+  // The estimate in use was polished on a larger subset than the fit's, whose Hessian this is:
+  // its information is that subset's, the fit's curvature times their sizes' ratio (as the
+  // polish's own step takes it, Smoother::polish_field_params).
+  if (reported && p_.param_sd_polished && polished_samples_ > 0 && fp.theta == polished_.theta && fp.v == polished_.v)
+    cov *= std::min(1.0, double(sm_.fit_subset_size()) / double(polished_samples_));
+  return cov;
 }
 
 bool SmootherMap::first_precise(WindowEstimate& e) {
   // The first accepted estimate must also be precise: v's standard error (the map's, the Laplace
-  // one times param_sd_scale) at most kFirstMaxVStd. A rough early estimate accepted made the
+  // one times kRuleSdScale) at most kFirstMaxVStd. A rough early estimate accepted made the
   // lawnmower's map worse than the empty one mid-episode (docs/recon.md).
   const Eigen::Matrix3d cov = sm_.parameter_covariance(FieldParams{e.theta, e.v});
-  e.v_std = p_.param_sd_scale * std::sqrt(std::max(cov(1, 1), cov(2, 2)));
+  e.v_std = kRuleSdScale * std::sqrt(std::max(cov(1, 1), cov(2, 2)));
   // ... or confirmed: within 2 of its standard errors of the latest earlier candidate made at least
   // kConfirmGap steps before (refused or not).
   const bool precise = e.v_std <= kFirstMaxVStd;
@@ -296,11 +315,11 @@ bool SmootherMap::first_precise(WindowEstimate& e) {
   return false;
 }
 
-Frame SmootherMap::uncertainty(int k, bool v_identified, Eigen::Vector3d* param_sd, bool floored) {
-  Frame var = sm_.variance(k, floored);
+Frame SmootherMap::uncertainty(int k, bool v_identified, Eigen::Vector3d* param_sd, bool reported) {
+  Frame var = sm_.variance(k, reported);
   Eigen::Vector3d psd = Eigen::Vector3d::Constant(NAN);
   if (p_.param_uncertainty && !p_.known_params && sm_.measurements() >= 100) {
-    Eigen::Matrix3d cov = p_.param_sd_scale * p_.param_sd_scale * sm_.parameter_covariance(sm_.field_params());
+    Eigen::Matrix3d cov = parameter_covariance(reported);
     // While v is unidentified, an independent sd per component of v on top: every cell's variance
     // grows.
     if (!v_identified) cov.diagonal().tail<2>().array() += p_.unidentified_v_sd * p_.unidentified_v_sd;

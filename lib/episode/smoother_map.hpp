@@ -35,10 +35,12 @@ class SmootherMap {
   bool uncertainty_step(int k, bool last) const { return last || k % p_.uncertainty_every == 0; }
   /// The posterior standard deviation at step k (the map must have been solved at k): the map's
   /// variance for the parameters used, plus (param_uncertainty) that of theta, v themselves, with
-  /// unidentified_v_sd added to v's while v is unidentified (v_identified false). floored: under the
-  /// smoother's sd amplitude floor, as reported; false: under the fitted amplitude, as the planners
-  /// read it (their paths do not move with the floor).
-  Frame uncertainty(int k, bool v_identified, Eigen::Vector3d* param_sd = nullptr, bool floored = true);
+  /// unidentified_v_sd added to v's while v is unidentified (v_identified false). reported: as
+  /// recorded, calibrated (the smoother's sd amplitude floor and plume gain; theta, v's covariance
+  /// parameter_covariance(true)); false: as the planners read it, with what their rules were
+  /// chosen with (the fitted amplitude; parameter_covariance(false)), so that their paths do not
+  /// move with the report's calibration.
+  Frame uncertainty(int k, bool v_identified, Eigen::Vector3d* param_sd = nullptr, bool reported = true);
   bool solved_at(int k) const { return solved_at_ == k; }
   /// The map reported (the record's frames, e_M, RMSE): with nonnegative_map max(mean, 0), the
   /// median of the Gaussian predictive pushed onto z >= 0, for a non-negative truth nowhere
@@ -58,11 +60,17 @@ class SmootherMap {
   double unidentified_memory_;  // the map's memory cap while v is unidentified, steps (0: none)
   int fitted_m_ = 0, solved_at_ = -1, last_marginal_ = -1;
   int first_accepted_at_ = -1;   // the step of the first marginal estimate accepted (-1: none yet)
+  FieldParams polished_;         // the last accepted estimate that was polished, ...
+  int polished_samples_ = 0;     // ... and its polish subset's size (0: none)
   double fitted_max_abs_y_ = 0;  // the largest |measurement| at the last prior fit
   bool prior_fit_due(int m, bool rerun, bool last) const;
   bool accepted() const { return first_accepted_at_ >= 0; }  // a marginal estimate was accepted
   bool first_precise(WindowEstimate& e);
   void polish(WindowEstimate& e, bool final_step);
+  /// theta, v's covariance at the parameters in use, the fit subset's Laplace one scaled: reported,
+  /// by param_sd_scale^2 and (param_sd_polished) for a polished estimate by the fit subset's size
+  /// over the polish's; else by kRuleSdScale^2.
+  Eigen::Matrix3d parameter_covariance(bool reported);
   Smoother::ParamFit search(const FieldParams& from);
   /// Whether fit may be accepted, or else e.reason: converged, within the bounds and off the search
   /// box's wall; when first (no estimate accepted yet), also gain (set) >= kFirstMargin nats on

@@ -136,9 +136,15 @@ void add_smoother_options(CLI::App& app, EpisodeOptions& o) {
                "smoother: the uncertainty map leaves out that of theta_hat, v_hat (Laplace, delta method)")
       ->group("reconstruction");
   app.add_option("--parameter-sd-scale", o.p.param_sd_scale,
-                 "smoother: theta_hat, v_hat's Laplace standard deviations times this in the map's uncertainty "
-                 "(and in param_sd)")
+                 "smoother: theta_hat, v_hat's Laplace standard deviations times this in the map's reported "
+                 "uncertainty and in param_sd (the planners' sd and the first estimate's precision rule keep 2, "
+                 "what they were chosen with)")
       ->capture_default_str()
+      ->group("reconstruction");
+  app.add_flag("--parameter-sd-polished,!--no-parameter-sd-polished", o.p.param_sd_polished,
+               "smoother: a polished estimate's theta, v covariance in the reported sd is its polish subset's "
+               "(the fit subset's Laplace one times the ratio of their sizes); the planners' sd keeps the fit "
+               "subset's (docs/recon.md)")
       ->group("reconstruction");
   app.add_option("--unidentified-v-sd", o.p.unidentified_v_sd,
                  "smoother: while v is unidentified, an independent sd of this much per component of v is added "
@@ -156,6 +162,12 @@ void add_smoother_options(CLI::App& app, EpisodeOptions& o) {
                  "smoother: the map's sd is the posterior's under a prior amplitude of at least this fraction of "
                  "--prior-amplitude (the mean keeps the fitted amplitude): what the map does not know where the "
                  "data so far have seen only noise or a plume's edge (0: the fitted amplitude's sd)")
+      ->capture_default_str()
+      ->group("reconstruction");
+  app.add_option("--sd-plume-gain", o.p.smoother.sd_plume_gain,
+                 "smoother: the map's sd is the posterior's under a prior amplitude that follows the map, "
+                 "sqrt(a^2 + (G u)^2) where its mean is u (a: the fitted amplitude or the floor; the mean keeps "
+                 "the stationary prior): a plume's cells get a plume's spread (0: the stationary amplitude's sd)")
       ->capture_default_str()
       ->group("reconstruction");
   app.add_option("--variance-stride", o.p.smoother.variance_stride,

@@ -128,6 +128,8 @@ class Smoother {
   bool favours_empty();
 
   int measurements() const { return static_cast<int>(meas_.size()); }
+  /// The fit subset's size (every q-th step's measurements, at most fit_max_measurements).
+  int fit_subset_size() const { return fit_subset(p_.fit_max_measurements).size(); }
   /// The largest |measurement| so far (0 before any).
   double max_abs_measurement() const { return max_abs_y_; }
   int variance_stride() const;
@@ -163,8 +165,13 @@ class Smoother {
   void ensure_decay(int max_lag);
   // The variance at the lattice I x J at step k under amplitude a whose S has the lower Cholesky
   // factor L (the fitted prior's L_, or one made at the floor).
+  // dm (when not null): measurement j's covariances scaled by dm[j] (a non-stationary amplitude's
+  // factors, those L was made with).
   void lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, double a,
-                         const Eigen::Ref<const Mat>& L, Mat& var);
+                         const Eigen::Ref<const Mat>& L, Mat& var, const Eigen::VectorXd* dm = nullptr);
+  // lattice_variance under sd_plume_gain: the amplitude factors at the measurements (from their
+  // posterior means) and at the lattice (from the mean at k), S made again with them.
+  void plume_lattice_variance(int k, const std::vector<int>& I, const std::vector<int>& J, double base, Mat& var);
   // variance()'s and variance_exact()'s: the lattice under the fitted amplitude, or under
   // sd_amplitude_floor() when that is larger (a factor of that S made for the call).
   void lattice_variance(int k, const std::vector<int>& I, const std::vector<int>& J, bool floored, Mat& var);

@@ -38,6 +38,12 @@ struct SmootherParams {
   /// field holds (docs/recon.md; 0.45 chosen on the tune suite). 0: the fitted amplitude's variance.
   double sd_floor_fraction = 0.45;
   double sd_amplitude_floor() const { return sd_floor_fraction * amplitude; }
+  /// > 0: the variance (the reported one, as the floor's) is the posterior's under a prior whose
+  /// amplitude follows the map: at a point whose posterior mean is u, sqrt(a_b^2 + (g u)^2), a_b
+  /// the fitted amplitude or the floor, g this gain; the mean, the estimates and the likelihoods
+  /// keep the stationary prior. A plume's cells get the spread a plume has, the empty ones keep
+  /// a_b (docs/recon.md). 0: the stationary amplitude's variance.
+  double sd_plume_gain = 0.0;
   int variance_stride = 0;      ///< variance exact every s-th interior cell, bilinear between; 0: max(1, round(l / 4))
   double model_sd = 0.0;        ///< tau: model error added to the noise, sigma^2 + tau^2 (start of the fit)
   bool fit_model_error = true;  ///< fit tau with l and a (captures the error of theta_hat, v_hat and the prior)

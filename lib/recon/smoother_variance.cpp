@@ -39,7 +39,7 @@ Eigen::MatrixXd interpolation(int n, const std::vector<int>& I) {
 }  // namespace
 
 void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::vector<int>& J, double amplitude,
-                                 const Eigen::Ref<const Mat>& L, Mat& var) {
+                                 const Eigen::Ref<const Mat>& L, Mat& var, const Eigen::VectorXd* dm) {
   // Prior variance at step k: a^2 (A Kr A^T)[i, i] (B Kc B^T)[c, c] with A = Ar^k, B = Ac^k;
   // the reduction g^T S^{-1} g = |L^{-1} g|^2 with g_j = a^2 (A Kr u_j)[i] (B Kc w_j)[c].
   const int m = measurements(), ni = static_cast<int>(I.size()), nj = static_cast<int>(J.size());
@@ -69,6 +69,7 @@ void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::ve
         const Measurement& q = meas_[static_cast<size_t>(j)];
         g[j] = a2 * Br(a, q.rf) * Bc(b, q.cf) * decay_[static_cast<size_t>(std::abs(k - q.k))];
       }
+      if (dm) G.col(a * nj + b).array() *= dm->array();
     }
   dense::trsm_left_lower(L, G, false);
   const Eigen::VectorXd red = G.colwise().squaredNorm().transpose();
@@ -76,9 +77,45 @@ void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::ve
     for (int b = 0; b < nj; ++b) var(a, b) = std::max(0.0, var(a, b) - red(a * nj + b));
 }
 
+void Smoother::plume_lattice_variance(int k, const std::vector<int>& I, const std::vector<int>& J, double base,
+                                      Mat& var) {
+  // z = d g with g the stationary prior at amplitude base and d = sqrt(1 + (gain u / base)^2), u
+  // the posterior mean (the stationary one's) there: at the measurements their fitted values
+  // y - nv S^{-1} y, at the lattice the mean at k. var = d^2 (base^2 prior - |L~^{-1} (d_j g_j)|^2),
+  // L~ the factor of S~ = D K D + nv I at base (m^3 / 3 a call).
+  const int m = measurements();
+  const double a = prior_.amplitude, gain = p_.sd_plume_gain;
+  Mat alpha = b_;
+  dense::trsm_left_lower(L_.buf.topLeftCorner(m, m), alpha, true);
+  const double nv = noise_var();
+  Eigen::VectorXd dm(m);
+  for (int j = 0; j < m; ++j) {
+    const double u = meas_[static_cast<size_t>(j)].y - nv * alpha(j, 0);
+    dm(j) = std::sqrt(1.0 + (gain * u / base) * (gain * u / base));
+  }
+  Mat S(m, m);
+  fill_covariance((base * base) / (a * a), 0.0, S);
+  for (int l = 0; l < m; ++l)
+    for (int j = l; j < m; ++j) S(j, l) *= dm(j) * dm(l);
+  S.diagonal().array() += noise_var(base);
+  if (!dense::potrf_lower(S))
+    throw ParameterError("smoother: the measurement covariance under the plume's amplitude is not positive definite");
+  lattice_reduction(k, I, J, base, S, var, &dm);
+  const Frame z = mean(k);
+  for (size_t r = 0; r < I.size(); ++r)
+    for (size_t c = 0; c < J.size(); ++c) {
+      const double u = gain * z(I[r] + 1, J[c] + 1) / base;
+      var(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) *= 1.0 + u * u;
+    }
+}
+
 void Smoother::lattice_variance(int k, const std::vector<int>& I, const std::vector<int>& J, bool floored, Mat& var) {
   const int m = measurements();
   const double a = prior_.amplitude, f = floored ? p_.sd_amplitude_floor() : 0.0;
+  if (floored && p_.sd_plume_gain > 0 && m > 0) {
+    plume_lattice_variance(k, I, J, std::max(a, f), var);
+    return;
+  }
   if (!(f > a) || m == 0) {
     lattice_reduction(k, I, J, f > a ? f : a, L_.buf.topLeftCorner(m, m), var);
     return;

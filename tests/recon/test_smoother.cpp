@@ -186,6 +186,14 @@ TEST_CASE("the smoother equals a dense direct solve of the same problem", "[reco
     if (b == 1 || b == 3) sm.solve();
   }
   CHECK(sm.rebuilds() == 1);  // one factorisation; the rest were row extensions
+  SmootherParams sp_plume = sp;
+  sp_plume.sd_plume_gain = 0.7;
+  Smoother plume(g, ts, sigma, sp_plume);
+  plume.set_field_params(p);
+  for (size_t b = 0; b < obs.size(); ++b) {
+    plume.add(obs[b].k, obs[b].pos, obs[b].y);
+    if (b == 1 || b == 3) plume.solve();
+  }
   const double scale = (K * H.transpose() * alpha).cwiseAbs().maxCoeff();
   for (int k : {0, 7, 15, 22}) {
     INFO("k = " << k);
@@ -205,6 +213,22 @@ TEST_CASE("the smoother equals a dense direct solve of the same problem", "[reco
     const Eigen::VectorXd var = (F * K * F.transpose() - G * llt.solve(G.transpose())).diagonal();
     const Frame got_var = sm.variance_exact(k);
     CHECK((interior_vec(got_var) - var).cwiseAbs().maxCoeff() < 1e-9 * amp * amp);
+    // The plume's amplitude (sd_plume_gain): the prior z = d g, d = sqrt(1 + (gain u / a)^2) at
+    // each point from the stationary posterior mean u there (at the measurements S's fitted
+    // values y - nv alpha, at the cells G alpha), so S~ = D_m (S - nv I) D_m + nv I and
+    // cov(z(k), y) = D_k G D_m.
+    const double gain = 0.7;
+    const Eigen::VectorXd um = y - nv * alpha, uk = G * alpha;
+    const Eigen::VectorXd dm = (1.0 + (gain * um / amp).array().square()).sqrt().matrix();
+    const Eigen::VectorXd dc = (1.0 + (gain * uk / amp).array().square()).sqrt().matrix();
+    const Mat St = dm.asDiagonal() * (S - nv * Mat::Identity(m, m)) * dm.asDiagonal() + nv * Mat::Identity(m, m);
+    const Mat Gt = dc.asDiagonal() * G * dm.asDiagonal();
+    const Eigen::VectorXd var_plume = dc.array().square().matrix().cwiseProduct((F * K * F.transpose()).diagonal()) -
+                                      (Gt * Eigen::LLT<Mat>(St).solve(Gt.transpose())).diagonal();
+    CHECK((interior_vec(plume.variance_exact(k)) - var_plume).cwiseAbs().maxCoeff() < 1e-9 * amp * amp);
+    CHECK((plume.mean(k) == got).all());
+    CHECK((plume.variance(k, false) == sm.variance(k)).all());          // the stationary one, unreported
+    CHECK((var_plume - var).cwiseAbs().maxCoeff() > 1e-4 * amp * amp);  // the check is not blind to it
   }
   CHECK(std::abs(sm.log_marginal_likelihood() - lml) < 1e-9 * std::abs(lml));
   // A change of theta rebuilds the factor with new propagators; going back restores the answer.

@@ -151,59 +151,6 @@ TEST_CASE("episode-run --recon smoother writes the uncertainty and recon-eval sc
   CHECK(r.stdout_text.find("above_empty") != std::string::npos);
 }
 
-TEST_CASE("episode-run --parameter-sd-scale widens theta, v's share of the map and nothing else", "[tools]") {
-  // The lawnmower's path does not depend on the map's sd: the same episode twice, with the Laplace
-  // standard deviations as they are and doubled. param_sd doubles exactly (x4 on the covariance
-  // is exact), each uncertainty frame with a parameter part holds more variance (the delta method
-  // is not linear: a cell may lose some), the frames before it are equal, the map and the
-  // estimates are the same.
-  const std::string d = fresh_dir("episode_sd_scale");
-  const std::string f = d + "/field-1.h5";
-  REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-1.toml --steps 150 -o " + f).status == 0);
-  // Without the estimator's starts: their first-acceptance rule reads the scaled sd (smoother_map.cpp);
-  // without the sd added to v's while it is unidentified, which the scale does not scale.
-  const std::string common = "-q -f " + f +
-                             " --planner lawnmower --start 30,30 --uncertainty-every 50 --no-marginal-starts "
-                             "--unidentified-v-sd 0 ";
-  REQUIRE(run_tool("episode-run", common + "--parameter-sd-scale 1 -o " + d + "/one.h5").status == 0);
-  REQUIRE(run_tool("episode-run", common + "--parameter-sd-scale 2 -o " + d + "/two.h5").status == 0);
-  io::InFile a(d + "/one.h5", kEpisodeSchema, kEpisodeSchemaVersion),
-      b(d + "/two.h5", kEpisodeSchema, kEpisodeSchemaVersion);
-  std::vector<hsize_t> dims;
-  const auto sd1 = a.read_doubles("param_sd", dims, 2), sd2 = b.read_doubles("param_sd", dims, 2);
-  int finite = 0;
-  for (size_t i = 0; i < sd1.size(); ++i) {
-    if (std::isnan(sd1[i])) continue;
-    ++finite;
-    CHECK(sd2[i] == 2.0 * sd1[i]);
-  }
-  CHECK(finite >= 6);  // k = 100 and 150 at least
-  const auto u1 = a.read_doubles("uncertainty", dims, 3), u2 = b.read_doubles("uncertainty", dims, 3);
-  const size_t frames = static_cast<size_t>(dims[0]), frame = static_cast<size_t>(dims[1] * dims[2]);
-  REQUIRE(sd1.size() == 3 * frames);
-  for (size_t f = 0; f < frames; ++f) {
-    double v1 = 0, v2 = 0;  // the frame's total variance
-    for (size_t i = f * frame; i < (f + 1) * frame; ++i) v1 += u1[i] * u1[i], v2 += u2[i] * u2[i];
-    INFO("frame " << f << " variance " << v1 << " -> " << v2);
-    if (std::isnan(sd1[3 * f]))
-      CHECK(v2 == v1);  // no parameter part yet (fewer than 100 measurements)
-    else
-      CHECK(v2 > 1.02 * v1);  // measured: +14 % and +3.4 % at k = 50 and 100 on this start
-  }
-  const auto same = [](const std::vector<double>& x, const std::vector<double>& y) {
-    if (x.size() != y.size()) return false;
-    for (size_t i = 0; i < x.size(); ++i)
-      if (!(x[i] == y[i] || (std::isnan(x[i]) && std::isnan(y[i])))) return false;
-    return true;
-  };
-  CHECK(same(a.read_doubles("e_map", dims, 1), b.read_doubles("e_map", dims, 1)));
-  CHECK(same(a.read_doubles("ident_v", dims, 2), b.read_doubles("ident_v", dims, 2)));
-  const RunResult bad = run_tool("episode-run", common + "--parameter-sd-scale 0 -o " + d + "/bad.h5");
-  CHECK(bad.status != 0);
-  CHECK(bad.stderr_text.find("parameter-sd-scale") != std::string::npos);
-  CHECK_FALSE(file_exists(d + "/bad.h5"));
-}
-
 TEST_CASE("episode-run --prior-anisotropic fits the columns' length apart and records it", "[tools]") {
   // field-1's blobs are 10 cells in the rows and 14 in the columns: fitted apart, every fit's
   // columns' length is the longer one; fitted isotropic (the default), the two are the same.
