@@ -124,10 +124,12 @@ struct EpisodeParams {
   bool nonnegative_map = true;
   int uncertainty_every = 100;    ///< smoother: the uncertainty map at every N-th step (and the last)
   bool param_uncertainty = true;  ///< smoother: add theta, v's uncertainty to the map's (not with known_params)
-  /// smoother: theta, v's Laplace standard deviations times this before they enter the map
-  /// (docs/recon.md: the Laplace covariance alone is overconfident, median |error| / sd 1.21
-  /// on the tune suite; 2 chosen there by the map's NLPD and +-2 sd coverage, against 1 and 3).
-  double param_sd_scale = 2.0;
+  /// smoother: theta, v's Laplace standard deviations times this before they enter the reported
+  /// map sd and param_sd (the planners' sd and the first estimate's precision rule keep 2, what
+  /// they were chosen with). 1, the Laplace covariance as it is, chosen on the tune suite with
+  /// sd_plume_gain 1 by the map's NLPD against 2 (docs/recon.md: at 2, before the two were told
+  /// apart, the sd of theta, v was 2-3 times their errors at the end).
+  double param_sd_scale = 1.0;
   /// smoother: a polished estimate's covariance is its polish subset's (the fit subset's Laplace
   /// one times the ratio of their sizes), in the reported sd (docs/recon.md); false: the fit
   /// subset's whatever the estimate's.

@@ -170,6 +170,7 @@ TEST_CASE("the smoother equals a dense direct solve of the same problem", "[reco
   sp.length = len;
   sp.amplitude = amp;
   sp.memory = memory;
+  sp.sd_plume_gain = 0.0;  // the stationary prior's variance (the plume's is checked below)
   const double nv = sigma * sigma + sp.nugget * amp * amp;
   const Mat S = (H * K * H.transpose()).cwiseProduct(D) + nv * Mat::Identity(m, m);
   const Eigen::Map<const Eigen::VectorXd> y(ys.data(), m);

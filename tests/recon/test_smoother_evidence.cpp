@@ -83,6 +83,7 @@ TEST_CASE("the sd's amplitude floor is the variance under that amplitude, the me
     SmootherParams sp = fixed_prior(amplitude);
     sp.length = 3.0;  // the corner, 9 cells from the nearest robot, is beyond the data's reach
     sp.sd_floor_fraction = floor / amplitude;
+    sp.sd_plume_gain = 0.0;  // the floor alone
     return sp;
   };
   Smoother base(g, 0.1, kSigma, prior(1.0, 0.0)), with_floor(g, 0.1, kSigma, prior(1.0, 4.0)),

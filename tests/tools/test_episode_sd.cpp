@@ -81,19 +81,20 @@ TEST_CASE("episode-run --parameter-sd-scale widens theta, v's share of the map a
 
 TEST_CASE("episode-run --sd-plume-gain and --parameter-sd-polished calibrate the reported sd and nothing else",
           "[tools]") {
-  // The same lawnmower episode three times: as it is, with the plume's amplitude in the reported
-  // variance, and with a polished estimate's covariance its polish subset's. The paths, maps and
-  // estimates are the same. The plume's gain leaves theta, v's sd as it was and widens the sd
-  // where the map holds the plume; the polished covariance scales the three sd by one factor
-  // below 1 wherever a polished estimate is in use.
+  // The same lawnmower episode three times: with the stationary amplitude's variance, with the
+  // plume's amplitude in it (gain 2), and with a polished estimate's covariance its polish subset's. The paths, maps
+  // and estimates are the same. The plume's gain leaves theta, v's sd as it was and widens the sd where the map holds
+  // the plume; the polished covariance scales the three sd by one factor below 1 wherever a polished estimate is in
+  // use.
   const std::string d = fresh_dir("episode_sd_calibration");
   const std::string f = d + "/field-1.h5";
   REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-1.toml --steps 150 -o " + f).status == 0);
   const std::string common =
       "-q -f " + f + " --planner lawnmower --start 30,30 --uncertainty-every 50 --unidentified-v-sd 0 ";
-  REQUIRE(run_tool("episode-run", common + "-o " + d + "/base.h5").status == 0);
+  REQUIRE(run_tool("episode-run", common + "--sd-plume-gain 0 -o " + d + "/base.h5").status == 0);
   REQUIRE(run_tool("episode-run", common + "--sd-plume-gain 2 -o " + d + "/gain.h5").status == 0);
-  REQUIRE(run_tool("episode-run", common + "--parameter-sd-polished -o " + d + "/pol.h5").status == 0);
+  REQUIRE(run_tool("episode-run", common + "--sd-plume-gain 0 --parameter-sd-polished -o " + d + "/pol.h5").status ==
+          0);
   io::InFile base(d + "/base.h5", kEpisodeSchema, kEpisodeSchemaVersion),
       gain(d + "/gain.h5", kEpisodeSchema, kEpisodeSchemaVersion),
       pol(d + "/pol.h5", kEpisodeSchema, kEpisodeSchemaVersion);
