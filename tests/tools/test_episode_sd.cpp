@@ -31,6 +31,14 @@ void check_same_episode(io::InFile& a, io::InFile& b) {
   CHECK(same(a.read_doubles("ident_v", dims, 2), b.read_doubles("ident_v", dims, 2)));
   CHECK(same(a.read_doubles("ident_v_std", dims, 1), b.read_doubles("ident_v_std", dims, 1)));
 }
+
+// A 150-step field-1 in d and episode-run's options for a lawnmower episode on it, its sd every
+// 50 steps, without the sd added to v's while it is unidentified (no scale or gain scales it).
+std::string lawnmower_episode(const std::string& d) {
+  const std::string f = d + "/field-1.h5";
+  REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-1.toml --steps 150 -o " + f).status == 0);
+  return "-q -f " + f + " --planner lawnmower --start 30,30 --uncertainty-every 50 --unidentified-v-sd 0 ";
+}
 }  // namespace
 
 TEST_CASE("episode-run --parameter-sd-scale widens theta, v's share of the map and nothing else", "[tools]") {
@@ -39,14 +47,10 @@ TEST_CASE("episode-run --parameter-sd-scale widens theta, v's share of the map a
   // is exact), each uncertainty frame with a parameter part holds more variance (the delta method
   // is not linear: a cell may lose some), the frames before it are equal, the map and the
   // estimates are the same.
-  const std::string d = fresh_dir("episode_sd_scale");
-  const std::string f = d + "/field-1.h5";
-  REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-1.toml --steps 150 -o " + f).status == 0);
   // With the estimator's starts, whose first-acceptance rule reads v's sd at a scale of its own
-  // (smoother_map.cpp), so the estimates do not move; without the sd added to v's while it is
-  // unidentified, which the scale does not scale.
-  const std::string common =
-      "-q -f " + f + " --planner lawnmower --start 30,30 --uncertainty-every 50 --unidentified-v-sd 0 ";
+  // (smoother_map.cpp), so the estimates do not move.
+  const std::string d = fresh_dir("episode_sd_scale");
+  const std::string common = lawnmower_episode(d);
   REQUIRE(run_tool("episode-run", common + "--parameter-sd-scale 1 -o " + d + "/one.h5").status == 0);
   REQUIRE(run_tool("episode-run", common + "--parameter-sd-scale 2 -o " + d + "/two.h5").status == 0);
   io::InFile a(d + "/one.h5", kEpisodeSchema, kEpisodeSchemaVersion),
@@ -82,15 +86,12 @@ TEST_CASE("episode-run --parameter-sd-scale widens theta, v's share of the map a
 TEST_CASE("episode-run --sd-plume-gain and --parameter-sd-polished calibrate the reported sd and nothing else",
           "[tools]") {
   // The same lawnmower episode three times: with the stationary amplitude's variance, with the
-  // plume's amplitude in it (gain 2), and with a polished estimate's covariance its polish subset's. The paths, maps
-  // and estimates are the same. The plume's gain leaves theta, v's sd as it was and widens the sd where the map holds
-  // the plume; the polished covariance scales the three sd by one factor below 1 wherever a polished estimate is in
-  // use.
+  // plume's amplitude in it (gain 2), and with a polished estimate's covariance its polish
+  // subset's. The paths, maps and estimates are the same. The plume's gain leaves theta, v's sd as
+  // it was and widens the sd where the map holds the plume; the polished covariance scales the
+  // three sd by one factor below 1 wherever a polished estimate is in use.
   const std::string d = fresh_dir("episode_sd_calibration");
-  const std::string f = d + "/field-1.h5";
-  REQUIRE(run_tool("adfield-gen", "-q -c " + kConfigs + "field-1.toml --steps 150 -o " + f).status == 0);
-  const std::string common =
-      "-q -f " + f + " --planner lawnmower --start 30,30 --uncertainty-every 50 --unidentified-v-sd 0 ";
+  const std::string common = lawnmower_episode(d);
   REQUIRE(run_tool("episode-run", common + "--sd-plume-gain 0 -o " + d + "/base.h5").status == 0);
   REQUIRE(run_tool("episode-run", common + "--sd-plume-gain 2 -o " + d + "/gain.h5").status == 0);
   REQUIRE(run_tool("episode-run", common + "--sd-plume-gain 0 --parameter-sd-polished -o " + d + "/pol.h5").status ==
