@@ -16,7 +16,9 @@
 //     again only when the measurements have doubled (--prior-refit-data-growth 2, before), and with
 //     the polish's Newton step on its own full stencil (--polish-full-stencil, before) beside the
 //     default's scaled fit-subset Hessian, and with the Newton search stepping on past a saddle
-//     and at theta's bound (the default) beside the simplex there (--no-newton-saddle-free, before).
+//     and at theta's bound (the default) beside the simplex there (--no-newton-saddle-free, before),
+//     and with the reported sd under the plume's amplitude (the default) beside the stationary
+//     one (--sd-plume-gain 0, before).
 //     Sections 0-2 run with glibc's heap defaults. Section 3 keeps freed memory, as the tools do
 //     (common/heap.hpp), and its baseline is the smoother rows again in a fresh process with the
 //     defaults (--heap-defaults), run first. Episodes run in the calling thread, as the tool's.
@@ -191,6 +193,7 @@ const Before kSimplex{"simplex", [](EpisodeParams& p) { p.marginal_search = Marg
 const Before kRefitDoubling{"prior refit x2", [](EpisodeParams& p) { p.prior_refit_data_growth = kRefitBefore; }};
 const Before kSimplexAtSaddle{"simplex at saddles", [](EpisodeParams& p) { p.smoother.newton_saddle_free = false; }};
 const Before kPolishStencil{"polish stencil", [](EpisodeParams& p) { p.smoother.polish_scaled_hessian = false; }};
+const Before kStationarySd{"stationary sd", [](EpisodeParams& p) { p.smoother.sd_plume_gain = 0.0; }};
 
 void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out,
               const Before* before = nullptr) {
@@ -378,11 +381,12 @@ int bench_main(int argc, char** argv) {
     const Mlp* planner = planners[pi];
     std::printf("3. %d %s episodes on %s, identified parameters, one thread\n", n,
                 planner ? "dqn (full algorithm)" : "lawnmower", field.name.c_str());
-    double t_s = 0, t_i = 0, t_st = 0, t_nm = 0, t_rb = 0, t_ps = 0, t_ns = 0;
+    double t_s = 0, t_i = 0, t_st = 0, t_nm = 0, t_rb = 0, t_ps = 0, t_ns = 0, t_sd = 0;
     episodes(field, n, ReconMethod::smoother, planner, true, t_nm, &kSimplex);
     episodes(field, n, ReconMethod::smoother, planner, true, t_rb, &kRefitDoubling);
     episodes(field, n, ReconMethod::smoother, planner, true, t_ps, &kPolishStencil);
     episodes(field, n, ReconMethod::smoother, planner, true, t_ns, &kSimplexAtSaddle);
+    episodes(field, n, ReconMethod::smoother, planner, true, t_sd, &kStationarySd);
     episodes(field, n, ReconMethod::smoother, planner, true, t_s);
     episodes(field, n, ReconMethod::smoother, planner, false, t_st);
     episodes(field, n, ReconMethod::insert, planner, false, t_i);
@@ -406,6 +410,10 @@ int bench_main(int argc, char** argv) {
         "  the Newton search's saddle-free and shortened steps (the default) against handing over to the simplex "
         "at a saddle (--no-newton-saddle-free, before): %.2f s against %.2f s (ratio %.2f)\n",
         t_s, t_ns, t_ns / t_s);
+    std::printf(
+        "  the reported sd under the plume's amplitude (the default) against the stationary one (--sd-plume-gain 0, "
+        "before): %.2f s against %.2f s (ratio %.2f)\n",
+        t_s, t_sd, t_sd / t_s);
     const double scaled = t_s * 30.0 / n;
     const double target = planner ? 6.0 : 8.0;
     std::printf(
