@@ -3,11 +3,11 @@
 
 #include <cmath>
 #include <cstdio>
-#include <map>
 
 #include "cli/tool.hpp"
 #include "common/errors.hpp"
 #include "episode/comparison.hpp"
+#include "episode/eval_report.hpp"
 #include "episode/metrics.hpp"
 #include "io/budget.hpp"
 #include "io/field_file.hpp"
@@ -16,16 +16,6 @@
 using namespace adfield;
 
 namespace {
-
-void print_ident_header(const char* first) {
-  std::printf("%-24s %4s %6s %9s %9s %8s %10s %10s %8s %8s\n", first, "n", "ident", "v_err_med", "v_err_p90", "v<=0.05",
-              "th_err_med", "th_err_p90", "th<=10%", "first_k");
-}
-
-void print_ident_row(const std::string& label, const IdentStats& s) {
-  std::printf("%-24s %4d %6.2f %9.4f %9.4f %8.2f %10.4f %10.4f %8.2f %8.0f\n", label.c_str(), s.n, s.identified,
-              s.v_med, s.v_p90, s.v_within, s.theta_med, s.theta_p90, s.theta_within, s.first_k_med);
-}
 
 struct CompareOptions {
   bool table = false, require_all = false;
@@ -54,40 +44,6 @@ int compare(const CompareOptions& c, const std::vector<EpisodeSummary>& eps, con
   std::fprintf(stderr, "recon-eval: gate against %s: %zu rows, %zu metrics regressed (tolerance %g standard errors)\n",
                c.baseline.c_str(), rows.size(), regs.size(), c.tolerance);
   return regs.empty() ? 0 : static_cast<int>(ExitCode::regression);
-}
-
-/// One planner group's sums for the summary tables.
-struct Sum {
-  int n = 0;
-  double e = 0, en = 0, te = 0, ve = 0, ret = 0, fc = 0, rmse = 0;
-  std::vector<IdentScore> ident;
-  std::vector<const EpisodeSummary*> eps;
-};
-
-/// The map along the episode and its calibration, per group: how often and how far the map is
-/// worse than the empty one before the end, the +-2 sd coverage at k = 100, 200 and the last
-/// step, and the NLPD at the last step three ways (a few failed identifications dominate the mean).
-void print_calibration(const std::map<std::string, Sum>& groups) {
-  std::printf(
-      "the map along the episode (above_empty: share of episodes with e_M/sum|z| > 1 at some step; rise: largest "
-      "rise of the mean e_M/sum|z|(k) above its running minimum) and its calibration (coverage: share of interior "
-      "cells within +-2 sd; nlpd: negative log predictive density at the last step, nats per cell)\n");
-  std::printf("%-24s %4s %10s %11s %7s %9s %9s %9s %10s %10s %10s\n", "planner", "n", "mean_rmse", "above_empty",
-              "rise", "cov_k100", "cov_k200", "cov_end", "nlpd_mean", "nlpd_med", "nlpd_trim");
-  for (const auto& [name, s] : groups) {
-    const ComparisonRow r = summarize_episodes(s.eps, s.ident);
-    std::printf("%-24s %4d %10.4f %11.2f %7.3f", name.c_str(), s.n, s.rmse / s.n, metric_value(r, "above_empty"),
-                metric_value(r, "rise"));
-    for (const char* m : {"coverage_100", "coverage_200", "coverage"}) {
-      const double v = metric_value(r, m);
-      std::isfinite(v) ? std::printf(" %9.4f", v) : std::printf(" %9s", "-");
-    }
-    for (const char* m : {"nlpd_mean", "nlpd_median", "nlpd_trimmed"}) {
-      const double v = metric_value(r, m);
-      std::isfinite(v) ? std::printf(" %10.4g", v) : std::printf(" %10s", "-");
-    }
-    std::printf("\n");
-  }
 }
 
 }  // namespace
@@ -181,71 +137,15 @@ int main(int argc, char** argv) {
       if (!out_csv.empty()) write_metrics_csv(out_csv, agg);
       return status;
     }
-    if (!quiet)
-      std::printf("%-40s %-10s %-13s %-9s %5s %11s %8s %8s %8s %16s %7s\n", "file", "planner", "field", "start",
-                  "steps", "final_e_M", "e_M/sum", "theta", "theta_e", "v", "v_err");
-    std::map<std::string, Sum> by_planner;
-    double mean_final = 0, mean_norm = 0;
-    for (size_t i = 0; i < eps.size(); ++i) {
-      const EpisodeSummary& e = eps[i];
-      const double th_err = std::abs(e.theta_used - e.true_theta) / std::max(e.true_theta, 1e-12);
-      const double v_err = (e.v_used - e.true_v).norm();
-      if (!quiet) {
-        char start[32], v[48];
-        std::snprintf(start, sizeof start, "%d,%d", e.start.row, e.start.col);
-        std::snprintf(v, sizeof v, "[%.3f,%.3f]", e.v_used.x(), e.v_used.y());
-        std::printf("%-40s %-10s %-13s %-9s %5d %11.2f %8.4f %8.4f %8.4f %16s %7.4f\n", e.path.c_str(),
-                    e.planner.c_str(), e.field_name.c_str(), start, e.steps, e.e_map.back(), e.e_map_norm.back(),
-                    e.theta_used, th_err, v, v_err);
-      }
-      // A planner's episodes with the default reconstruction (the smoother) carry its plain
-      // name; the source's (insert) ones are grouped apart as PLANNER/insert, and high-fidelity
-      // ones (diffdrive-sim) apart from the grid's (/hifi).
-      const std::string group =
-          e.planner + (e.recon == "smoother" ? "" : "/" + e.recon) + (e.tool == "diffdrive-sim" ? "/hifi" : "");
-      Sum& s = by_planner[group];
-      ++s.n;
-      if (!e.rmse.empty()) s.rmse += e.rmse.back();
-      s.e += e.e_map.back();
-      s.en += e.e_map_norm.back();
-      s.te += th_err;
-      s.ve += v_err;
-      s.ret += e.episode_return;
-      if (!scores.forecast.empty()) s.fc += scores.forecast[i];
-      s.ident.push_back(scores.ident[i]);
-      s.eps.push_back(&e);
-      mean_final += e.e_map.back() / eps.size();
-      mean_norm += e.e_map_norm.back() / eps.size();
-    }
-    std::printf("%-24s %4s %14s %14s %14s %12s %12s%s\n", "planner", "n", "mean_final_e_M", "mean_e_M/sum",
-                "mean_theta_err", "mean_v_err", "mean_return", scores.forecast.empty() ? "" : "  mean_forecast_err");
-    for (const auto& [name, s] : by_planner) {
-      std::printf("%-24s %4d %14.2f %14.4f %14.4f %12.4f %12.1f", name.c_str(), s.n, s.e / s.n, s.en / s.n, s.te / s.n,
-                  s.ve / s.n, s.ret / s.n);
-      if (!scores.forecast.empty()) std::printf("  %17.4f", s.fc / s.n);
-      std::printf("\n");
-    }
-    print_calibration(by_planner);
-    std::printf(
-        "identification (each episode's final estimate; never identified counts as v = 0, theta = 0; first_k:"
-        " median step of the first accepted v)\n");
-    print_ident_header("planner");
-    for (const auto& [name, s] : by_planner) print_ident_row(name, ident_stats(s.ident));
-    if (by_estimator) {
-      print_ident_header("planner / estimator");
-      for (const auto& [name, s] : by_planner)
-        for (int m = 0; m < kNumMethods; ++m) {
-          const Method vm = static_cast<Method>(m);
-          // eq21 has no theta: the source pairs it with its eq. (8) RLS; rls-source has no v.
-          const Method tm = vm == Method::eq21 ? Method::rls_source : vm;
-          std::vector<IdentScore> sc;
-          for (const EpisodeSummary* e : s.eps) sc.push_back(ident_score(*e, vm, tm));
-          print_ident_row(name + " / " + method_name(vm), ident_stats(sc));
-        }
-    }
+    const PlannerGroups groups = group_by_planner(eps, scores);
+    if (!quiet) std::fputs(episode_rows(eps).c_str(), stdout);
+    std::fputs(planner_table(groups, !scores.forecast.empty()).c_str(), stdout);
+    std::fputs(calibration_table(groups).c_str(), stdout);
+    std::fputs(identification_tables(groups, by_estimator).c_str(), stdout);
     if (!out_h5.empty()) write_metrics_h5(out_h5, agg, eps, scores);
     if (!out_csv.empty()) write_metrics_csv(out_csv, agg);
     int status = 0;
+    const double mean_final = mean_final_error(eps, false), mean_norm = mean_final_error(eps, true);
     if (max_final >= 0 && mean_final > max_final) {
       spdlog::error("mean final e_M {:.2f} exceeds --max-final-error {:.2f}", mean_final, max_final);
       status = static_cast<int>(ExitCode::regression);
