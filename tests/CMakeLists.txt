@@ -33,7 +33,8 @@ if(ADFIELD_WITH_TORCH)
   target_include_directories(test_dqn SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 endif()
 adfield_test(test_io SOURCES io/test_h5.cpp LIBS adfield::io)
-adfield_test(test_cli SOURCES cli/test_errors.cpp cli/test_heap.cpp LIBS adfield::episode_cli adfield::cli)
+adfield_test(test_cli SOURCES cli/test_errors.cpp cli/test_heap.cpp cli/test_dqn_options.cpp
+             LIBS adfield::episode_cli adfield::cli adfield::cli_dqn)
 adfield_test(test_tools SOURCES tools/test_adfield_gen.cpp tools/test_episode_tools.cpp tools/test_episode_sd.cpp tools/test_episode_dqn.cpp
              tools/test_bad_inputs.cpp tools/run.cpp
              LIBS adfield::episode adfield::rl)
