@@ -170,6 +170,11 @@ void add_smoother_options(CLI::App& app, EpisodeOptions& o) {
                  "the stationary prior): a plume's cells get a plume's spread (0: the stationary amplitude's sd)")
       ->capture_default_str()
       ->group("reconstruction");
+  app.add_option("--sd-background", o.p.smoother.sd_background,
+                 "smoother: the reported sd's amplitude away from the plume, as a fraction B of a: sqrt((B a)^2 + "
+                 "(G u)^2) (1: a itself)")
+      ->capture_default_str()
+      ->group("reconstruction");
   app.add_option("--variance-stride", o.p.smoother.variance_stride,
                  "smoother: variance exact every N-th cell, bilinear between (0: length / 4)")
       ->capture_default_str()

@@ -23,6 +23,7 @@ void SmootherParams::validate(const char* where) const {
   require_at_least(where, "final-polish-measurements", final_polish_max_measurements, 0);
   require_finite_nonnegative(where, "sd-floor", sd_floor_fraction);
   require_finite_nonnegative(where, "sd-plume-gain", sd_plume_gain);
+  require_finite_positive(where, "sd-background", sd_background);
   require_at_least(where, "variance-stride", variance_stride, 0);
   require_finite_nonnegative(where, "smoother nugget", nugget);
   require_finite_nonnegative(where, "smoother fit_tolerance", fit_tolerance);

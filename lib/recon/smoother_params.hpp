@@ -45,6 +45,9 @@ struct SmootherParams {
   /// a_b (docs/recon.md: 1 chosen on the tune suite by the map's NLPD against 0 and 2). 0: the
   /// stationary amplitude's variance.
   double sd_plume_gain = 1.0;
+  /// The plume's amplitude away from the plume, as a fraction of a_b: sqrt((b a_b)^2 + (g u)^2)
+  /// (with sd_plume_gain, or alone). 1: a_b itself, as before.
+  double sd_background = 1.0;
   int variance_stride = 0;      ///< variance exact every s-th interior cell, bilinear between; 0: max(1, round(l / 4))
   double model_sd = 0.0;        ///< tau: model error added to the noise, sigma^2 + tau^2 (start of the fit)
   bool fit_model_error = true;  ///< fit tau with l and a (captures the error of theta_hat, v_hat and the prior)

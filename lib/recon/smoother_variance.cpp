@@ -79,19 +79,19 @@ void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::ve
 
 void Smoother::plume_lattice_variance(int k, const std::vector<int>& I, const std::vector<int>& J, double base,
                                       Mat& var) {
-  // z = d g with g the stationary prior at amplitude base and d = sqrt(1 + (gain u / base)^2), u
+  // z = d g with g the stationary prior at amplitude base and d = sqrt(b^2 + (gain u / base)^2), u
   // the posterior mean (the stationary one's) there: at the measurements their fitted values
   // y - nv S^{-1} y, at the lattice the mean at k. var = d^2 (base^2 prior - |L~^{-1} (d_j g_j)|^2),
   // L~ the factor of S~ = D K D + nv I at base (m^3 / 3 a call).
   const int m = measurements();
-  const double a = prior_.amplitude, gain = p_.sd_plume_gain;
+  const double a = prior_.amplitude, gain = p_.sd_plume_gain, b2 = p_.sd_background * p_.sd_background;
   Mat alpha = b_;
   dense::trsm_left_lower(L_.buf.topLeftCorner(m, m), alpha, true);
   const double nv = noise_var();
   Eigen::VectorXd dm(m);
   for (int j = 0; j < m; ++j) {
     const double u = meas_[static_cast<size_t>(j)].y - nv * alpha(j, 0);
-    dm(j) = std::sqrt(1.0 + (gain * u / base) * (gain * u / base));
+    dm(j) = std::sqrt(b2 + (gain * u / base) * (gain * u / base));
   }
   Mat S(m, m);
   fill_covariance((base * base) / (a * a), 0.0, S);
@@ -105,14 +105,14 @@ void Smoother::plume_lattice_variance(int k, const std::vector<int>& I, const st
   for (size_t r = 0; r < I.size(); ++r)
     for (size_t c = 0; c < J.size(); ++c) {
       const double u = gain * z(I[r] + 1, J[c] + 1) / base;
-      var(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) *= 1.0 + u * u;
+      var(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) *= b2 + u * u;
     }
 }
 
 void Smoother::lattice_variance(int k, const std::vector<int>& I, const std::vector<int>& J, bool floored, Mat& var) {
   const int m = measurements();
   const double a = prior_.amplitude, f = floored ? p_.sd_amplitude_floor() : 0.0;
-  if (floored && p_.sd_plume_gain > 0 && m > 0) {
+  if (floored && (p_.sd_plume_gain > 0 || p_.sd_background != 1.0) && m > 0) {
     plume_lattice_variance(k, I, J, std::max(a, f), var);
     return;
   }

@@ -180,21 +180,24 @@ TEST_CASE("the smoother equals a dense direct solve of the same problem", "[reco
                      0.5 * m * std::log(2 * M_PI);
 
   // The smoother, fed in three batches with solves in between (the incremental factor).
+  auto feed = [&](Smoother& s) {
+    s.set_field_params(p);
+    for (size_t b = 0; b < obs.size(); ++b) {
+      s.add(obs[b].k, obs[b].pos, obs[b].y);
+      if (b == 1 || b == 3) s.solve();
+    }
+  };
   Smoother sm(g, ts, sigma, sp);
-  sm.set_field_params(p);
-  for (size_t b = 0; b < obs.size(); ++b) {
-    sm.add(obs[b].k, obs[b].pos, obs[b].y);
-    if (b == 1 || b == 3) sm.solve();
-  }
+  feed(sm);
   CHECK(sm.rebuilds() == 1);  // one factorisation; the rest were row extensions
   SmootherParams sp_plume = sp;
   sp_plume.sd_plume_gain = 0.7;
   Smoother plume(g, ts, sigma, sp_plume);
-  plume.set_field_params(p);
-  for (size_t b = 0; b < obs.size(); ++b) {
-    plume.add(obs[b].k, obs[b].pos, obs[b].y);
-    if (b == 1 || b == 3) plume.solve();
-  }
+  feed(plume);
+  SmootherParams sp_background = sp_plume;
+  sp_background.sd_background = 0.6;
+  Smoother background(g, ts, sigma, sp_background);
+  feed(background);
   const double scale = (K * H.transpose() * alpha).cwiseAbs().maxCoeff();
   for (int k : {0, 7, 15, 22}) {
     INFO("k = " << k);
@@ -227,6 +230,18 @@ TEST_CASE("the smoother equals a dense direct solve of the same problem", "[reco
     const Eigen::VectorXd var_plume = dc.array().square().matrix().cwiseProduct((F * K * F.transpose()).diagonal()) -
                                       (Gt * Eigen::LLT<Mat>(St).solve(Gt.transpose())).diagonal();
     CHECK((interior_vec(plume.variance_exact(k)) - var_plume).cwiseAbs().maxCoeff() < 1e-9 * amp * amp);
+    // ... and away from the plume a fraction b of the amplitude (sd_background): d = sqrt(b^2 + ...).
+    const double b2 = 0.36;
+    const Eigen::VectorXd bm = (b2 + (gain * um / amp).array().square()).sqrt().matrix();
+    const Eigen::VectorXd bc = (b2 + (gain * uk / amp).array().square()).sqrt().matrix();
+    const Mat Sb = bm.asDiagonal() * (S - nv * Mat::Identity(m, m)) * bm.asDiagonal() + nv * Mat::Identity(m, m);
+    const Mat Gb = bc.asDiagonal() * G * bm.asDiagonal();
+    const Eigen::VectorXd var_background =
+        bc.array().square().matrix().cwiseProduct((F * K * F.transpose()).diagonal()) -
+        (Gb * Eigen::LLT<Mat>(Sb).solve(Gb.transpose())).diagonal();
+    CHECK((interior_vec(background.variance_exact(k)) - var_background).cwiseAbs().maxCoeff() < 1e-9 * amp * amp);
+    CHECK((var_background - var_plume).cwiseAbs().maxCoeff() > 1e-4 * amp * amp);
+    CHECK((background.mean(k) == got).all());
     CHECK((plume.mean(k) == got).all());
     CHECK((plume.variance(k, false) == sm.variance(k)).all());          // the stationary one, unreported
     CHECK((var_plume - var).cwiseAbs().maxCoeff() > 1e-4 * amp * amp);  // the check is not blind to it

@@ -152,6 +152,7 @@ TEST_CASE("episode-run: the bad-input corpus", "[tools]") {
        "episode-run: --prior-amplitude-min: must be at most the amplitude's upper search bound 10000 (got 100000)"},
       {"episode-run", ok + "--sd-floor -1", 4, "episode-run: --sd-floor: must be finite and >= 0 (got -1)"},
       {"episode-run", ok + "--sd-plume-gain -1", 4, "episode-run: --sd-plume-gain: must be finite and >= 0 (got -1)"},
+      {"episode-run", ok + "--sd-background 0", 4, "episode-run: --sd-background: must be finite and > 0 (got 0)"},
       {"episode-run", ok + "--unidentified-memory -5", 4,
        "episode-run: --unidentified-memory: must be finite and >= 0 (got -5)"},
       {"episode-run", ok + "--unidentified-memory -1", 4,
