@@ -11,7 +11,7 @@ adfield_tool(recon-eval adfield::episode)
 if(ADFIELD_WITH_TORCH)
   adfield_tool(dqn-train adfield::dqn adfield::cli_dqn adfield::io)
 endif()
-adfield_tool(diffdrive-sim adfield::episode_cli adfield::hifi adfield::cli_icp)
+adfield_tool(diffdrive-sim adfield::hifi_cli)
 adfield_tool(icp-localize adfield::hifi adfield::cli_icp)
 
 # The six tools as one target: `make tools` checks the libraries they share once, not once a tool
