@@ -39,7 +39,7 @@ adfield_test(test_tools SOURCES tools/test_adfield_gen.cpp tools/test_episode_to
              tools/test_bad_inputs.cpp tools/run.cpp
              LIBS adfield::episode adfield::rl)
 add_dependencies(test_tools adfield-gen episode-run recon-eval)
-adfield_test(test_hifi_tools SOURCES tools/test_hifi_tools.cpp tools/run.cpp LIBS adfield::hifi)
+adfield_test(test_hifi_tools SOURCES tools/test_hifi_tools.cpp tools/test_replay.cpp tools/run.cpp LIBS adfield::hifi)
 add_dependencies(test_hifi_tools adfield-gen episode-run recon-eval diffdrive-sim icp-localize)
 if(ADFIELD_WITH_TORCH)
   adfield_test(test_tools_dqn SOURCES tools/test_dqn_train.cpp tools/run.cpp LIBS adfield::rl)
