@@ -149,10 +149,10 @@ EpisodeMeta episode_meta(const FieldSeries& field) {
   return meta;
 }
 
-void write_episode_file(const std::string& path, const EpisodeRecord& rec, const EpisodeParams& params,
-                        const EpisodeMeta& meta) {
-  io::OutFile out(path, kEpisodeSchema, kEpisodeSchemaVersion, meta.tool);
-  H5::Group& root = out.root();
+namespace {
+// The root's attributes: the field, the start, the options that shape the episode, how it ended.
+void write_episode_attributes(H5::Group& root, const EpisodeRecord& rec, const EpisodeParams& params,
+                              const EpisodeMeta& meta) {
   const hsize_t K = static_cast<hsize_t>(rec.steps());
   io::set_attr(root, "planner", rec.planner);
   io::set_attr(root, "field_path", meta.field_path);
@@ -179,7 +179,12 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   io::set_attr(root, "return", rec.episode_return);
   io::set_attr(root, "options", meta.options);
   io::set_attr(root, "recon", rec.recon);
+}
 
+// One row a step: where the formation was, what it measured and did, the filter, the parameters
+// in use and the map's errors.
+void write_episode_steps(H5::Group& root, const EpisodeRecord& rec, const EpisodeParams& params) {
+  const hsize_t K = static_cast<hsize_t>(rec.steps());
   std::vector<long long> k(K), centre(2 * K), robots(8 * K), action(K), mode(K);
   std::vector<double> meas(4 * K), state(6 * K), var(6 * K), v_joint(2 * K), v_used(2 * K), e_norm(K);
   for (hsize_t i = 0; i < K; ++i) {
@@ -227,6 +232,28 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   io::write_doubles(root, "rmse", rec.rmse.data(), {K}, "concentration (root mean square over cells)");
   io::write_doubles(root, "reward", rec.reward.data(), {K}, "reward (a * sum_Gamma z; +-R_max at the end)");
   io::write_doubles(root, "field_mass", rec.field_mass.data(), {K}, "concentration (sum over cells)");
+}
+
+// The saved reconstructions (frames every --save-every steps and the last).
+void write_saved_frames(H5::Group& root, const EpisodeRecord& rec, const Grid& grid) {
+  const hsize_t n = rec.saved_k.size();
+  std::vector<long long> rk(rec.saved_k.begin(), rec.saved_k.end());
+  io::write_ints(root, "recon_k", rk.data(), {n}, "step");
+  H5::DataSet rf = io::create_frames(root, "recon", n, static_cast<hsize_t>(grid.rows), static_cast<hsize_t>(grid.cols),
+                                     "concentration", io::FrameStorage::f32_plain);
+  for (hsize_t i = 0; i < n; ++i)
+    io::write_frame(rf, i, rec.saved_frames[i].data(), static_cast<hsize_t>(grid.rows),
+                    static_cast<hsize_t>(grid.cols));
+}
+}  // namespace
+
+void write_episode_file(const std::string& path, const EpisodeRecord& rec, const EpisodeParams& params,
+                        const EpisodeMeta& meta) {
+  io::OutFile out(path, kEpisodeSchema, kEpisodeSchemaVersion, meta.tool);
+  H5::Group& root = out.root();
+  const hsize_t K = static_cast<hsize_t>(rec.steps());
+  write_episode_attributes(root, rec, params, meta);
+  write_episode_steps(root, rec, params);
   write_estimates(root, rec.estimates);
   // The reconstruction at the last step, always (recon-eval's forecast starts from it).
   H5::DataSet fin =
@@ -237,15 +264,7 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   if (!rec.robot_poses.empty()) write_robot_poses(root, rec.robot_poses, meta);
   std::vector<long long> reruns(rec.reruns.begin(), rec.reruns.end());
   io::write_ints(root, "reruns", reruns.data(), {reruns.size()}, "step");
-  const hsize_t n = rec.saved_k.size();
-  std::vector<long long> rk(rec.saved_k.begin(), rec.saved_k.end());
-  io::write_ints(root, "recon_k", rk.data(), {n}, "step");
-  H5::DataSet rf =
-      io::create_frames(root, "recon", n, static_cast<hsize_t>(meta.grid.rows), static_cast<hsize_t>(meta.grid.cols),
-                        "concentration", io::FrameStorage::f32_plain);
-  for (hsize_t i = 0; i < n; ++i)
-    io::write_frame(rf, i, rec.saved_frames[i].data(), static_cast<hsize_t>(meta.grid.rows),
-                    static_cast<hsize_t>(meta.grid.cols));
+  write_saved_frames(root, rec, meta.grid);
   write_uncertainty(root, rec, meta.grid);
   out.commit();
 }
