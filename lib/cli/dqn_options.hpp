@@ -26,7 +26,8 @@ class DqnTrainOptions {
   /// Declares every option of dqn-train on app, in the order --help lists them.
   void add(CLI::App& app);
   /// After parsing: the preset with the values given over it, validated (ParameterError,
-  /// UsageError naming the option).
+  /// UsageError naming the option). It asks the app of add() which options were given: call it
+  /// while that app lives.
   DqnConfig config() const;
   /// --log and --checkpoint default to OUT-log.h5 and OUT-ckpt.h5.
   void default_paths();

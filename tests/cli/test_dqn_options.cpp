@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -12,19 +13,21 @@
 using namespace adfield;
 
 namespace {
-// opt after parsing "dqn-train ARGS" (the required -f and -o given).
-void parse(cli::DqnTrainOptions& opt, std::vector<std::string> args) {
-  CLI::App app;
-  opt.add(app);
+// opt after parsing "dqn-train ARGS" (the required -f and -o given); the app it was added to,
+// which must outlive opt's use (config() asks it which options were given).
+std::unique_ptr<CLI::App> parse(cli::DqnTrainOptions& opt, std::vector<std::string> args) {
+  auto app = std::make_unique<CLI::App>();
+  opt.add(*app);
   args.insert(args.begin(), {"-f", "field.h5", "-o", "runs/w.h5"});
   std::reverse(args.begin(), args.end());  // CLI11 parses a vector from its back
-  app.parse(args);
+  app->parse(args);
+  return app;
 }
 }  // namespace
 
 TEST_CASE("dqn-train's options: single values over the preset, paths beside --out", "[cli]") {
   cli::DqnTrainOptions opt;
-  parse(opt, {"--preset", "thesis", "--steps", "1234", "--hidden", "8,4", "--loss", "huber"});
+  const auto app = parse(opt, {"--preset", "thesis", "--steps", "1234", "--hidden", "8,4", "--loss", "huber"});
   const DqnConfig thesis = DqnConfig::preset_named("thesis");
   const DqnConfig cfg = opt.config();
   CHECK(cfg.preset == "thesis");
@@ -44,13 +47,13 @@ TEST_CASE("dqn-train's options: single values over the preset, paths beside --ou
 
 TEST_CASE("dqn-train's options: the environment and the observation scale, checked", "[cli]") {
   cli::DqnTrainOptions whole;
-  parse(whole, {});
+  const auto app_whole = parse(whole, {});
   const EnvParams env = whole.environment({300}, {"field.h5"});
   CHECK_FALSE(env.random_start_frame);
   CHECK(whole.obs_scale().scale == ObsScale{}.scale);
 
   cli::DqnTrainOptions part;
-  parse(part, {"--episode-steps", "120", "--obs-scale", "0.2,1,2"});
+  const auto app_part = parse(part, {"--episode-steps", "120", "--obs-scale", "0.2,1,2"});
   const EnvParams short_env = part.environment({300, 200}, {"a.h5", "b.h5"});
   CHECK(short_env.steps == 120);
   CHECK(short_env.random_start_frame);
@@ -60,7 +63,7 @@ TEST_CASE("dqn-train's options: the environment and the observation scale, check
                     Catch::Contains("--episode-steps 120 exceeds the 100 steps of b.h5"));
 
   cli::DqnTrainOptions bad;
-  parse(bad, {"--obs-scale", "1,-1,1", "--hidden", "4,x"});
+  const auto app_bad = parse(bad, {"--obs-scale", "1,-1,1", "--hidden", "4,x"});
   CHECK_THROWS_AS(bad.obs_scale(), UsageError);
   CHECK_THROWS_AS(bad.config(), UsageError);
 }
