@@ -266,6 +266,12 @@ void Smoother::solve() {
   seconds_factor += since(t0);
 }
 
+Smoother::Mat Smoother::data_weights() const {
+  Mat alpha = b_;
+  dense::trsm_left_lower(L_.buf.topLeftCorner(measurements(), measurements()), alpha, true);
+  return alpha;
+}
+
 Frame Smoother::mean(int k) {
   if (k < 0) throw ParameterError("smoother: step " + std::to_string(k) + " < 0");
   solve();
@@ -273,8 +279,7 @@ Frame Smoother::mean(int k) {
   Frame out = Frame::Zero(grid_.rows, grid_.cols);
   const int m = measurements();
   if (m > 0) {
-    Mat alpha = b_;
-    dense::trsm_left_lower(L_.buf.topLeftCorner(m, m), alpha, true);
+    const Mat alpha = data_weights();
     // Z0 = a^2 UK Y with Y[rf_j, :] += alpha_j WK[:, cf_j]^T.
     ensure_decay(std::max(k, meas_.back().k));
     Mat Y = Mat::Zero(vec_r_, nc_);

@@ -163,6 +163,8 @@ class Smoother {
   void fill_covariance(double scale, double nv, Eigen::Ref<Mat> S) const;
   double cov(int j, int l) const;
   void ensure_decay(int max_lag);
+  // alpha = S^{-1} y from the factor (the mean's weights of the measurements).
+  Mat data_weights() const;
   // The variance at the lattice I x J at step k under amplitude a whose S has the lower Cholesky
   // factor L (the fitted prior's L_, or one made at the floor).
   // dm (when not null): measurement j's covariances scaled by dm[j] (a non-stationary amplitude's

@@ -85,14 +85,15 @@ void Smoother::plume_lattice_variance(int k, const std::vector<int>& I, const st
   // L~ the factor of S~ = D K D + nv I at base (m^3 / 3 a call).
   const int m = measurements();
   const double a = prior_.amplitude, gain = p_.sd_plume_gain, b2 = p_.sd_background * p_.sd_background;
-  Mat alpha = b_;
-  dense::trsm_left_lower(L_.buf.topLeftCorner(m, m), alpha, true);
+  // d^2 at a point whose mean is u.
+  auto d2 = [&](double u) {
+    const double x = gain * u / base;
+    return b2 + x * x;
+  };
+  const Mat alpha = data_weights();
   const double nv = noise_var();
   Eigen::VectorXd dm(m);
-  for (int j = 0; j < m; ++j) {
-    const double u = meas_[static_cast<size_t>(j)].y - nv * alpha(j, 0);
-    dm(j) = std::sqrt(b2 + (gain * u / base) * (gain * u / base));
-  }
+  for (int j = 0; j < m; ++j) dm(j) = std::sqrt(d2(meas_[static_cast<size_t>(j)].y - nv * alpha(j, 0)));
   Mat S(m, m);
   fill_covariance((base * base) / (a * a), 0.0, S);
   for (int l = 0; l < m; ++l)
@@ -103,10 +104,8 @@ void Smoother::plume_lattice_variance(int k, const std::vector<int>& I, const st
   lattice_reduction(k, I, J, base, S, var, &dm);
   const Frame z = mean(k);
   for (size_t r = 0; r < I.size(); ++r)
-    for (size_t c = 0; c < J.size(); ++c) {
-      const double u = gain * z(I[r] + 1, J[c] + 1) / base;
-      var(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) *= b2 + u * u;
-    }
+    for (size_t c = 0; c < J.size(); ++c)
+      var(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) *= d2(z(I[r] + 1, J[c] + 1));
 }
 
 void Smoother::lattice_variance(int k, const std::vector<int>& I, const std::vector<int>& J, bool floored, Mat& var) {
