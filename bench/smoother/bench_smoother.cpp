@@ -1,6 +1,7 @@
 // bench/smoother: the PDE-constrained smoother (lib/recon/smoother.hpp), one thread.
 //  0. The units the marginal estimator and the parameter uncertainty repeat: a propagator for a
-//     new theta, v (the dense Pade expm, the baseline, beside the tridiagonal one) and one fit-subset
+//     new theta, v (the dense Pade expm, the baseline, beside the tridiagonal one), an axis's Gram
+//     matrix (gram, the baseline, beside factor_gram under the kernel's factor) and one fit-subset
 //     log likelihood.
 //  1. One solve from scratch (factor vectors, products, the m x m Cholesky, the mean) for a
 //     300-step lawnmower track on field-1's grid (m = 1204), median of 7; the same Cholesky by
@@ -44,6 +45,7 @@
 #include "field/solver.hpp"
 #include "io/field_file.hpp"
 #include "planning/full_planner.hpp"
+#include "recon/kernel.hpp"
 #include "recon/propagator.hpp"
 #include "recon/smoother.hpp"
 #include "rl/dqn_planner.hpp"
@@ -153,6 +155,34 @@ double subset_eval_ms() {
   return 1e3 * median(eval_t);
 }
 
+// One axis's Gram matrix V^T K V of 300 factor vectors on 98 interior cells, the fit subset's at
+// each new theta, v: gram (K V, then V^T (K V)), the baseline, beside factor_gram (F^T V, then
+// its syrk, under the kernel's pivoted-Cholesky factor; the subsets' and the prior fit's), at
+// the prior's lengths of 3, 6 and 12 cells.
+void time_gram() {
+  const int n = 98, c = 300;
+  const Eigen::MatrixXd V = Eigen::MatrixXd::Random(n, c);
+  for (double len : {3.0, 6.0, 12.0}) {
+    const Eigen::MatrixXd K = se_kernel(n, len);
+    std::vector<double> full_t, factor_t;
+    Eigen::MatrixXd KV, P, FV, Pf, F;
+    for (int rep = 0; rep < 41; ++rep) {
+      auto t0 = Clock::now();
+      gram(K, V, KV, P);
+      full_t.push_back(since(t0));
+      t0 = Clock::now();
+      F = kernel_factor(K);
+      factor_gram(F, V, FV, Pf);
+      factor_t.push_back(since(t0));
+    }
+    std::printf(
+        "  Gram matrix of %d factor vectors at length %.0f: gram %.3f ms, factor_gram %.3f ms with its factor "
+        "(rank %d; ratio %.2f; largest difference %.1e of the largest entry)\n",
+        c, len, 1e3 * median(full_t), 1e3 * median(factor_t), static_cast<int>(F.cols()),
+        median(full_t) / median(factor_t), (P - Pf).cwiseAbs().maxCoeff() / P.cwiseAbs().maxCoeff());
+  }
+}
+
 // The units the marginal estimator and the parameter uncertainty repeat: one propagator for a new
 // theta, v (the two 1-D exponentials: the dense Pade-13 expm, the baseline, beside the tridiagonal
 // Taylor one the propagator uses), and one log likelihood of the fit subset (300 measurements of a
@@ -179,6 +209,7 @@ void time_units() {
       "largest difference %.1e)\n",
       1e3 * median(dense_t), 1e3 * median(tri_t), median(dense_t) / median(tri_t), diff);
   std::printf("  one log likelihood of the fit subset (300 measurements): %.2f ms\n", subset_eval_ms());
+  time_gram();
 }
 
 // Before the default of 1.5 (docs/recon.md) the prior was fitted again when the measurements doubled.

@@ -29,6 +29,19 @@ void gemm(bool ta, bool tb, double alpha, const CRef& A, const CRef& B, double b
               ld(A.outerStride()), B.data(), ld(B.outerStride()), beta, C.data(), ld(C.outerStride()));
 }
 
+void gram_tn(const CRef& A, Ref C) {
+  const int n = static_cast<int>(C.rows()), k = static_cast<int>(A.rows());
+  if (n == 0) return;
+  if (k == 0) {
+    C.setZero();
+    return;
+  }
+  cblas_dsyrk(CblasColMajor, CblasLower, CblasTrans, n, k, 1.0, A.data(), ld(A.outerStride()), 0.0, C.data(),
+              ld(C.outerStride()));
+  for (int j = 1; j < n; ++j)
+    for (int i = 0; i < j; ++i) C(i, j) = C(j, i);
+}
+
 bool potrf_lower(Ref A) {
   const int n = static_cast<int>(A.rows());
   if (n == 0) return true;

@@ -14,6 +14,8 @@ using CRef = Eigen::Ref<const Mat>;
 
 /// C = alpha * op(A) op(B) + beta * C (op: transpose when the flag is set). C must be sized.
 void gemm(bool ta, bool tb, double alpha, const CRef& A, const CRef& B, double beta, Ref C);
+/// C = A^T A, both triangles (BLAS syrk on the lower one, mirrored). C must be sized.
+void gram_tn(const CRef& A, Ref C);
 /// In-place lower Cholesky of A's lower triangle (the upper one is left as it was).
 /// Returns false when A is not positive definite.
 bool potrf_lower(Ref A);

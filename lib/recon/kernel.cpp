@@ -22,6 +22,35 @@ std::vector<double> memory_decay(double lambda, int max_lag) {
   return d;
 }
 
+Eigen::MatrixXd kernel_factor(const Eigen::MatrixXd& K, double rel_trace) {
+  // Pivoted Cholesky: each column is the largest remaining diagonal's, until what is left of the
+  // trace (the remainder K - F F^T is positive semi-definite) is within rel_trace of K's.
+  const Eigen::Index n = K.rows();
+  Eigen::VectorXd d = K.diagonal();
+  const double stop = rel_trace * d.sum();
+  Eigen::MatrixXd F(n, n);
+  Eigen::Index r = 0;
+  while (r < n && d.sum() > stop) {
+    Eigen::Index p = 0;
+    const double dp = d.maxCoeff(&p);
+    if (!(dp > 0)) break;
+    F.col(r) = K.col(p) - F.leftCols(r) * F.row(p).head(r).transpose();
+    F.col(r) /= std::sqrt(dp);
+    d -= F.col(r).cwiseAbs2();
+    d(p) = 0;
+    d = d.cwiseMax(0.0);
+    ++r;
+  }
+  return F.leftCols(r);
+}
+
+void factor_gram(const Eigen::MatrixXd& F, const Eigen::MatrixXd& V, Eigen::MatrixXd& W, Eigen::MatrixXd& P) {
+  W.resize(F.cols(), V.cols());
+  P.resize(V.cols(), V.cols());
+  dense::gemm(true, false, 1.0, F, V, 0.0, W);
+  dense::gram_tn(W, P);
+}
+
 void gram(const Eigen::MatrixXd& K, const Eigen::MatrixXd& V, Eigen::MatrixXd& KV, Eigen::MatrixXd& P) {
   KV.resize(K.rows(), V.cols());
   P.resize(V.cols(), V.cols());

@@ -15,4 +15,12 @@ std::vector<double> memory_decay(double lambda, int max_lag);
 /// KV = K V and P = V^T K V: a factor block's kernel products and Gram matrix.
 void gram(const Eigen::MatrixXd& K, const Eigen::MatrixXd& V, Eigen::MatrixXd& KV, Eigen::MatrixXd& P);
 
+/// F (n x r) with F F^T = K up to a positive semi-definite remainder whose trace is at most
+/// rel_trace of K's (pivoted Cholesky, stopped there; the remainder's entries are at most its
+/// trace). r is K's numerical rank: 49 of 98 for se_kernel at 6 cells, 29 at 12, 90 at 3.
+Eigen::MatrixXd kernel_factor(const Eigen::MatrixXd& K, double rel_trace = 1e-15);
+/// W = F^T V and P = W^T W = V^T F F^T V (both triangles): gram()'s P under K = F F^T, in
+/// 2 r n c + r c^2 flops against gram's 2 n^2 c + 2 n c^2 (bench/smoother prints both).
+void factor_gram(const Eigen::MatrixXd& F, const Eigen::MatrixXd& V, Eigen::MatrixXd& W, Eigen::MatrixXd& P);
+
 }  // namespace adfield

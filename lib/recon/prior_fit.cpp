@@ -17,8 +17,8 @@ using Mat = Eigen::MatrixXd;
 void products(const Mat& V, const std::vector<int>& idx, int n, double len, Mat& P) {
   Mat Vs(n, static_cast<Eigen::Index>(idx.size()));
   for (size_t i = 0; i < idx.size(); ++i) Vs.col(static_cast<Eigen::Index>(i)) = V.col(idx[i]);
-  Mat KV;
-  gram(se_kernel(n, len), Vs, KV, P);
+  Mat FV;
+  factor_gram(kernel_factor(se_kernel(n, len)), Vs, FV, P);
 }
 }  // namespace
 

@@ -89,11 +89,13 @@ void Smoother::set_prior(const SmootherPrior& prior) {
   require_finite_nonnegative("smoother", "length_col", prior.length_col);
   if (prior.length != prior_.length) {
     kr_ = se_kernel(nr_, prior.length);
+    fr_.resize(0, 0);
     prod_r_ = 0;
     m_fact_ = 0;
   }
   if (prior.col_length() != prior_.col_length()) {
     kc_ = se_kernel(nc_, prior.col_length());
+    fc_.resize(0, 0);
     prod_c_ = 0;
     m_fact_ = 0;
   }
@@ -164,21 +166,35 @@ void Smoother::compute_vectors() {
   vec_c_ = static_cast<int>(col_f_.size());
 }
 
+const Eigen::MatrixXd& Smoother::kernel_factor_of(bool rows) const {
+  Mat& f = rows ? fr_ : fc_;
+  if (f.size() == 0) f = kernel_factor(rows ? kr_ : kc_);
+  return f;
+}
+
 void Smoother::refresh_products() {
-  // UK = K U and P = U^T K U, extended by the factors added since the last call.
-  auto grow = [](const Mat& K, Grow& V, Grow& VK, Grow& P, int& done, int total, int n) {
+  // Under K = F F^T (kernel_factor_of): FU = F^T U, UK = F FU and P = U^T K U = FU^T FU, extended
+  // by the factors added since the last call (from scratch, P is FU's syrk).
+  auto grow = [](const Mat& F, Grow& V, Grow& FV, Grow& VK, Grow& P, int& done, int total, int n) {
     if (done == total) return;
+    const int r = static_cast<int>(F.cols());
+    FV.ensure(r, total);
     VK.ensure(n, total);
     P.ensure(total, total);
     const int add = total - done;
-    dense::gemm(false, false, 1.0, K, V.buf.block(0, done, n, add), 0.0, VK.buf.block(0, done, n, add));
-    dense::gemm(true, false, 1.0, V.buf.block(0, 0, n, total), VK.buf.block(0, done, n, add), 0.0,
-                P.buf.block(0, done, total, add));
-    P.buf.block(done, 0, add, done) = P.buf.block(0, done, done, add).transpose();
+    dense::gemm(true, false, 1.0, F, V.buf.block(0, done, n, add), 0.0, FV.buf.block(0, done, r, add));
+    dense::gemm(false, false, 1.0, F, FV.buf.block(0, done, r, add), 0.0, VK.buf.block(0, done, n, add));
+    if (done == 0) {
+      dense::gram_tn(FV.buf.block(0, 0, r, total), P.buf.block(0, 0, total, total));
+    } else {
+      dense::gemm(true, false, 1.0, FV.buf.block(0, 0, r, total), FV.buf.block(0, done, r, add), 0.0,
+                  P.buf.block(0, done, total, add));
+      P.buf.block(done, 0, add, done) = P.buf.block(0, done, done, add).transpose();
+    }
     done = total;
   };
-  grow(kr_, U_, UK_, Pr_, prod_r_, vec_r_, nr_);
-  grow(kc_, W_, WK_, Pc_, prod_c_, vec_c_, nc_);
+  grow(kernel_factor_of(true), U_, FU_, UK_, Pr_, prod_r_, vec_r_, nr_);
+  grow(kernel_factor_of(false), W_, FW_, WK_, Pc_, prod_c_, vec_c_, nc_);
 }
 
 double Smoother::cov(int j, int l) const {

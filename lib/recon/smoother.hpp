@@ -200,9 +200,14 @@ class Smoother {
   double max_abs_y_ = 0;  // the largest |y| in meas_
   std::vector<Factor> row_f_, col_f_;
   Grow U_, W_;    // factor vectors u (nr x nfr), w (nc x nfc)
+  Grow FU_, FW_;  // Fr^T U, Fc^T W (Kr = Fr Fr^T, Kc = Fc Fc^T: kernel_factor_of)
   Grow UK_, WK_;  // Kr U, Kc W
   Grow Pr_, Pc_;  // U^T Kr U, W^T Kc W
   Mat kr_, kc_;
+  // kernel_factor(kr_), kernel_factor(kc_) (kernel.hpp) for the products and the fit subsets,
+  // made when first asked after a length changed (empty until then).
+  mutable Mat fr_, fc_;
+  const Mat& kernel_factor_of(bool rows) const;
   std::vector<double> decay_;  // memory_decay(map_memory(), lag) by lag
   double decay_memory_ = -1;   // the memory decay_ was made for
   double map_memory_cap_ = 0;  // set_map_memory_cap's (0: none)
@@ -210,7 +215,7 @@ class Smoother {
   Eigen::VectorXd b_;          // L^{-1} y
   double logdet_ = 0;
   int vec_r_ = 0, vec_c_ = 0;    // factors whose vectors are computed
-  int prod_r_ = 0, prod_c_ = 0;  // factors whose products are in UK_/Pr_ (WK_/Pc_)
+  int prod_r_ = 0, prod_c_ = 0;  // factors whose products are in FU_/UK_/Pr_ (FW_/WK_/Pc_)
   int m_fact_ = 0;               // measurements in the factor
   int rebuilds_ = 0, fit_evals_ = 0, fits_ = 0;
   // Hessians of the fit subset's log likelihood already made at a point: a converged Newton

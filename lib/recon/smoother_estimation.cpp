@@ -38,8 +38,8 @@ FitSubset Smoother::fit_subset(int max_measurements) const {
 }
 
 SubsetProblem Smoother::subset_problem(const FitSubset& s, bool memory) const {
-  return SubsetProblem(grid_, ts_, s, kr_, kc_, prior_.amplitude * prior_.amplitude, noise_var(),
-                       memory ? prior_.memory : 0.0, &powers_);
+  return SubsetProblem(grid_, ts_, s, kernel_factor_of(true), kernel_factor_of(false),
+                       prior_.amplitude * prior_.amplitude, noise_var(), memory ? prior_.memory : 0.0, &powers_);
 }
 
 const Eigen::Matrix3d* Smoother::memo_hessian(const FieldParams& at) const {

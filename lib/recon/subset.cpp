@@ -73,10 +73,10 @@ double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Ei
   return -0.5 * b.squaredNorm() - 0.5 * logdet - 0.5 * m * kLog2Pi;
 }
 
-SubsetProblem::SubsetProblem(const Grid& grid, double ts, const FitSubset& s, const Eigen::MatrixXd& kr,
-                             const Eigen::MatrixXd& kc, double a2, double noise_var, double memory,
+SubsetProblem::SubsetProblem(const Grid& grid, double ts, const FitSubset& s, const Eigen::MatrixXd& fr,
+                             const Eigen::MatrixXd& fc, double a2, double noise_var, double memory,
                              AxisPowersCache* powers)
-    : grid_(grid), ts_(ts), s_(s), kr_(kr), kc_(kc), a2_(a2), nv_(noise_var), memory_(memory), powers_(powers) {}
+    : grid_(grid), ts_(ts), s_(s), fr_(fr), fc_(fc), a2_(a2), nv_(noise_var), memory_(memory), powers_(powers) {}
 
 SubsetProblem::Axis SubsetProblem::axis(bool rows, const FieldParams& fp) const {
   Axis a;
@@ -90,7 +90,7 @@ SubsetProblem::Axis SubsetProblem::axis(bool rows, const FieldParams& fp) const 
   }
   Eigen::MatrixXd V(n, static_cast<Eigen::Index>(keys.size()));
   fill_factors(a.powers->bins, a.powers->step, keys, n, V);
-  gram(rows ? kr_ : kc_, V, a.KV, a.gram);
+  factor_gram(rows ? fr_ : fc_, V, a.FV, a.gram);
   return a;
 }
 
@@ -106,14 +106,18 @@ double SubsetProblem::eval(const FieldParams& fp, int k, Frame* mean) const {
     // The memory weighs each measurement by its covariance with step k: exp(-|k - k_j| / lambda).
     const int last = m > 0 ? s_.k.back() : 0;
     const std::vector<double> decay = memory_decay(memory_, std::max(k, last));
+    // K V = F (F^T V) on each axis.
+    Mat rKV(nr, r.FV.cols()), cKV(nc, c.FV.cols());
+    dense::gemm(false, false, 1.0, fr_, r.FV, 0.0, rKV);
+    dense::gemm(false, false, 1.0, fc_, c.FV, 0.0, cKV);
     Mat Y = Mat::Zero(static_cast<Eigen::Index>(s_.rf.size()), nc);
     for (int j = 0; j < m; ++j) {
       const size_t ju = static_cast<size_t>(j);
       const double w = alpha(j, 0) * decay[static_cast<size_t>(std::abs(k - s_.k[ju]))];
-      Y.row(s_.lr[ju]) += w * c.KV.col(s_.lc[ju]).transpose();
+      Y.row(s_.lr[ju]) += w * cKV.col(s_.lc[ju]).transpose();
     }
     Mat z0(nr, nc), tmp(nr, nc), zk(nr, nc);
-    dense::gemm(false, false, a2_, r.KV, Y, 0.0, z0);
+    dense::gemm(false, false, a2_, rKV, Y, 0.0, z0);
     // A^k from the binary powers the factor vectors made (as Propagator::row_power(k) would, byte
     // for byte).
     dense::gemm(false, false, 1.0, power_from_bins(r.powers->bins, r.powers->step, k), z0, 0.0, tmp);

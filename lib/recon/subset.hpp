@@ -47,11 +47,12 @@ double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Ei
 /// The subset's problem under a fixed prior, for any theta and v.
 class SubsetProblem {
  public:
-  /// kr, kc: the prior's kernels (interior rows, columns); a2 its variance; noise_var the
+  /// fr, fc: factors of the prior's kernels (interior rows, columns; kernel_factor, kernel.hpp:
+  /// K = F F^T); a2 its variance; noise_var the
   /// measurement variance; memory its lambda (0: none); powers, when given, where each axis's
   /// propagator and binary powers are kept across problems (the same values, bit for bit). Holds
   /// references: the subset, kernels and powers must outlive it.
-  SubsetProblem(const Grid& grid, double ts, const FitSubset& s, const Eigen::MatrixXd& kr, const Eigen::MatrixXd& kc,
+  SubsetProblem(const Grid& grid, double ts, const FitSubset& s, const Eigen::MatrixXd& fr, const Eigen::MatrixXd& fc,
                 double a2, double noise_var, double memory, AxisPowersCache* powers = nullptr);
   /// log p(y_s | theta, v = fp): factor vectors from fp's propagator, S and its Cholesky factor;
   /// with mean, also the posterior mean at step k from the subset.
@@ -64,11 +65,11 @@ class SubsetProblem {
   int measurements() const { return s_.size(); }
 
  private:
-  // One axis's part of a likelihood at fp: its one-step propagator and binary powers, K V and
-  // Gram matrix V^T K V of the subset's factor vectors V.
+  // One axis's part of a likelihood at fp: its one-step propagator and binary powers, F^T V and
+  // the Gram matrix V^T F F^T V of the subset's factor vectors V.
   struct Axis {
     std::shared_ptr<AxisPowers> powers;
-    Eigen::MatrixXd KV, gram;
+    Eigen::MatrixXd FV, gram;
   };
   Axis axis(bool rows, const FieldParams& fp) const;
   struct AxisGram {
@@ -80,7 +81,7 @@ class SubsetProblem {
   const Grid& grid_;
   double ts_;
   const FitSubset& s_;
-  const Eigen::MatrixXd &kr_, &kc_;
+  const Eigen::MatrixXd &fr_, &fc_;
   double a2_, nv_, memory_;
   AxisPowersCache* powers_;
   std::vector<AxisGram> row_grams_, col_grams_;

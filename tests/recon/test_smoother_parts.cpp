@@ -102,6 +102,37 @@ TEST_CASE("the SE kernel and its Gram products match their definitions", "[recon
   CHECK((P - V.transpose() * K * V).norm() < 1e-12);
 }
 
+TEST_CASE("the kernel's factor and its Gram matrix match the kernel's", "[recon][smoother]") {
+  // Lengths of 3, 6 and 12 cells on field-1's 98 interior cells: the factor's rank falls with the
+  // length (the SE kernel's spectrum decays faster), and F F^T stays within 1e-13 of K.
+  int last_rank = 99;
+  for (double len : {3.0, 6.0, 12.0}) {
+    INFO("length " << len);
+    const Mat K = se_kernel(98, len);
+    const Mat F = kernel_factor(K);
+    CHECK(F.rows() == 98);
+    CHECK(F.cols() < last_rank);
+    last_rank = static_cast<int>(F.cols());
+    CHECK((K - F * F.transpose()).cwiseAbs().maxCoeff() < 1e-13);
+    const Mat V = Mat::Random(98, 40);
+    Mat KV, P, FV, Pf;
+    gram(K, V, KV, P);
+    factor_gram(F, V, FV, Pf);
+    CHECK((FV - F.transpose() * V).norm() < 1e-12);
+    CHECK((Pf - P).cwiseAbs().maxCoeff() < 1e-11 * P.cwiseAbs().maxCoeff());
+    CHECK((Pf - Pf.transpose()).norm() == 0.0);  // both triangles
+  }
+  CHECK(last_rank < 49);
+  // A looser trace tolerance gives a lower rank and a larger, still positive semi-definite,
+  // remainder.
+  const Mat K = se_kernel(50, 4.0);
+  const Mat F = kernel_factor(K), G = kernel_factor(K, 1e-3);
+  CHECK(G.cols() < F.cols());
+  const Eigen::SelfAdjointEigenSolver<Mat> rest(K - G * G.transpose());
+  CHECK(rest.eigenvalues().minCoeff() > -1e-12);
+  CHECK((K - G * G.transpose()).trace() <= 1e-3 * K.trace() * (1 + 1e-12));
+}
+
 TEST_CASE("factor vectors by binary powers equal (A^k)^T e by repeated products", "[recon][smoother]") {
   const Grid g{14, 14, 1.0};
   const Propagator prop(g, FieldParams{0.8, Vec2(0.5, -0.3)}, 0.1);
@@ -189,7 +220,7 @@ TEST_CASE("the subset likelihood reusing an axis's Gram matrix is eval's, bit fo
   const Grid g{12, 14, 0.8};  // rows and columns of different lengths
   const Problem p = random_problem(30, 3, 10, 11);
   const FitSubset s = make_fit_subset(p.meas, p.rows, p.cols, 60);
-  const Mat kr = se_kernel(g.rows - 2, 3.0), kc = se_kernel(g.cols - 2, 3.0);
+  const Mat kr = kernel_factor(se_kernel(g.rows - 2, 3.0)), kc = kernel_factor(se_kernel(g.cols - 2, 3.0));
   const SubsetProblem fresh(g, 0.1, s, kr, kc, 4.0, 0.05, 0.0);
   SubsetProblem reusing(g, 0.1, s, kr, kc, 4.0, 0.05, 0.0);
   // The Laplace covariance's pattern: a point, its coordinate steps, and pairs of them.
@@ -217,7 +248,7 @@ TEST_CASE("axis powers kept across subsets give each subset's likelihood bit for
   // further, so that the kept binary powers are extended after they were made.
   const FitSubset small = make_fit_subset(p.meas, p.rows, p.cols, 30),
                   large = make_fit_subset(p.meas, p.rows, p.cols, 120);
-  const Mat kr = se_kernel(g.rows - 2, 3.0), kc = se_kernel(g.cols - 2, 3.0);
+  const Mat kr = kernel_factor(se_kernel(g.rows - 2, 3.0)), kc = kernel_factor(se_kernel(g.cols - 2, 3.0));
   AxisPowersCache cache;
   const FieldParams x0{0.9, Vec2(0.4, -0.3)}, x1{1.3, Vec2(0.4, 0.2)};  // x1 shares x0's v_x only
   for (const FitSubset* s : {&small, &large, &small}) {
