@@ -269,10 +269,9 @@ void write_episode_file(const std::string& path, const EpisodeRecord& rec, const
   out.commit();
 }
 
-EpisodeSummary read_episode_summary(const std::string& path) {
-  io::InFile in(path, kEpisodeSchema, kEpisodeSchemaVersion);
-  EpisodeSummary s;
-  s.path = path;
+namespace {
+// The episode's attributes: who ran it, on which field, from where, with what outcome.
+void read_identity(io::InFile& in, const std::string& path, EpisodeSummary& s) {
   s.planner = in.attr_string("planner");
   s.field_name = in.attr_string("field_name");
   s.field_id = in.attr_string("field_id");
@@ -287,6 +286,11 @@ EpisodeSummary read_episode_summary(const std::string& path) {
                  io::whole_number(st[1], path + ": attribute 'start'")};
   s.identified_at = in.attr_int("identified_at", -1, std::numeric_limits<int>::max());
   s.episode_return = in.attr_double("return");
+}
+
+// The per-step series (e_map, its normalised form, the field's mass), the last parameters of each
+// kind, and the grid and time step.
+void read_series(io::InFile& in, const std::string& path, EpisodeSummary& s) {
   std::vector<hsize_t> dims;
   s.e_map = in.read_doubles("e_map", dims, 1);
   s.e_map_norm = in.read_doubles("e_map_norm", dims, 1);
@@ -313,45 +317,62 @@ EpisodeSummary read_episode_summary(const std::string& path) {
   s.dx = in.attr_double("dx");
   s.ts = in.attr_double("ts");
   if (in.has_attr("known_params")) s.known_params = in.attr_int("known_params") != 0;
-  if (in.has_attr("v_estimator")) {  // schema version 2: the estimates and the final reconstruction
-    s.v_estimator = parse_method(path + ": attribute 'v_estimator'", in.attr_string("v_estimator"));
-    s.theta_estimator = parse_method(path + ": attribute 'theta_estimator'", in.attr_string("theta_estimator"));
-    constexpr int kMaxInt = std::numeric_limits<int>::max();
-    const auto made = in.read_ints("ident_k", dims, 1, -1, kMaxInt);
-    const auto method = in.read_ints("ident_method", dims, 1, 0, kNumMethods - 1);
-    const auto window = in.read_ints("ident_window", dims, 0, -kMaxInt, kMaxInt);
-    const auto theta = in.read_doubles("ident_theta", dims, 1);
-    const auto v = in.read_doubles("ident_v", dims);
-    const auto accepted = in.read_ints("ident_accepted", dims, 1);
-    const size_t n = made.size();
-    if (method.size() != n || theta.size() != n || accepted.size() != n || v.size() != 2 * n || window.size() != 2 * n)
-      throw InputError(path + ": the ident_* datasets differ in length");
-    for (size_t i = 0; i < n; ++i) {
-      WindowEstimate e;
-      e.method = static_cast<Method>(method[i]);
-      e.made_at = made[i];
-      e.k0 = window[2 * i];
-      e.k1 = window[2 * i + 1];
-      e.theta = theta[i];
-      e.v = Vec2(v[2 * i], v[2 * i + 1]);
-      e.accepted = accepted[i] != 0;
-      s.estimates.push_back(e);
-    }
-    s.has_recon_final = in.has_dataset("recon_final");
+}
+
+// Schema version 2: the estimators in use and every window's estimate (ident_*).
+void read_estimates(io::InFile& in, const std::string& path, EpisodeSummary& s) {
+  s.v_estimator = parse_method(path + ": attribute 'v_estimator'", in.attr_string("v_estimator"));
+  s.theta_estimator = parse_method(path + ": attribute 'theta_estimator'", in.attr_string("theta_estimator"));
+  constexpr int kMaxInt = std::numeric_limits<int>::max();
+  std::vector<hsize_t> dims;
+  const auto made = in.read_ints("ident_k", dims, 1, -1, kMaxInt);
+  const auto method = in.read_ints("ident_method", dims, 1, 0, kNumMethods - 1);
+  const auto window = in.read_ints("ident_window", dims, 0, -kMaxInt, kMaxInt);
+  const auto theta = in.read_doubles("ident_theta", dims, 1);
+  const auto v = in.read_doubles("ident_v", dims);
+  const auto accepted = in.read_ints("ident_accepted", dims, 1);
+  const size_t n = made.size();
+  if (method.size() != n || theta.size() != n || accepted.size() != n || v.size() != 2 * n || window.size() != 2 * n)
+    throw InputError(path + ": the ident_* datasets differ in length");
+  for (size_t i = 0; i < n; ++i) {
+    WindowEstimate e;
+    e.method = static_cast<Method>(method[i]);
+    e.made_at = made[i];
+    e.k0 = window[2 * i];
+    e.k1 = window[2 * i + 1];
+    e.theta = theta[i];
+    e.v = Vec2(v[2 * i], v[2 * i + 1]);
+    e.accepted = accepted[i] != 0;
+    s.estimates.push_back(e);
   }
-  if (in.has_attr("recon")) {  // written since the smoother: the method, RMSE and calibration
-    s.recon = in.attr_string("recon");
-    s.rmse = in.read_doubles("rmse", dims, 1);
-    if (s.rmse.size() != s.e_map.size()) throw InputError(path + ": 'rmse' and 'e_map' differ in length");
-    const auto uk = in.read_ints("uncertainty_k", dims, 1);
-    const auto cov = in.read_doubles("coverage2", dims, 1);
-    const auto nl = in.read_doubles("nlpd", dims, 1);
-    if (cov.size() != uk.size() || nl.size() != uk.size())
-      throw InputError(path + ": 'uncertainty_k', 'coverage2' and 'nlpd' differ in length");
-    if (!uk.empty() && uk.back() == s.steps - 1) s.coverage2 = cov.back(), s.nlpd = nl.back();
-    s.uncertainty_k = uk;
-    s.coverage2_k = cov;
-  }
+  s.has_recon_final = in.has_dataset("recon_final");
+}
+
+// Written since the smoother: the reconstruction's method, RMSE and calibration.
+void read_calibration(io::InFile& in, const std::string& path, EpisodeSummary& s) {
+  std::vector<hsize_t> dims;
+  s.recon = in.attr_string("recon");
+  s.rmse = in.read_doubles("rmse", dims, 1);
+  if (s.rmse.size() != s.e_map.size()) throw InputError(path + ": 'rmse' and 'e_map' differ in length");
+  const auto uk = in.read_ints("uncertainty_k", dims, 1);
+  const auto cov = in.read_doubles("coverage2", dims, 1);
+  const auto nl = in.read_doubles("nlpd", dims, 1);
+  if (cov.size() != uk.size() || nl.size() != uk.size())
+    throw InputError(path + ": 'uncertainty_k', 'coverage2' and 'nlpd' differ in length");
+  if (!uk.empty() && uk.back() == s.steps - 1) s.coverage2 = cov.back(), s.nlpd = nl.back();
+  s.uncertainty_k = uk;
+  s.coverage2_k = cov;
+}
+}  // namespace
+
+EpisodeSummary read_episode_summary(const std::string& path) {
+  io::InFile in(path, kEpisodeSchema, kEpisodeSchemaVersion);
+  EpisodeSummary s;
+  s.path = path;
+  read_identity(in, path, s);
+  read_series(in, path, s);
+  if (in.has_attr("v_estimator")) read_estimates(in, path, s);
+  if (in.has_attr("recon")) read_calibration(in, path, s);
   return s;
 }
 
