@@ -282,6 +282,63 @@ Eigen::VectorXd spacetime_residuals(const Track& t, int k0, int k1, double ts, c
   return residuals(s, basis(p.degree), p.length_scale, theta, v, jacobian);
 }
 
+namespace {
+// Levenberg-Marquardt from x, whose residual r, Jacobian J and cost f (big outside the bounds)
+// are given: at most 30 steps of up to 10 trials each, the damping cut to 0.3x after a step that
+// lowers the cost and raised 10x after one that does not; stops early once a step gains less
+// than 1e-10 relative or moves less than 1e-7. x, f, r, J end as the best point's.
+template <class Resid, class Inside>
+void levenberg_marquardt(const Resid& resid, const Inside& inside, double big, Eigen::Vector3d& x, double& f,
+                         Eigen::VectorXd& r, Eigen::MatrixXd& J) {
+  double lambda = 1e-3;
+  for (int it = 0; it < 30 && f < big; ++it) {
+    const Eigen::Matrix3d JtJ = J.transpose() * J;
+    const Eigen::Vector3d g = J.transpose() * r;
+    bool improved = false;
+    for (int tries = 0; tries < 10 && !improved; ++tries) {
+      Eigen::Matrix3d A = JtJ;
+      A.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-12);
+      const Eigen::Vector3d step = A.ldlt().solve(-g);
+      const Eigen::Vector3d xn = x + step;
+      // One evaluation per trial: its residual's squared norm is the cost, and the residual and
+      // the Jacobian are kept when the step is.
+      Eigen::VectorXd rn;
+      Eigen::MatrixXd Jn;
+      double fn = big;
+      if (inside(xn)) rn = resid(xn, &Jn), fn = rn.squaredNorm();
+      if (fn < f) {
+        const double rel = (f - fn) / f;
+        x = xn, f = fn, r = std::move(rn), J = std::move(Jn);
+        lambda = std::max(lambda * 0.3, 1e-9);
+        improved = true;
+        if (rel < 1e-10 || step.cwiseAbs().maxCoeff() < 1e-7) it = 30;
+      } else {
+        lambda *= 10.0;
+      }
+    }
+    if (!improved) break;
+  }
+}
+
+// The estimate at x (cost f, Jacobian J, dof degrees of freedom): its rms residual, v's standard
+// error from the Gauss-Newton approximation J^T J / s^2, and the gate's verdict.
+void judge(WindowEstimate& e, const Eigen::Vector3d& x, double f, const Eigen::MatrixXd& J, int dof, double sigma,
+           const EstimatorParams& p) {
+  e.theta = x(0);
+  e.v = x.tail<2>();
+  e.residual = std::sqrt(f / std::max(dof, 1));
+  const Eigen::Matrix3d JtJ = J.transpose() * J;
+  const Eigen::Matrix3d cov = e.residual * e.residual * JtJ.ldlt().solve(Eigen::Matrix3d::Identity());
+  e.v_std = std::sqrt(std::max(cov(1, 1), cov(2, 2)));
+  if (!std::isfinite(e.v_std)) e.v_std = INFINITY;
+  const double max_res = std::max(p.max_residual * sigma, p.residual_floor);
+  if (!(e.residual <= max_res))
+    e.reason = "rms residual " + fmt_num(e.residual) + " above " + fmt_num(max_res);
+  else if (v_std_ok(e, p) && within_bounds(e, p))
+    e.accepted = true;
+}
+}  // namespace
+
 WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, const FormationParams& f, double dx,
                                   double sigma, const EstimatorParams& p, double guess_theta, const Vec2& guess_v) {
   check_window(t, k0, k1, "estimate_spacetime");
@@ -320,48 +377,8 @@ WindowEstimate estimate_spacetime(const Track& t, int k0, int k1, double ts, con
   Eigen::MatrixXd J;
   Eigen::VectorXd r = resid(xbest, &J);
   fbest = inside(xbest) ? r.squaredNorm() : big;
-  double lambda = 1e-3;
-  for (int it = 0; it < 30 && fbest < big; ++it) {
-    const Eigen::Matrix3d JtJ = J.transpose() * J;
-    const Eigen::Vector3d g = J.transpose() * r;
-    bool improved = false;
-    for (int tries = 0; tries < 10 && !improved; ++tries) {
-      Eigen::Matrix3d A = JtJ;
-      A.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-12);
-      const Eigen::Vector3d step = A.ldlt().solve(-g);
-      const Eigen::Vector3d xn = xbest + step;
-      // One evaluation per trial: its residual's squared norm is the cost, and the residual and
-      // the Jacobian are kept when the step is.
-      Eigen::VectorXd rn;
-      Eigen::MatrixXd Jn;
-      double fn = big;
-      if (inside(xn)) rn = resid(xn, &Jn), fn = rn.squaredNorm();
-      if (fn < fbest) {
-        const double rel = (fbest - fn) / fbest;
-        xbest = xn, fbest = fn, r = std::move(rn), J = std::move(Jn);
-        lambda = std::max(lambda * 0.3, 1e-9);
-        improved = true;
-        if (rel < 1e-10 || step.cwiseAbs().maxCoeff() < 1e-7) it = 30;
-      } else {
-        lambda *= 10.0;
-      }
-    }
-    if (!improved) break;
-  }
-  e.theta = xbest(0);
-  e.v = xbest.tail<2>();
-  const int dof = n - hb.size() - 3;
-  e.residual = std::sqrt(fbest / std::max(dof, 1));
-  // Standard errors from the Gauss-Newton approximation J^T J / s^2 at the estimate.
-  const Eigen::Matrix3d JtJ = J.transpose() * J;
-  const Eigen::Matrix3d cov = e.residual * e.residual * JtJ.ldlt().solve(Eigen::Matrix3d::Identity());
-  e.v_std = std::sqrt(std::max(cov(1, 1), cov(2, 2)));
-  if (!std::isfinite(e.v_std)) e.v_std = INFINITY;
-  const double max_res = std::max(p.max_residual * sigma, p.residual_floor);
-  if (!(e.residual <= max_res))
-    e.reason = "rms residual " + fmt_num(e.residual) + " above " + fmt_num(max_res);
-  else if (v_std_ok(e, p) && within_bounds(e, p))
-    e.accepted = true;
+  levenberg_marquardt(resid, inside, big, xbest, fbest, r, J);
+  judge(e, xbest, fbest, J, n - hb.size() - 3, sigma, p);
   return e;
 }
 
