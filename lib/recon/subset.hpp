@@ -48,10 +48,10 @@ double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Ei
 class SubsetProblem {
  public:
   /// fr, fc: factors of the prior's kernels (interior rows, columns; kernel_factor, kernel.hpp:
-  /// K = F F^T); a2 its variance; noise_var the
-  /// measurement variance; memory its lambda (0: none); powers, when given, where each axis's
-  /// propagator and binary powers are kept across problems (the same values, bit for bit). Holds
-  /// references: the subset, kernels and powers must outlive it.
+  /// K = F F^T); a2 its variance; noise_var the measurement variance; memory its lambda (0:
+  /// none); powers, when given, where each axis's propagator and binary powers are kept across
+  /// problems (the same values, bit for bit). Holds references: the subset, the factors and the
+  /// powers must outlive it, unchanged.
   SubsetProblem(const Grid& grid, double ts, const FitSubset& s, const Eigen::MatrixXd& fr, const Eigen::MatrixXd& fc,
                 double a2, double noise_var, double memory, AxisPowersCache* powers = nullptr);
   /// log p(y_s | theta, v = fp): factor vectors from fp's propagator, S and its Cholesky factor;
