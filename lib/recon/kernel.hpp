@@ -12,7 +12,9 @@ Eigen::MatrixXd se_kernel(int n, double length);
 /// The prior's memory: exp(-lag / lambda) for lag = 0 .. max_lag steps, every entry 1 when
 /// lambda is 0 (never forgets; multiplying by it changes no bit).
 std::vector<double> memory_decay(double lambda, int max_lag);
-/// KV = K V and P = V^T K V: a factor block's kernel products and Gram matrix.
+/// KV = K V and P = V^T K V: a factor block's kernel products and Gram matrix, with K whole. The
+/// smoother uses factor_gram; this one is the reference the tests check it against and the
+/// baseline bench/smoother times it beside.
 void gram(const Eigen::MatrixXd& K, const Eigen::MatrixXd& V, Eigen::MatrixXd& KV, Eigen::MatrixXd& P);
 
 /// F (n x r) with F F^T = K up to a positive semi-definite remainder whose trace is at most
