@@ -25,7 +25,7 @@ adfield_test(test_recon SOURCES recon/test_reconstruction.cpp recon/test_smoothe
              recon/test_smoother_evidence.cpp recon/test_smoother_search.cpp
              LIBS adfield::recon)
 adfield_test(test_episode SOURCES episode/test_identification.cpp episode/test_episode.cpp episode/test_marginal_gate.cpp
-             episode/test_comparison.cpp episode/test_eval_report.cpp LIBS adfield::episode)
+             episode/test_comparison.cpp episode/test_eval_report.cpp episode/test_map_scores.cpp LIBS adfield::episode)
 adfield_test(test_rl SOURCES rl/test_env.cpp LIBS adfield::rl)
 if(ADFIELD_WITH_TORCH)
   adfield_test(test_dqn SOURCES dqn/test_trainer.cpp dqn/test_learner.cpp LIBS adfield::dqn ${TORCH_LIBRARIES})

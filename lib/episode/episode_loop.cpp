@@ -8,73 +8,13 @@
 #include "common/clock.hpp"
 #include "common/errors.hpp"
 #include "episode/episode.hpp"
+#include "episode/map_scores.hpp"
 #include "episode/smoother_map.hpp"
+#include "episode/window_rows.hpp"
 
 namespace adfield {
 
 namespace {
-
-/// The estimates of one refresh: the window estimators over the planner's window.
-void identify_window(const Track& track, int k0, int k, const FieldSeries& field, const EpisodeParams& p,
-                     std::vector<WindowEstimate>& estimates) {
-  const double ts = field.ts, dx = field.grid.dx;
-  double guess_theta = NAN;
-  Vec2 guess_v = Vec2::Constant(NAN);
-  for (const auto& e : estimates)
-    if (e.method == Method::spacetime && e.accepted) guess_theta = e.theta, guess_v = e.v;
-  estimates.push_back(estimate_eq21(track, k0, k, ts, p.estimators));
-  const WindowEstimate peak = estimate_peak(track, k0, k, ts, p.estimators);
-  estimates.push_back(peak);
-  // The spacetime search starts from the peak estimate when it passed its gate, else from the
-  // last accepted spacetime estimate, else from a neutral point (estimate_spacetime).
-  if (peak.accepted && peak.has_theta()) guess_theta = peak.theta, guess_v = peak.v;
-  estimates.push_back(
-      estimate_spacetime(track, k0, k, ts, p.formation, dx, p.sigma, p.estimators, guess_theta, guess_v));
-}
-
-/// The RLS estimators at a refresh, as rows of the same table (gated on samples and bounds).
-void rls_rows(const Estimates& est, int k, const EpisodeParams& p, std::vector<WindowEstimate>& out) {
-  WindowEstimate j;
-  j.method = Method::rls_joint;
-  j.made_at = j.k1 = k;
-  j.theta = est.theta_joint;
-  j.v = est.v_joint;
-  j.samples = est.samples;
-  WindowEstimate s = j;
-  s.method = Method::rls_source;
-  s.theta = est.theta_source;
-  s.v = Vec2::Constant(NAN);
-  for (WindowEstimate* e : {&j, &s}) {
-    if (e->samples < p.identify_after)
-      e->reason = std::to_string(e->samples) + " samples at rest, need " + std::to_string(p.identify_after);
-    else if (within_bounds(*e, p.estimators))
-      e->accepted = true;
-  }
-  out.push_back(j);
-  out.push_back(s);
-}
-
-double rmse(const Eigen::Ref<const Frame>& z, const Frame& zh) {
-  return std::sqrt((z - zh).square().sum() / static_cast<double>(z.size()));
-}
-
-/// Calibration of the uncertainty over the interior cells (the ring is known to be 0): the shares
-/// within +-1, 2 and 3 sd, and the mean negative log predictive density of the true value.
-void calibration(const Eigen::Ref<const Frame>& z, const Frame& mu, const Frame& sd, std::array<double, 3>& cover,
-                 double& nlpd) {
-  constexpr double kHalfLog2Pi = 0.91893853320467274;
-  double inside[3] = {0, 0, 0}, nl = 0, n = 0;
-  for (Eigen::Index r = 1; r + 1 < z.rows(); ++r)
-    for (Eigen::Index c = 1; c + 1 < z.cols(); ++c) {
-      const double e = z(r, c) - mu(r, c), s = std::max(sd(r, c), 1e-6);
-      for (int j = 0; j < 3; ++j)
-        if (std::abs(e) <= (j + 1.0) * s) inside[j] += 1;
-      nl += kHalfLog2Pi + std::log(s) + 0.5 * (e / s) * (e / s);
-      n += 1;
-    }
-  for (int j = 0; j < 3; ++j) cover[static_cast<size_t>(j)] = n > 0 ? inside[j] / n : NAN;
-  nlpd = n > 0 ? nl / n : NAN;
-}
 
 /// One episode, a step at a time: each stage of a decision step is one method, called by
 /// run() in the order of the loop: sense, filter, identify, reconstruct, record, plan, move.
@@ -177,7 +117,7 @@ class EpisodeLoop {
     t0_ = Clock::now();
     const int k0 = planner_.identify_window(k, p_.schedule);
     const bool window = k0 >= 0 && k0 < k, at_end = k == T_ && marginal_due(p_.marginal_at_end);
-    if (window) identify_window(track_, k0, k, field_, p_, rec_.estimates);
+    if (window) window_estimates(track_, k0, k, field_, p_, rec_.estimates);
     if (smap_ && (window || at_end || marginal_on_schedule(k)))
       smap_->estimate(k, marginal_start(), FieldParams{theta_used_, v_used_}, rec_.estimates, at_end);
     bool rerun = false;
@@ -265,7 +205,7 @@ class EpisodeLoop {
     const Frame& zh = smap_ ? smap_->map() : recon_.estimate();
     auto t = Clock::now();
     rec_.e_map.push_back(mapping_error(z, zh));
-    rec_.rmse.push_back(rmse(z, zh));
+    rec_.rmse.push_back(map_rmse(z, zh));
     rec_.field_mass.push_back(z.abs().sum());
     rec_.seconds_error += since(t);
     if (p_.save_every > 0 && (k % p_.save_every == 0 || last)) {
@@ -282,7 +222,7 @@ class EpisodeLoop {
       double nl = NAN;
       // The Gaussian predictive's own calibration: for z > 0 its +-q sd interval holds z exactly
       // when the interval of max(Z, 0), whose median the reported map is, does.
-      calibration(z, smap_->predictive_mean(), rec_.uncertainty.back(), cover, nl);
+      map_calibration(z, smap_->predictive_mean(), rec_.uncertainty.back(), cover, nl);
       rec_.coverage1.push_back(cover[0]);
       rec_.coverage2.push_back(cover[1]);
       rec_.coverage3.push_back(cover[2]);
