@@ -10,7 +10,7 @@ double map_rmse(const Eigen::Ref<const Frame>& z, const Frame& zh) {
 }
 
 void map_calibration(const Eigen::Ref<const Frame>& z, const Frame& mu, const Frame& sd, std::array<double, 3>& cover,
-                 double& nlpd) {
+                     double& nlpd) {
   constexpr double kHalfLog2Pi = 0.91893853320467274;
   double inside[3] = {0, 0, 0}, nl = 0, n = 0;
   for (Eigen::Index r = 1; r + 1 < z.rows(); ++r)

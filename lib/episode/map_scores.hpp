@@ -15,6 +15,6 @@ double map_rmse(const Eigen::Ref<const Frame>& z, const Frame& zh);
 /// within +-1, 2 and 3 sd (cover), and the mean negative log predictive density of the true value
 /// under N(mu, sd^2) (nlpd), sd floored at 1e-6. NaN for a frame without interior cells.
 void map_calibration(const Eigen::Ref<const Frame>& z, const Frame& mu, const Frame& sd, std::array<double, 3>& cover,
-                 double& nlpd);
+                     double& nlpd);
 
 }  // namespace adfield

@@ -5,7 +5,7 @@
 namespace adfield {
 
 void window_estimates(const Track& track, int k0, int k, const FieldSeries& field, const EpisodeParams& p,
-                     std::vector<WindowEstimate>& estimates) {
+                      std::vector<WindowEstimate>& estimates) {
   const double ts = field.ts, dx = field.grid.dx;
   double guess_theta = NAN;
   Vec2 guess_v = Vec2::Constant(NAN);
