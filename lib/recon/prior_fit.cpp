@@ -13,12 +13,12 @@ namespace adfield {
 namespace {
 using Mat = Eigen::MatrixXd;
 
-// The subset's U^T K U for the columns idx of V, under the kernel of length len.
-void products(const Mat& V, const std::vector<int>& idx, int n, double len, Mat& P) {
-  Mat Vs(n, static_cast<Eigen::Index>(idx.size()));
+// The subset's U^T K U for the columns idx of V, under the kernel K = F F^T (kernel_factor).
+void products(const Mat& V, const std::vector<int>& idx, const Mat& F, Mat& P) {
+  Mat Vs(V.rows(), static_cast<Eigen::Index>(idx.size()));
   for (size_t i = 0; i < idx.size(); ++i) Vs.col(static_cast<Eigen::Index>(i)) = V.col(idx[i]);
   Mat FV;
-  factor_gram(kernel_factor(se_kernel(n, len)), Vs, FV, P);
+  factor_gram(F, Vs, FV, P);
 }
 // The searched coordinates x = (log l, log a, log tau, log lambda, log l_c): which are searched
 // (log l, log a, then log tau and log lambda when they are fitted, and log l_c when the columns'
@@ -76,9 +76,9 @@ class PriorLikelihood {
     const double len = std::exp(x[0]), len_c = c_.col_length_of(x), amp = std::exp(x[1]), tau = c_.tau_of(x);
     ++evaluations;
     Mat& pr = cached(cache_r_, len);
-    if (pr.size() == 0) products(U_, s_.rf, static_cast<int>(U_.rows()), len, pr);
+    if (pr.size() == 0) products(U_, s_.rf, factor(static_cast<int>(U_.rows()), len), pr);
     Mat& pc = cached(cache_c_, len_c);
-    if (pc.size() == 0) products(W_, s_.cf, static_cast<int>(W_.rows()), len_c, pc);
+    if (pc.size() == 0) products(W_, s_.cf, factor(static_cast<int>(W_.rows()), len_c), pc);
     const double a2 = amp * amp, nv = sigma_ * sigma_ + tau * tau + c_.p.nugget * a2;
     const double value = subset_likelihood(s_, pr, pc, a2, nv, c_.memory_of(x), nullptr);
     seen_.emplace_back(x, value);
@@ -96,6 +96,20 @@ class PriorLikelihood {
     double length;
     Mat p;
   };
+  // The kernel's factor on n cells at length len: an isotropic prior on a square grid asks for the
+  // same one for the rows and the columns (the last two kept).
+  struct Factor {
+    int n;
+    double length;
+    Mat F;
+  };
+  const Mat& factor(int n, double len) {
+    for (const Factor& f : factors_)
+      if (f.n == n && f.length == len) return f.F;
+    if (factors_.size() >= 2) factors_.erase(factors_.begin());
+    factors_.push_back(Factor{n, len, kernel_factor(se_kernel(n, len))});
+    return factors_.back().F;
+  }
   static Mat& cached(std::vector<Cached>& cache, double len) {
     for (auto& e : cache)
       if (e.length == len) return e.p;
@@ -107,6 +121,7 @@ class PriorLikelihood {
   double sigma_;
   const PriorCoordinates& c_;
   std::vector<Cached> cache_r_, cache_c_;
+  std::vector<Factor> factors_;
   std::vector<std::pair<std::array<double, 5>, double>> seen_;
 };
 }  // namespace
