@@ -1,5 +1,6 @@
 #include "episode/window_rows.hpp"
 
+#include <cmath>
 #include <string>
 
 namespace adfield {
