@@ -167,6 +167,9 @@ void Smoother::compute_vectors() {
 }
 
 const Eigen::MatrixXd& Smoother::kernel_factor_of(bool rows) const {
+  // An isotropic prior on a square grid has one kernel for both axes (kc_ is kr_ to the bit), so
+  // its factor is made once.
+  if (!rows && nc_ == nr_ && prior_.col_length() == prior_.length) return kernel_factor_of(true);
   Mat& f = rows ? fr_ : fc_;
   if (f.size() == 0) f = kernel_factor(rows ? kr_ : kc_);
   return f;
