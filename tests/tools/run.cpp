@@ -6,10 +6,30 @@
 #include <unistd.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <system_error>
+#include <vector>
 
 namespace {
+// The test process's directories, removed when it exits (each ran under its own pid, so without
+// this every run of the suite left some 170 of them, 1.3 GB, in /tmp). ADFIELD_KEEP_TEST_FILES=1
+// keeps them to look at.
+struct ScratchDirs {
+  std::vector<std::string> dirs;
+  ~ScratchDirs() {
+    const char* keep = std::getenv("ADFIELD_KEEP_TEST_FILES");
+    if (keep && *keep && std::string(keep) != "0") return;
+    std::error_code ec;
+    for (const std::string& d : dirs) std::filesystem::remove_all(d, ec);
+  }
+};
+ScratchDirs& scratch_dirs() {
+  static ScratchDirs s;
+  return s;
+}
+
 std::string slurp(const std::string& p) {
   std::ifstream in(p);
   std::stringstream s;
@@ -38,5 +58,6 @@ bool file_exists(const std::string& path) {
 std::string fresh_dir(const std::string& name) {
   const std::string d = "/tmp/adfield_e2e_" + std::to_string(::getpid()) + "_" + name;
   std::system(("rm -rf '" + d + "' && mkdir -p '" + d + "'").c_str());
+  scratch_dirs().dirs.push_back(d);
   return d;
 }

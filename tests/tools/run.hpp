@@ -11,5 +11,6 @@ struct RunResult {
 /// Runs "<bin dir>/<tool> <args>" through /bin/sh; args are passed as written.
 RunResult run_tool(const std::string& tool, const std::string& args);
 bool file_exists(const std::string& path);
-/// A fresh empty directory under /tmp for one test.
+/// A fresh empty directory under /tmp for one test, removed when the test process exits
+/// (ADFIELD_KEEP_TEST_FILES=1 keeps it).
 std::string fresh_dir(const std::string& name);
