@@ -21,7 +21,7 @@ adfield_test(test_sensing SOURCES sensing/test_formation.cpp LIBS adfield::sensi
 adfield_test(test_estimation SOURCES estimation/test_kalman.cpp estimation/test_rls.cpp estimation/test_estimators.cpp
              LIBS adfield::estimation)
 adfield_test(test_planning SOURCES planning/test_planning.cpp LIBS adfield::planning)
-adfield_test(test_recon SOURCES recon/test_reconstruction.cpp recon/test_smoother.cpp recon/test_propagator.cpp recon/test_smoother_parts.cpp recon/test_marginal.cpp
+adfield_test(test_recon SOURCES recon/test_reconstruction.cpp recon/test_smoother.cpp recon/test_propagator.cpp recon/test_smoother_parts.cpp recon/test_marginal.cpp recon/test_axis_kernel.cpp
              recon/test_smoother_evidence.cpp recon/test_smoother_search.cpp
              LIBS adfield::recon)
 adfield_test(test_episode SOURCES episode/test_identification.cpp episode/test_episode.cpp episode/test_marginal_gate.cpp

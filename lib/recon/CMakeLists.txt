@@ -1,6 +1,6 @@
 add_library(adfield_recon STATIC reconstruction.cpp propagator.cpp dense.cpp kernel.cpp factor_vectors.cpp
   smoother_params.cpp subset.cpp prior_fit.cpp marginal.cpp param_uncertainty.cpp smoother.cpp smoother_variance.cpp
-  smoother_estimation.cpp axis_powers.cpp)
+  smoother_estimation.cpp axis_powers.cpp axis_kernel.cpp)
 add_library(adfield::recon ALIAS adfield_recon)
 target_link_libraries(adfield_recon PUBLIC adfield::estimation adfield::field)
 # The smoother's dense algebra goes through OpenBLAS (BLAS 3 and LAPACK's dpotrf), linked

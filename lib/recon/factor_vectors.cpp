@@ -20,6 +20,22 @@ void extend_bins(std::vector<Eigen::MatrixXd>& bins, const Eigen::MatrixXd& step
 }
 }  // namespace
 
+CellWeights cell_weights(double pos, int n) {
+  CellWeights cw;
+  const int i0 = static_cast<int>(std::floor(pos));
+  const double w = pos - i0;
+  for (int t = 0; t < 2; ++t) {
+    const int cell = i0 + t;
+    const double wt = t == 0 ? 1.0 - w : w;
+    if (wt != 0.0 && cell >= 1 && cell <= n) {
+      cw.cell[cw.count] = cell;
+      cw.weight[cw.count] = wt;
+      ++cw.count;
+    }
+  }
+  return cw;
+}
+
 Eigen::MatrixXd power_from_bins(std::vector<Eigen::MatrixXd>& bins, const Eigen::MatrixXd& step, int k) {
   const Eigen::Index n = step.rows();
   if (k <= 0) return Eigen::MatrixXd::Identity(n, n);
@@ -49,13 +65,8 @@ void fill_factors(std::vector<Eigen::MatrixXd>& bins, const Eigen::MatrixXd& ste
     const FactorKey& q = keys[static_cast<size_t>(i)];
     auto col = out.col(i);
     col.setZero();
-    const int i0 = static_cast<int>(std::floor(q.pos));
-    const double w = q.pos - i0;
-    for (int t = 0; t < 2; ++t) {
-      const int cell = i0 + t;
-      const double wt = t == 0 ? 1.0 - w : w;
-      if (wt != 0.0 && cell >= 1 && cell <= n) col(cell - 1) += wt;
-    }
+    const CellWeights cw = cell_weights(q.pos, n);
+    for (int t = 0; t < cw.count; ++t) col(cw.cell[t] - 1) += cw.weight[t];
     kmax = std::max(kmax, q.k);
   }
   if (bins.empty()) bins.push_back(step);

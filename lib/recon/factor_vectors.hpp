@@ -13,6 +13,15 @@ struct FactorKey {
   double pos;  ///< position along the axis, cells (0 and n + 1 are the boundary ring)
 };
 
+/// A position's bilinear weights on the interior cells 1..n: cells i0 = floor(pos) and i0 + 1 with
+/// weights 1 - w and w (w = pos - i0), those on the ring or of weight zero left out.
+struct CellWeights {
+  int count = 0;
+  int cell[2] = {0, 0};
+  double weight[2] = {0.0, 0.0};
+};
+CellWeights cell_weights(double pos, int n);
+
 /// Writes the factor vectors of keys into columns [0, keys.size()) of out (n rows), as products
 /// of the binary powers A^(2^j) over the bits of k. bins holds those powers (bins[0] = step) and
 /// is filled as far as the largest k needs; pass the same vector again to reuse them. Batched:

@@ -111,11 +111,16 @@ Eigen::MatrixXd Propagator::col_operator(const Grid& g, const FieldParams& p) {
 }
 
 namespace {
-// exp(ts L) of one axis's tridiagonal operator (the matrices tridiagonal() builds): n interior
-// cells, velocity component v along the axis.
-Eigen::MatrixXd axis_step(int n, double theta, double v, double dx, double ts) {
+// ts L of one axis (the matrices tridiagonal() builds): n interior cells, velocity component v
+// along the axis.
+AxisTridiagonal axis_tridiagonal(int n, double theta, double v, double dx, double ts) {
   const double d = ts * theta / (dx * dx), a = ts * v / (2.0 * dx);
-  return expm_tridiagonal(n, d + a, -2.0 * d, d - a);
+  return AxisTridiagonal{n, d + a, -2.0 * d, d - a};
+}
+
+Eigen::MatrixXd axis_step(int n, double theta, double v, double dx, double ts) {
+  const AxisTridiagonal t = axis_tridiagonal(n, theta, v, dx, ts);
+  return expm_tridiagonal(t.n, t.lower, t.diag, t.upper);
 }
 
 void check(const Grid& grid, const FieldParams& params, double ts) {
@@ -139,6 +144,12 @@ Eigen::MatrixXd Propagator::row_step(const Grid& g, const FieldParams& p, double
 Eigen::MatrixXd Propagator::col_step(const Grid& g, const FieldParams& p, double ts) {
   check(g, p, ts);
   return axis_step(g.cols - 2, p.theta, p.v.y(), g.dx, ts);
+}
+
+AxisTridiagonal Propagator::axis_operator(const Grid& g, const FieldParams& p, double ts, bool rows) {
+  check(g, p, ts);
+  return rows ? axis_tridiagonal(g.rows - 2, p.theta, p.v.x(), g.dx, ts)
+              : axis_tridiagonal(g.cols - 2, p.theta, p.v.y(), g.dx, ts);
 }
 
 Eigen::MatrixXd matrix_power(const Eigen::MatrixXd& a, int n) {

@@ -12,6 +12,12 @@
 
 namespace adfield {
 
+/// ts L of one axis: n interior cells, the operator's three constant diagonals.
+struct AxisTridiagonal {
+  int n;
+  double lower, diag, upper;
+};
+
 class Propagator {
  public:
   /// Throws ParameterError on an invalid grid, parameters or ts.
@@ -25,6 +31,9 @@ class Propagator {
   /// v_y only; the same matrices, bit for bit, as a Propagator's. Throw as the constructor does.
   static Eigen::MatrixXd row_step(const Grid& g, const FieldParams& p, double ts);
   static Eigen::MatrixXd col_step(const Grid& g, const FieldParams& p, double ts);
+
+  /// ts Lr (rows) or ts Lc: what row_step / col_step exponentiate. Throws as the constructor does.
+  static AxisTridiagonal axis_operator(const Grid& g, const FieldParams& p, double ts, bool rows);
 
   const Eigen::MatrixXd& row_step() const { return ar_; }  ///< exp(ts Lr)
   const Eigen::MatrixXd& col_step() const { return ac_; }  ///< exp(ts Lc)

@@ -28,7 +28,11 @@ void Smoother::Grow::ensure(int r, int c) {
 }
 
 Smoother::Smoother(const Grid& grid, double ts, double sigma, const SmootherParams& params)
-    : grid_(grid), ts_(ts), sigma_(sigma), p_(params) {
+    : grid_(grid),
+      ts_(ts),
+      sigma_(sigma),
+      p_(params),
+      powers_(AxisPowersCache::kDefaultBudget, params.closed_form_powers) {
   grid.validate("smoother");
   require_finite_positive("smoother", "ts", ts);
   require_finite_nonnegative("smoother", "sigma", sigma);
@@ -39,7 +43,7 @@ Smoother::Smoother(const Grid& grid, double ts, double sigma, const SmootherPara
   prior_ = SmootherPrior{p_.length, p_.amplitude, p_.model_sd, p_.memory};
   kr_ = se_kernel(nr_, prior_.length);
   kc_ = se_kernel(nc_, prior_.col_length());
-  set_field_params(FieldParams{0.0, Vec2::Zero()});  // ar_ is empty: computes the exponentials
+  set_field_params(FieldParams{0.0, Vec2::Zero()});  // axr_ is empty: makes the powers
 }
 
 double Smoother::noise_var(double amplitude) const {
@@ -60,17 +64,14 @@ int Smoother::variance_stride() const {
 }
 
 void Smoother::set_field_params(const FieldParams& p) {
-  if (!ar_.size() || p.theta != params_.theta || p.v != params_.v) {
+  if (!axr_ || p.theta != params_.theta || p.v != params_.v) {
     p.validate("smoother");
     params_ = p;
-    const Propagator prop(grid_, params_, ts_);
-    ar_ = prop.row_step();
-    ac_ = prop.col_step();
+    axr_ = powers_.get(grid_, ts_, true, params_);
+    axc_ = powers_.get(grid_, ts_, false, params_);
     pow_k_ = 0;
     pow_r_ = Mat::Identity(nr_, nr_);
     pow_c_ = Mat::Identity(nc_, nc_);
-    bins_r_.clear();
-    bins_c_.clear();
     jump_d_ = -1;
     vec_r_ = vec_c_ = prod_r_ = prod_c_ = m_fact_ = 0;
   }
@@ -133,25 +134,25 @@ void Smoother::add(int k, const std::vector<Vec2>& positions, const std::vector<
 }
 
 void Smoother::powers_to(int k) {
-  // Ar^k from the last one times Ar^d (d = the jump, cached: the episode solves at a fixed
-  // interval); from scratch when k goes back.
+  // Ar^k in closed form; where that does not hold, from the last one times Ar^d (d = the jump,
+  // cached: the episode solves at a fixed interval), from scratch when k goes back.
   if (k == pow_k_) return;
-  if (k < pow_k_) {
-    pow_r_ = matrix_power(ar_, k);
-    pow_c_ = matrix_power(ac_, k);
-  } else {
-    const int d = k - pow_k_;
-    if (d != jump_d_) {
-      jump_r_ = matrix_power(ar_, d);
-      jump_c_ = matrix_power(ac_, d);
-      jump_d_ = d;
+  const int d = k - pow_k_;
+  auto advance = [&](AxisPowers& ax, Mat& pw, Mat& jump) {
+    if (ax.kernel) {
+      pw = ax.kernel->power(k);
+    } else if (d < 0) {
+      pw = matrix_power(ax.step, k);
+    } else {
+      if (d != jump_d_) jump = matrix_power(ax.step, d);
+      Mat t(pw.rows(), pw.cols());
+      dense::gemm(false, false, 1.0, pw, jump, 0.0, t);
+      pw.swap(t);
     }
-    Mat tr(nr_, nr_), tc(nc_, nc_);
-    dense::gemm(false, false, 1.0, pow_r_, jump_r_, 0.0, tr);
-    pow_r_.swap(tr);
-    dense::gemm(false, false, 1.0, pow_c_, jump_c_, 0.0, tc);
-    pow_c_.swap(tc);
-  }
+  };
+  advance(*axr_, pow_r_, jump_r_);
+  advance(*axc_, pow_c_, jump_c_);
+  if (d > 0) jump_d_ = d;
   pow_k_ = k;
 }
 
@@ -160,8 +161,8 @@ void Smoother::compute_vectors() {
   W_.ensure(nc_, static_cast<int>(col_f_.size()));
   auto keys = [](const std::vector<Factor>& t, int from) { return std::vector<Factor>(t.begin() + from, t.end()); };
   const int new_r = static_cast<int>(row_f_.size()) - vec_r_, new_c = static_cast<int>(col_f_.size()) - vec_c_;
-  if (new_r > 0) fill_factors(bins_r_, ar_, keys(row_f_, vec_r_), nr_, U_.buf.block(0, vec_r_, nr_, new_r));
-  if (new_c > 0) fill_factors(bins_c_, ac_, keys(col_f_, vec_c_), nc_, W_.buf.block(0, vec_c_, nc_, new_c));
+  if (new_r > 0) axr_->fill(keys(row_f_, vec_r_), nr_, U_.buf.block(0, vec_r_, nr_, new_r));
+  if (new_c > 0) axc_->fill(keys(col_f_, vec_c_), nc_, W_.buf.block(0, vec_c_, nc_, new_c));
   vec_r_ = static_cast<int>(row_f_.size());
   vec_c_ = static_cast<int>(col_f_.size());
 }

@@ -190,12 +190,13 @@ class Smoother {
   SmootherPrior prior_;
   FieldParams params_;
   int nr_, nc_;
-  Mat ar_, ac_;  // one-step exponentials of the 1-D operators
+  // The 1-D operators' powers at params_ (axis_powers.hpp: the closed form, or the one-step
+  // exponentials and their binary powers), from powers_.
+  std::shared_ptr<AxisPowers> axr_, axc_;
   int pow_k_ = 0;
   Mat pow_r_, pow_c_;  // Ar^pow_k_, Ac^pow_k_ (for the mean and the variance at a step)
   int jump_d_ = -1;
-  Mat jump_r_, jump_c_;               // Ar^jump_d_, Ac^jump_d_
-  std::vector<Mat> bins_r_, bins_c_;  // Ar^(2^j), Ac^(2^j) (for the factor vectors)
+  Mat jump_r_, jump_c_;  // Ar^jump_d_, Ac^jump_d_ (where the closed form does not hold)
   std::vector<Measurement> meas_;
   double max_abs_y_ = 0;  // the largest |y| in meas_
   std::vector<Factor> row_f_, col_f_;

@@ -26,6 +26,10 @@ struct SmootherParams {
   /// 8 % faster for the lawnmower, the sweep the same with the mirror check and the confirming
   /// estimate (docs/recon.md). Off: the method before.
   bool newton_saddle_free = true;
+  /// The axis propagators' powers in closed form where they hold (axis_kernel.hpp: a cell Peclet
+  /// number below 2); false: the binary powers everywhere, the method before (the same values
+  /// within 1e-14; bench/smoother's baseline row).
+  bool closed_form_powers = true;
   double fit_tolerance = 0.05;  ///< a fitted prior within this fraction of the current one is not applied
   double length_min = 2.0, length_max = 60.0;        ///< search bounds, cells
   double amplitude_min = 1e-3, amplitude_max = 1e4;  ///< search bounds

@@ -85,11 +85,10 @@ SubsetProblem::Axis SubsetProblem::axis(bool rows, const FieldParams& fp) const 
   if (powers_) {
     a.powers = powers_->get(grid_, ts_, rows, fp);
   } else {
-    a.powers = std::make_shared<AxisPowers>();
-    a.powers->step = rows ? Propagator::row_step(grid_, fp, ts_) : Propagator::col_step(grid_, fp, ts_);
+    a.powers = std::make_shared<AxisPowers>(AxisPowers::make(grid_, ts_, rows, fp));
   }
   Eigen::MatrixXd V(n, static_cast<Eigen::Index>(keys.size()));
-  fill_factors(a.powers->bins, a.powers->step, keys, n, V);
+  a.powers->fill(keys, n, V);
   factor_gram(rows ? fr_ : fc_, V, a.FV, a.gram);
   return a;
 }
@@ -118,10 +117,8 @@ double SubsetProblem::eval(const FieldParams& fp, int k, Frame* mean) const {
     }
     Mat z0(nr, nc), tmp(nr, nc), zk(nr, nc);
     dense::gemm(false, false, a2_, rKV, Y, 0.0, z0);
-    // A^k from the binary powers the factor vectors made (as Propagator::row_power(k) would, byte
-    // for byte).
-    dense::gemm(false, false, 1.0, power_from_bins(r.powers->bins, r.powers->step, k), z0, 0.0, tmp);
-    dense::gemm(false, true, 1.0, tmp, power_from_bins(c.powers->bins, c.powers->step, k), 0.0, zk);
+    dense::gemm(false, false, 1.0, r.powers->power(k), z0, 0.0, tmp);
+    dense::gemm(false, true, 1.0, tmp, c.powers->power(k), 0.0, zk);
     *mean = Frame::Zero(grid_.rows, grid_.cols);
     mean->block(1, 1, nr, nc) = zk.array();
   }

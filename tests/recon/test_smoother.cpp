@@ -63,9 +63,12 @@ TEST_CASE("the smoother equals a dense direct solve of the same problem", "[reco
   // D[j, l] = exp(-|k_j - k_l| / 4), and the mean and variance at k weigh measurement j by
   // exp(-|k - k_j| / 4).
   const double memory = GENERATE(0.0, 4.0);
-  INFO("memory " << memory);
+  // Both axes' powers in closed form (cell Peclet numbers |v| dx / theta 0.5 and 0.7), and at
+  // theta = 0.25 the columns' past 2 (2.24): their binary powers beside the rows' closed form.
+  const double theta = GENERATE(0.8, 0.25);
+  INFO("memory " << memory << ", theta " << theta);
   const Grid g{12, 15, 0.8};
-  const FieldParams p{0.8, Vec2(0.5, -0.7)};
+  const FieldParams p{theta, Vec2(0.5, -0.7)};
   const double ts = 0.2, sigma = 0.3, len = 3.0, amp = 4.0;
   const Propagator prop(g, p, ts);
   std::mt19937_64 rng(3);

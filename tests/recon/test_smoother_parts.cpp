@@ -253,14 +253,26 @@ TEST_CASE("axis powers kept across subsets give each subset's likelihood bit for
   CHECK(cache.hits() == 8);
   const std::shared_ptr<AxisPowers> row = cache.get(g, 0.1, true, x0);
   CHECK(cache.hits() == 9);
-  CHECK(row->step == Propagator::row_step(g, x0, 0.1));
-  CHECK(row->bins.size() >= 6);  // extended to step 39 by the larger subset
+  CHECK(row->kernel);  // cell Peclet number 0.4 x 0.8 / 0.9 < 2: the closed form
+  CHECK(row->step.size() == 0);
+  // Where it does not hold (0.1, v_x = 1: 8), the one-step propagator and its binary powers.
+  const FieldParams xf{0.1, Vec2(1.0, -0.3)};
+  for (const FitSubset* s : {&small, &large}) {
+    const SubsetProblem fresh(g, 0.1, *s, kr, kc, 4.0, 0.05, 0.0);
+    const SubsetProblem kept(g, 0.1, *s, kr, kc, 4.0, 0.05, 0.0, &cache);
+    CHECK(fresh.eval(xf) == kept.eval(xf));
+  }
+  const std::shared_ptr<AxisPowers> steep = cache.get(g, 0.1, true, xf);
+  CHECK(!steep->kernel);
+  CHECK(steep->step == Propagator::row_step(g, xf, 0.1));
+  CHECK(steep->bins.size() >= 6);  // extended to step 39 by the larger subset
   // Within a budget, checked before each new entry: one smaller than an entry with its powers
   // drops it when the next is made.
-  AxisPowersCache tight(row->bytes() - 1);
-  tight.get(g, 0.1, true, x0)->bins = row->bins;
-  tight.get(g, 0.1, true, x1);
-  tight.get(g, 0.1, true, x0);
+  const FieldParams xg{0.1, Vec2(1.2, -0.3)};
+  AxisPowersCache tight(steep->bytes() - 1);
+  tight.get(g, 0.1, true, xf)->bins = steep->bins;
+  tight.get(g, 0.1, true, xg);
+  tight.get(g, 0.1, true, xf);
   CHECK(tight.misses() == 3);
   CHECK(tight.hits() == 0);
 }
