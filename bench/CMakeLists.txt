@@ -6,7 +6,7 @@ if(ADFIELD_WITH_TORCH)
   add_executable(bench-dqn dqn/bench_dqn.cpp)
   target_link_libraries(bench-dqn PRIVATE adfield::dqn)
 endif()
-add_executable(bench-smoother smoother/bench_smoother.cpp)
+add_executable(bench-smoother smoother/bench_smoother.cpp smoother/track.cpp smoother/units.cpp)
 target_link_libraries(bench-smoother PRIVATE adfield::episode adfield::rl)
 # bench-icp compares with PCL, a bench-only dependency (Debian libpcl-dev; make bench-icp installs it).
 # Debian's PCL config loads VTK, whose targets name MPI::MPI_C: find MPI first.

@@ -27,6 +27,7 @@
 #include <string>
 
 #include "../common/guard.hpp"
+#include "../common/median.hpp"
 #include "common/clock.hpp"
 #include "common/heap.hpp"
 #include "episode/episode.hpp"
@@ -39,10 +40,7 @@ using namespace adfield;
 
 namespace {
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
+using bench::median;
 
 double episodes(const io::FieldFile& field, const EpisodeParams& p, int n) {
   const auto starts = random_starts(field.grid, p.formation, n, 1);

@@ -1,8 +1,9 @@
 // bench/smoother: the PDE-constrained smoother (lib/recon/smoother.hpp), one thread.
-//  0. The units the marginal estimator and the parameter uncertainty repeat: a propagator for a
-//     new theta, v (the dense Pade expm, the baseline, beside the tridiagonal one), an axis's Gram
-//     matrix (gram, the baseline, beside factor_gram under the kernel's factor) and one fit-subset
-//     log likelihood.
+//  0. The units the marginal estimator and the parameter uncertainty repeat (units.cpp): a
+//     propagator for a new theta, v (the dense Pade expm, the baseline, beside the tridiagonal
+//     one), an axis's factor vectors (the binary powers, the baseline, beside the closed form), an
+//     axis's Gram matrix (gram, the baseline, beside factor_gram under the kernel's factor) and
+//     one fit-subset log likelihood.
 //  1. One solve from scratch (factor vectors, products, the m x m Cholesky, the mean) for a
 //     300-step lawnmower track on field-1's grid (m = 1204), median of 7; the same Cholesky by
 //     Eigen's LLT beside it; one uncertainty map; one prior fit.
@@ -19,7 +20,8 @@
 //     default's scaled fit-subset Hessian, and with the Newton search stepping on past a saddle
 //     and at theta's bound (the default) beside the simplex there (--no-newton-saddle-free, before),
 //     and with the reported sd under the plume's amplitude (the default) beside the stationary
-//     one (--sd-plume-gain 0, before).
+//     one (--sd-plume-gain 0, before), and with the axis powers in closed form (the default)
+//     beside the binary powers everywhere (SmootherParams::closed_form_powers false, before).
 //     Sections 0-2 run with glibc's heap defaults. Section 3 keeps freed memory, as the tools do
 //     (common/heap.hpp), and its baseline is the smoother rows again in a fresh process with the
 //     defaults (--heap-defaults), run first. Episodes run in the calling thread, as the tool's.
@@ -38,6 +40,7 @@
 
 #include "../common/episodes.hpp"
 #include "../common/guard.hpp"
+#include "../common/median.hpp"
 #include "common/clock.hpp"
 #include "common/errors.hpp"
 #include "common/heap.hpp"
@@ -45,35 +48,16 @@
 #include "field/solver.hpp"
 #include "io/field_file.hpp"
 #include "planning/full_planner.hpp"
-#include "recon/kernel.hpp"
-#include "recon/propagator.hpp"
 #include "recon/smoother.hpp"
 #include "rl/dqn_planner.hpp"
+#include "track.hpp"
+#include "units.hpp"
 
 using namespace adfield;
+using adfield::bench::feed;
+using adfield::bench::median;
 
 namespace {
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
-// A lawnmower-like sweep of the four robots (rows of 11 cells apart), measured exactly.
-void feed(Smoother& sm, const Grid& g, int steps, const Frame& z0, const FieldParams& truth, double ts) {
-  const Propagator prop(g, truth, ts);
-  Frame z = z0;
-  const int h = 5, lane = g.cols - 2 * h - 2;
-  for (int k = 0; k <= steps; ++k) {
-    if (k > 0) z = prop.forward(z, 1);
-    const int pass = (k / lane) % ((g.rows - 2 * h - 2) / (2 * h + 1)), t = k % lane;
-    const int r = h + 1 + pass * (2 * h + 1), c = (pass % 2 == 0) ? h + 1 + t : g.cols - h - 2 - t;
-    std::vector<Vec2> pos{Vec2(r - h, c - h), Vec2(r - h, c + h), Vec2(r + h, c - h), Vec2(r + h, c + h)};
-    std::vector<double> y;
-    for (const Vec2& q : pos) y.push_back(z(static_cast<int>(q.x()), static_cast<int>(q.y())));
-    sm.add(k, pos, y);
-  }
-}
-
 struct SolveTimes {
   double solve, eigen_llt, variance, fit, factor_mib;
   int m;
@@ -134,84 +118,6 @@ SolveTimes time_solve(const Grid& g, int steps, bool with_eigen) {
   return out;
 }
 
-// One log likelihood of the fit subset (300 measurements of a 300-step sweep on 100 x 100), ms.
-double subset_eval_ms() {
-  const Grid g{100, 100, 0.8};
-  const double ts = 0.1;
-  std::vector<double> eval_t;
-  const FieldParams truth{1.0, Vec2(0.6, -0.8)};
-  const Frame z0 = gaussian_blobs(g, {{17, 41, 20.9, 10, 14}, {72, 69, 20.9, 10, 14}});
-  SmootherParams sp;
-  sp.fit = false;
-  Smoother sm(g, ts, 0.1, sp);
-  sm.set_field_params(truth);
-  feed(sm, g, 300, z0, truth, ts);
-  for (int rep = 0; rep < 7; ++rep) {
-    const auto t0 = Clock::now();
-    // A fit capped at 4 evaluations: the simplex's first points, each one subset likelihood.
-    const Smoother::ParamFit f = sm.fit_field_params(FieldParams{1.0 + 0.01 * rep, truth.v}, 10.0, 10.0, 4);
-    eval_t.push_back(since(t0) / std::max(f.evaluations, 1));
-  }
-  return 1e3 * median(eval_t);
-}
-
-// One axis's Gram matrix V^T K V of 300 factor vectors on 98 interior cells, the fit subset's at
-// each new theta, v: gram (K V, then V^T (K V)), the baseline, beside factor_gram (F^T V, then
-// its syrk, under the kernel's pivoted-Cholesky factor; the subsets' and the prior fit's), at
-// the prior's lengths of 3, 6 and 12 cells.
-void time_gram() {
-  const int n = 98, c = 300;
-  const Eigen::MatrixXd V = Eigen::MatrixXd::Random(n, c);
-  for (double len : {3.0, 6.0, 12.0}) {
-    const Eigen::MatrixXd K = se_kernel(n, len);
-    std::vector<double> full_t, factor_t;
-    Eigen::MatrixXd KV, P, FV, Pf, F;
-    for (int rep = 0; rep < 41; ++rep) {
-      auto t0 = Clock::now();
-      gram(K, V, KV, P);
-      full_t.push_back(since(t0));
-      t0 = Clock::now();
-      F = kernel_factor(K);
-      factor_gram(F, V, FV, Pf);
-      factor_t.push_back(since(t0));
-    }
-    std::printf(
-        "  Gram matrix of %d factor vectors at length %.0f: gram %.3f ms, factor_gram %.3f ms with its factor "
-        "(rank %d; ratio %.2f; largest difference %.1e of the largest entry)\n",
-        c, len, 1e3 * median(full_t), 1e3 * median(factor_t), static_cast<int>(F.cols()),
-        median(full_t) / median(factor_t), (P - Pf).cwiseAbs().maxCoeff() / P.cwiseAbs().maxCoeff());
-  }
-}
-
-// The units the marginal estimator and the parameter uncertainty repeat: one propagator for a new
-// theta, v (the two 1-D exponentials: the dense Pade-13 expm, the baseline, beside the tridiagonal
-// Taylor one the propagator uses), and one log likelihood of the fit subset (300 measurements of a
-// 300-step sweep on 100 x 100).
-void time_units() {
-  const Grid g{100, 100, 0.8};
-  const double ts = 0.1;
-  std::vector<double> dense_t, tri_t;
-  double diff = 0;
-  for (int rep = 0; rep < 21; ++rep) {
-    const FieldParams p{1.0 + 0.01 * rep, Vec2(0.6, -0.8)};
-    auto t0 = Clock::now();
-    const Eigen::MatrixXd ar = expm(ts * Propagator::row_operator(g, p)),
-                          ac = expm(ts * Propagator::col_operator(g, p));
-    dense_t.push_back(since(t0));
-    t0 = Clock::now();
-    const Propagator prop(g, p, ts);
-    tri_t.push_back(since(t0));
-    diff = std::max({diff, (ar - prop.row_step()).cwiseAbs().maxCoeff(), (ac - prop.col_step()).cwiseAbs().maxCoeff()});
-  }
-  std::printf("0. units (medians)\n");
-  std::printf(
-      "  propagator for a new theta, v: dense Pade expm %.2f ms, tridiagonal Taylor %.2f ms (ratio %.1f; "
-      "largest difference %.1e)\n",
-      1e3 * median(dense_t), 1e3 * median(tri_t), median(dense_t) / median(tri_t), diff);
-  std::printf("  one log likelihood of the fit subset (300 measurements): %.2f ms\n", subset_eval_ms());
-  time_gram();
-}
-
 // Before the default of 1.5 (docs/recon.md) the prior was fitted again when the measurements doubled.
 constexpr double kRefitBefore = 2.0;
 
@@ -225,6 +131,7 @@ const Before kRefitDoubling{"prior refit x2", [](EpisodeParams& p) { p.prior_ref
 const Before kSimplexAtSaddle{"simplex at saddles", [](EpisodeParams& p) { p.smoother.newton_saddle_free = false; }};
 const Before kPolishStencil{"polish stencil", [](EpisodeParams& p) { p.smoother.polish_scaled_hessian = false; }};
 const Before kStationarySd{"stationary sd", [](EpisodeParams& p) { p.smoother.sd_plume_gain = 0.0; }};
+const Before kBinaryPowers{"binary powers", [](EpisodeParams& p) { p.smoother.closed_form_powers = false; }};
 
 void episodes(const io::FieldFile& field, int n, ReconMethod method, const Mlp* net, bool marginal, double& total_out,
               const Before* before = nullptr) {
@@ -388,7 +295,7 @@ int bench_main(int argc, char** argv) {
   const io::FieldFile field = io::read_field_file(argv[1]);
   std::optional<Mlp> net;
   if (argc > 3) net = read_weights_file(argv[3]);
-  time_units();
+  bench::time_units();
   std::printf("1. one solve from scratch, 300 steps on 100 x 100 (median of 7)\n");
   const SolveTimes a = time_solve(Grid{100, 100, 0.8}, 300, true);
   std::printf("  m = %d: solve %.3f s (target <= 0.1 s: %s); the Cholesky alone by Eigen's LLT %.3f s\n", a.m, a.solve,
@@ -407,12 +314,13 @@ int bench_main(int argc, char** argv) {
   // process with glibc's heap defaults, run before this one keeps freed memory as the tools do.
   const std::vector<double> t_heap = heap_baseline(argv[0], argv[1], n, argc > 3 ? argv[3] : "", planners.size());
   retain_freed_memory();
-  std::printf("0. with freed memory kept: one log likelihood of the fit subset %.2f ms\n", subset_eval_ms());
+  std::printf("0. with freed memory kept: one log likelihood of the fit subset %.2f ms\n", bench::subset_eval_ms());
   for (size_t pi = 0; pi < planners.size(); ++pi) {
     const Mlp* planner = planners[pi];
     std::printf("3. %d %s episodes on %s, identified parameters, one thread\n", n,
                 planner ? "dqn (full algorithm)" : "lawnmower", field.name.c_str());
-    double t_s = 0, t_i = 0, t_st = 0, t_nm = 0, t_rb = 0, t_ps = 0, t_ns = 0, t_sd = 0;
+    double t_s = 0, t_i = 0, t_st = 0, t_nm = 0, t_rb = 0, t_ps = 0, t_ns = 0, t_sd = 0, t_bp = 0;
+    episodes(field, n, ReconMethod::smoother, planner, true, t_bp, &kBinaryPowers);
     episodes(field, n, ReconMethod::smoother, planner, true, t_nm, &kSimplex);
     episodes(field, n, ReconMethod::smoother, planner, true, t_rb, &kRefitDoubling);
     episodes(field, n, ReconMethod::smoother, planner, true, t_ps, &kPolishStencil);
@@ -445,6 +353,10 @@ int bench_main(int argc, char** argv) {
         "  the reported sd under the plume's amplitude (the default) against the stationary one (--sd-plume-gain 0, "
         "before): %.2f s against %.2f s (ratio %.2f)\n",
         t_s, t_sd, t_sd / t_s);
+    std::printf(
+        "  the axis powers in closed form (the default) against the binary powers everywhere (before): %.2f s "
+        "against %.2f s (ratio %.2f)\n",
+        t_s, t_bp, t_bp / t_s);
     const double scaled = t_s * 30.0 / n;
     const double target = planner ? 6.0 : 8.0;
     std::printf(
