@@ -7,12 +7,16 @@
 //  * smoother: N lawnmower episodes with episode-run's defaults (smoother, marginal estimator)
 //    against Cholesky factorisations (Eigen LLT) of a 1204 x 1204 SPD matrix, the size of one
 //    smoother solve of a 300-step episode.
-//  * writer: one smoother episode's file (maps every 10 steps, its uncertainty maps) written N
-//    times by write_episode_file against its maps' values as float64 bytes written N times to
-//    plain files (std::ofstream, then renamed, as the tools' outputs are): a baseline fixed by the
-//    episode, whatever the writer stores. The episode paths above write nothing, so only this one
-//    sees the writer (deflate level 4 on every map took 1.7-1.9 s of 30 episodes; float32 without
-//    compression 0.05 s of 10, docs/recon.md).
+//  * writer: one smoother episode's file (maps every 10 steps, its uncertainty maps) written by
+//    write_episode_file against its maps' values as float64 bytes written to a plain file
+//    (std::ofstream, then renamed, as the tools' outputs are): a baseline fixed by the episode,
+//    whatever the writer stores. The episode paths above write nothing, so only this one sees the
+//    writer (deflate level 4 on every map took 1.7-1.9 s of 30 episodes; float32 without
+//    compression 0.05 s of 10, docs/recon.md). Each is a few milliseconds, so the two are timed
+//    in pairs, one file each, in alternating order and over the same two names (a rename replaces
+//    the last one, so the files' pages do not pile up), and the ratio is the median of the 30 x
+//    ROUNDS pairs' ratios: the medians of 30-file batches (0.05 s of plain writes) gave 1.3-6.1
+//    for the same code on this machine, since a change of load within a batch is not in the other.
 // Prints one line per path: `ratio NAME VALUE` after the figures; scripts/regress.sh compares
 // VALUE with tests/regress/speed.csv.
 #include <unistd.h>
@@ -74,16 +78,17 @@ double cholesky(int m, int reps) {
   return since(t0);
 }
 
-// n copies of the episode's file through the episode writer; bytes: one file's size.
-double write_files(const std::string& dir, const EpisodeRecord& r, const EpisodeParams& p, const EpisodeMeta& meta,
-                   int n, long long& bytes) {
+// One episode file through the episode writer, to path (replacing the last one).
+double write_one(const std::string& path, const EpisodeRecord& r, const EpisodeParams& p, const EpisodeMeta& meta) {
   const auto t0 = Clock::now();
-  for (int i = 0; i < n; ++i) write_episode_file(dir + "/ep-" + std::to_string(i) + ".h5", r, p, meta);
-  const double t = since(t0);
+  write_episode_file(path, r, p, meta);
+  return since(t0);
+}
+
+long long file_size(const std::string& path) {
   struct stat st {};
-  if (stat((dir + "/ep-0.h5").c_str(), &st) != 0) std::abort();
-  bytes = static_cast<long long>(st.st_size);
-  return t;
+  if (stat(path.c_str(), &st) != 0) std::abort();
+  return static_cast<long long>(st.st_size);
 }
 
 // The bytes of the record's maps (saved frames and uncertainty) as float64.
@@ -91,19 +96,15 @@ long long map_bytes(const EpisodeRecord& r, const Grid& g) {
   return static_cast<long long>(r.saved_frames.size() + r.uncertainty.size()) * g.rows * g.cols * 8;
 }
 
-// n plain files of `bytes` bytes each, written to a temporary name and renamed.
-double raw_files(const std::string& dir, long long bytes, int n) {
-  const std::vector<char> buf(static_cast<size_t>(bytes), 'x');
+// buf as a plain file at path, written to a temporary name and renamed.
+double raw_one(const std::string& path, const std::vector<char>& buf) {
   const auto t0 = Clock::now();
-  for (int i = 0; i < n; ++i) {
-    const std::string path = dir + "/raw-" + std::to_string(i);
-    {
-      std::ofstream out(path + ".tmp", std::ios::binary);
-      out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
-      if (!out) std::abort();
-    }
-    if (std::rename((path + ".tmp").c_str(), path.c_str()) != 0) std::abort();
+  {
+    std::ofstream out(path + ".tmp", std::ios::binary);
+    out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+    if (!out) std::abort();
   }
+  if (std::rename((path + ".tmp").c_str(), path.c_str()) != 0) std::abort();
   return since(t0);
 }
 
@@ -144,24 +145,37 @@ int bench_main(int argc, char** argv) {
   const EpisodeMeta meta = episode_meta(field);
   const std::string dir = "/tmp/adfield-bench-gate-" + std::to_string(getpid());
   if (mkdir(dir.c_str(), 0755) != 0) std::abort();
-  long long bytes = 0;
-  const long long raw = map_bytes(rec, field.grid);
+  const std::vector<char> raw(static_cast<size_t>(map_bytes(rec, field.grid)), 'x');
+  const std::string episode_path = dir + "/ep.h5", raw_path = dir + "/raw";
 
-  std::vector<double> t_ins, t_solver, t_smo, t_chol, t_write, t_raw;
+  std::vector<double> t_ins, t_solver, t_smo, t_chol;
   for (int r = 0; r < rounds; ++r) {
     t_solver.push_back(solver_steps(field, kInsert * 300));
     t_ins.push_back(episodes(field, insert, kInsert));
     t_chol.push_back(cholesky(1204, 10));
     t_smo.push_back(episodes(field, smoother, kSmoother));
-    t_write.push_back(write_files(dir, rec, saved, meta, kFiles, bytes));
-    t_raw.push_back(raw_files(dir, raw, kFiles));
   }
+  std::vector<double> t_write, t_raw, pair_ratio;
+  for (int i = 0; i < kFiles * rounds; ++i) {
+    double w = 0, b = 0;
+    if (i % 2 == 0) {
+      w = write_one(episode_path, rec, saved, meta);
+      b = raw_one(raw_path, raw);
+    } else {
+      b = raw_one(raw_path, raw);
+      w = write_one(episode_path, rec, saved, meta);
+    }
+    t_write.push_back(w), t_raw.push_back(b), pair_ratio.push_back(w / b);
+  }
+  const long long bytes = file_size(episode_path);
   std::system(("rm -rf " + dir).c_str());
   report("insert", "30 lawnmower episodes (--recon insert)", t_ins, "9000 solver steps", t_solver);
   report("smoother", "2 lawnmower episodes (smoother, marginal)", t_smo, "10 Cholesky 1204^2", t_chol);
-  const std::string what = "30 episode files of " + std::to_string(bytes / 1024) + " KiB";
-  const std::string base = "its maps' " + std::to_string(raw / 1024) + " KiB of float64 to 30 plain files";
-  report("writer", what.c_str(), t_write, base.c_str(), t_raw);
+  std::printf(
+      "writer: one episode file of %lld KiB %.2f ms; baseline its maps' %zu KiB of float64 as a plain file %.2f ms "
+      "(medians of %zu pairs; the ratio is the median of the pairs' ratios)\n",
+      bytes / 1024, 1e3 * median(t_write), raw.size() / 1024, 1e3 * median(t_raw), pair_ratio.size());
+  std::printf("ratio writer %.3f\n", median(pair_ratio));
   return 0;
 }
 }  // namespace
