@@ -53,9 +53,20 @@ double Smoother::noise_var(double amplitude) const {
 double Smoother::noise_var() const { return noise_var(prior_.amplitude); }
 
 void Smoother::fill_covariance(double scale, double nv, Eigen::Ref<Mat> S) const {
+  // cov(j, l) a column at a time (the same products in the same order, a third of the time).
   const int m = measurements();
-  for (int l = 0; l < m; ++l)
-    for (int j = l; j < m; ++j) S(j, l) = scale * cov(j, l) + (j == l ? nv : 0.0);
+  const double a2 = prior_.amplitude * prior_.amplitude;
+  for (int l = 0; l < m; ++l) {
+    const Measurement& b = meas_[static_cast<size_t>(l)];
+    const double* pr = Pr_.buf.col(b.rf).data();
+    const double* pc = Pc_.buf.col(b.cf).data();
+    double* col = S.col(l).data();
+    col[l] = scale * (a2 * pr[b.rf] * pc[b.cf] * decay_[0]) + nv;
+    for (int j = l + 1; j < m; ++j) {
+      const Measurement& a = meas_[static_cast<size_t>(j)];
+      col[j] = scale * (a2 * pr[a.rf] * pc[a.cf] * decay_[static_cast<size_t>(std::abs(a.k - b.k))]) + 0.0;
+    }
+  }
 }
 
 int Smoother::variance_stride() const {
