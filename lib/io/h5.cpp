@@ -271,9 +271,9 @@ H5::DataSet create_frames(H5::Group& g, const std::string& name, hsize_t frames,
                           const std::string& units, FrameStorage storage) {
   const std::vector<hsize_t> dims = {frames, rows, cols};
   H5::DataSpace space(3, dims.data());
-  const bool f64 = storage == FrameStorage::f64_deflate;
-  H5::DataSet ds =
-      g.createDataSet(name, f64 ? H5::PredType::IEEE_F64LE : H5::PredType::IEEE_F32LE, space, dataset_plist(dims, f64));
+  const bool f64 = storage != FrameStorage::f32_plain;
+  H5::DataSet ds = g.createDataSet(name, f64 ? H5::PredType::IEEE_F64LE : H5::PredType::IEEE_F32LE, space,
+                                   dataset_plist(dims, storage == FrameStorage::f64_deflate));
   set_attr(ds, "units", units);
   return ds;
 }

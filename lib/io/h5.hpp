@@ -109,18 +109,20 @@ H5::DataSet write_ints(H5::Group& g, const std::string& name, const long long* d
 /// Opaque bytes (e.g. a serialized optimizer) as a 1-D uint8 dataset; InFile::read_bytes reads it.
 void write_bytes(H5::Group& g, const std::string& name, const std::string& bytes);
 
-/// How a stack of frames is stored. A true field (a field file's z) is float64, shuffled and
-/// deflated. An estimate (a map, its standard deviation) is float32 without compression: its
-/// mantissas are noise that deflate cannot shrink (float64 maps compressed 1.15:1 for the
-/// smoother), so float32 halves the file and the time zlib took goes (30 lawnmower episodes
-/// with insert: 1.19 -> 1.02 s; 0.99 s with small datasets undeflated), at a rounding of 6e-8
-/// relative, far below any estimate's error.
+/// How a stack of frames is stored. A true field (a field file's z) is float64 as it is: every
+/// episode-run process reads it whole, and inflating shuffle + deflate took 0.13 s of a 301-frame
+/// 100 x 100 field (0.02 s plain) to save 18 % of its size; field files written before 2026-12-25
+/// are deflated (f64_deflate), which readers take as well. An estimate (a map, its standard
+/// deviation) is float32 without compression: its mantissas are noise that deflate cannot shrink
+/// (float64 maps compressed 1.15:1 for the smoother), so float32 halves the file and the time zlib
+/// took goes (30 lawnmower episodes with insert: 1.19 -> 1.02 s; 0.99 s with small datasets
+/// undeflated), at a rounding of 6e-8 relative, far below any estimate's error.
 /// The metrics are computed in double before writing; readers convert either type.
-enum class FrameStorage { f64_deflate, f32_plain };
+enum class FrameStorage { f64_plain, f64_deflate, f32_plain };
 
 /// Creates a [frames][rows][cols] dataset to be filled frame by frame with write_frame().
 H5::DataSet create_frames(H5::Group& g, const std::string& name, hsize_t frames, hsize_t rows, hsize_t cols,
-                          const std::string& units, FrameStorage storage = FrameStorage::f64_deflate);
+                          const std::string& units, FrameStorage storage = FrameStorage::f64_plain);
 void write_frame(H5::DataSet& ds, hsize_t k, const double* data, hsize_t rows, hsize_t cols);
 
 /// Parses "FILE:DATASET" (the last ':' separates them) and reads a 2-D numeric dataset.

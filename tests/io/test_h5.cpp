@@ -152,7 +152,8 @@ TEST_CASE("integers are read at their stored width and checked before they are n
   CHECK_THROWS_AS(io::whole_number(2.5, "x"), InputError);
 }
 
-TEST_CASE("a true field's frames are float64 and deflated, an estimate's float32 and plain", "[io]") {
+TEST_CASE("a true field's frames are float64 and plain, an old field's deflated, an estimate's float32 and plain",
+          "[io]") {
   const std::string path = "/tmp/adfield_test_frames_" + std::to_string(getpid()) + ".h5";
   const hsize_t R = 100, C = 100;  // a grid's frames: above the size under which nothing is compressed
   std::vector<double> frame(R * C);
@@ -163,29 +164,37 @@ TEST_CASE("a true field's frames are float64 and deflated, an estimate's float32
   {
     io::OutFile out(path, "adfield.test", 1, "test");
     H5::DataSet t = io::create_frames(out.root(), "truth", 2, R, C, "concentration");
+    H5::DataSet d = io::create_frames(out.root(), "deflated", 2, R, C, "concentration", io::FrameStorage::f64_deflate);
     H5::DataSet e = io::create_frames(out.root(), "estimate", 2, R, C, "concentration", io::FrameStorage::f32_plain);
     for (hsize_t k = 0; k < 2; ++k)
-      io::write_frame(t, k, frame.data(), R, C), io::write_frame(e, k, frame.data(), R, C);
+      io::write_frame(t, k, frame.data(), R, C), io::write_frame(d, k, frame.data(), R, C),
+          io::write_frame(e, k, frame.data(), R, C);
     out.commit();
   }
   H5::H5File f(path, H5F_ACC_RDONLY);
-  H5::DataSet t = f.openDataSet("truth"), e = f.openDataSet("estimate");
+  H5::DataSet t = f.openDataSet("truth"), d = f.openDataSet("deflated"), e = f.openDataSet("estimate");
   CHECK(t.getDataType().getSize() == 8);
-  CHECK(t.getCreatePlist().getNfilters() == 2);  // shuffle, deflate
+  CHECK(t.getCreatePlist().getNfilters() == 0);
+  CHECK(t.getCreatePlist().getLayout() == H5D_CONTIGUOUS);
+  CHECK(d.getDataType().getSize() == 8);
+  CHECK(d.getCreatePlist().getNfilters() == 2);  // shuffle, deflate: the field files before 2026-12-25
   CHECK(e.getDataType().getSize() == 4);
   CHECK(e.getDataType().getClass() == H5T_FLOAT);
   CHECK(e.getCreatePlist().getNfilters() == 0);
   CHECK(e.getCreatePlist().getLayout() == H5D_CONTIGUOUS);
   f.close();
   io::InFile in(path, "adfield.test", 1);
-  std::vector<double> a, b;
+  std::vector<double> a, b, c;
   in.read_frame("truth", 1, a);
   in.read_frame("estimate", 1, b);
+  in.read_frame("deflated", 1, c);
+  REQUIRE(c.size() == frame.size());
   REQUIRE(b.size() == frame.size());
   double worst = 0;
   for (size_t i = 0; i < frame.size(); ++i) {
     if (i >= 5 && i <= 7) continue;
     CHECK(a[i] == frame[i]);
+    CHECK(c[i] == frame[i]);
     CHECK(b[i] == static_cast<double>(static_cast<float>(frame[i])));
     worst = std::max(worst, std::abs(b[i] - frame[i]) / std::abs(frame[i]));
   }
