@@ -53,7 +53,7 @@ double Smoother::noise_var(double amplitude) const {
 double Smoother::noise_var() const { return noise_var(prior_.amplitude); }
 
 void Smoother::fill_covariance(double scale, double nv, Eigen::Ref<Mat> S) const {
-  // cov(j, l) a column at a time (the same products in the same order, a third of the time).
+  // cov(j, l) a column at a time: the same products in the same order as entry by entry.
   const int m = measurements();
   const double a2 = prior_.amplitude * prior_.amplitude;
   for (int l = 0; l < m; ++l) {

@@ -63,8 +63,8 @@ void Smoother::lattice_reduction(int k, const std::vector<int>& I, const std::ve
   dense::gemm(false, false, 1.0, BJ, WK_.buf.leftCols(vec_c_), 0.0, Bc);
   ensure_decay(std::max(k, meas_.back().k));
   // The columns g from contiguous rows of Br, Bc (transposed) and the measurements' factors and
-  // decays gathered once: the same products in the same order, half the time of reading Br, Bc
-  // across their rows for every lattice point.
+  // decays gathered once: the same products in the same order as reading Br, Bc across their rows
+  // for every lattice point (about 2 ms of a map at m = 1204 instead of 3-4, a scratch timing).
   const Mat BrT = Br.transpose(), BcT = Bc.transpose();
   std::vector<int> rf(static_cast<size_t>(m)), cf(static_cast<size_t>(m));
   std::vector<double> dk(static_cast<size_t>(m));

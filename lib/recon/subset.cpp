@@ -55,7 +55,8 @@ double subset_likelihood(const FitSubset& s, const Eigen::MatrixXd& Pr, const Ei
   const std::vector<double> decay = memory_decay(memory, m > 0 ? s.k.back() - s.k.front() : 0);
   Eigen::MatrixXd S(m, m);
   // Column l of the lower triangle from columns lr[l] of Pr and lc[l] of Pc: the same products in
-  // the same order as entry by entry, a third of the time (the entries' addresses were made anew).
+  // the same order as entry by entry, without making each entry's two addresses anew (a third of
+  // the time in a scratch timing; about 1 % of a lawnmower episode, whose loop waits on its loads).
   const int *lr = s.lr.data(), *lc = s.lc.data(), *ks = s.k.data();
   const double* dec = decay.data();
   for (int l = 0; l < m; ++l) {
