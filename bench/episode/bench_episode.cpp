@@ -16,6 +16,7 @@
 
 #include "../common/episodes.hpp"
 #include "../common/guard.hpp"
+#include "../common/median.hpp"
 #include "common/clock.hpp"
 #include "common/heap.hpp"
 #include "io/field_file.hpp"
@@ -81,12 +82,11 @@ void time_field_storage(const io::FieldFile& field) {
   std::remove(plain.c_str());
   std::remove(deflated.c_str());
   if (!std::isfinite(sink)) std::abort();
-  std::sort(t_plain.begin(), t_plain.end());
-  std::sort(t_deflated.begin(), t_deflated.end());
+  const double plain_s = bench::median(t_plain), deflated_s = bench::median(t_deflated);
   std::printf(
       "the field's %llu frames read whole: plain (as stored) %.3f s, shuffle + deflate 1 (before) %.3f s (ratio %.1f; "
       "medians of 5 interleaved rounds)\n",
-      static_cast<unsigned long long>(K), t_plain[2], t_deflated[2], t_deflated[2] / t_plain[2]);
+      static_cast<unsigned long long>(K), plain_s, deflated_s, deflated_s / plain_s);
 }
 
 int bench_main(int argc, char** argv) {

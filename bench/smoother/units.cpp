@@ -105,8 +105,9 @@ void time_factors() {
 
 // The units the marginal estimator and the parameter uncertainty repeat: one propagator for a new
 // theta, v (the two 1-D exponentials: the dense Pade-13 expm, the baseline, beside the tridiagonal
-// Taylor one the propagator uses), and one log likelihood of the fit subset (300 measurements of a
-// 300-step sweep on 100 x 100).
+// Taylor one the propagator uses), one log likelihood of the fit subset (300 measurements of a
+// 300-step sweep on 100 x 100), then the factor vectors (time_factors) and the Gram matrices
+// (time_gram), each beside its baseline.
 void time_units() {
   const Grid g{100, 100, 0.8};
   const double ts = 0.1;
